@@ -1,0 +1,41 @@
+# flexlab: set up, open, test and run the course pack.
+#   make lab    set up the environment, then open JupyterLab on the notebooks
+#   make test   set up the environment, then run the whole test suite (notebooks included)
+#   make run    execute every notebook headlessly into build/run, with HTML copies
+# Maintainers: make refresh (re-execute the committed notebooks in place), make lock (re-pin constraints.txt).
+
+PYTHON ?= python3
+VENV ?= .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.flexlab-installed
+
+.PHONY: lab test run refresh lock clean
+
+$(STAMP): pyproject.toml constraints.txt
+	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else "flexlab needs Python 3.11 or newer: run make with PYTHON=python3.11 (or newer)")'
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -c constraints.txt -e ".[test]"
+	@touch $@
+
+lab: $(STAMP)
+	$(BIN)/jupyter lab notebooks
+
+test: $(STAMP)
+	$(BIN)/python -m pytest
+
+run: $(STAMP)
+	$(BIN)/flexlab run --out build/run
+
+refresh: $(STAMP)
+	$(BIN)/flexlab refresh
+
+lock:
+	rm -rf build/lock-venv
+	$(PYTHON) -m venv build/lock-venv
+	build/lock-venv/bin/python -m pip install --quiet --disable-pip-version-check -e ".[test]"
+	{ sed -n '1,3p' constraints.txt; build/lock-venv/bin/python -m pip freeze --exclude-editable; } > constraints.txt.new
+	mv constraints.txt.new constraints.txt
+	rm -rf build/lock-venv
+
+clean:
+	rm -rf $(VENV) build

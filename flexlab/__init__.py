@@ -1,0 +1,69 @@
+"""flexlab: a Jupyter course pack for the flexible-shaft lab (ETH experiment 3.7A).
+
+The core (constants, model, results file) imports neither matplotlib nor
+ipywidgets; :mod:`flexlab.plots` and :mod:`flexlab.widgets` are imported on
+first use of one of their names, so ``import flexlab`` stays fast in scripts
+and tests.
+"""
+
+from importlib import import_module
+
+from .params import J_INCREASED, J_NOMINAL, ShaftParams
+from .model import (
+    antiresonance_frequency,
+    clean_transfer_function,
+    magnitude_slope,
+    poles,
+    relative_degree,
+    resonance_frequency,
+    state_space,
+    transfer_functions,
+    zeros,
+)
+from .formatting import format_complex, format_number, format_roots
+from .results import DEFAULT_RESULTS_FILE, get_result, load_results, save_results
+
+__version__ = "0.1.0"
+
+# name -> module, for the layers that pull in matplotlib or ipywidgets
+_LAZY = {
+    "bode_diagram": "plots",
+    "pole_zero_map": "plots",
+    "mark_resonances": "plots",
+    "InertiaExplorer": "widgets",
+}
+
+__all__ = [
+    "ShaftParams",
+    "J_NOMINAL",
+    "J_INCREASED",
+    "state_space",
+    "transfer_functions",
+    "clean_transfer_function",
+    "poles",
+    "zeros",
+    "relative_degree",
+    "magnitude_slope",
+    "antiresonance_frequency",
+    "resonance_frequency",
+    "format_number",
+    "format_complex",
+    "format_roots",
+    "DEFAULT_RESULTS_FILE",
+    "save_results",
+    "load_results",
+    "get_result",
+    *_LAZY,
+]
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        value = getattr(import_module(f".{_LAZY[name]}", __name__), name)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'flexlab' has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_LAZY))

@@ -1,0 +1,398 @@
+"""The nominal linear model of the flexible shaft: state space, transfer functions, and their features.
+
+States ``x = [w_m1, w1, w2, phi]`` (measured speed of motor 1, flywheel speeds,
+spring twist), inputs ``u`` (motor-1 voltage, V) and ``z`` (motor-2 current,
+A), output ``y = w_m1`` (rad/s). The equations are the manual's eq. (1.11):
+
+* ``J dw1/dt = -f phi - Kv w1 + Kt/R (u - Ku w1)``  (motor 1, current dynamics neglected)
+* ``J dw2/dt =  f phi - Kv w2 - Kt z``              (the load torque opposes motion)
+* ``dphi/dt = w1 - w2``
+* ``T1 dw_m1/dt = w1 - w_m1``                       (speed-measurement low-pass)
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import control
+
+from .params import ShaftParams
+
+__all__ = [
+    "STATES",
+    "INPUTS",
+    "OUTPUTS",
+    "state_space",
+    "transfer_functions",
+    "clean_transfer_function",
+    "poles",
+    "zeros",
+    "relative_degree",
+    "antiresonance_frequency",
+    "resonance_frequency",
+    "magnitude_slope",
+]
+
+STATES = ("w_m1", "w1", "w2", "phi")
+INPUTS = ("u", "z")
+OUTPUTS = ("y",)
+
+
+def _params(params):
+    if params is None:
+        return ShaftParams()
+    if not isinstance(params, ShaftParams):
+        raise TypeError(f"params must be a ShaftParams or None, got {type(params).__name__}")
+    return params
+
+
+def state_space(params=None):
+    """Continuous-time state-space model of the flexible shaft, eq. (1.11).
+
+    Parameters
+    ----------
+    params : ShaftParams, optional
+        Model constants; the nominal values if omitted.
+
+    Returns
+    -------
+    control.StateSpace
+        Four states ``w_m1, w1, w2, phi``, inputs ``u, z``, output ``y``.
+
+    Raises
+    ------
+    TypeError
+        If ``params`` is not a :class:`ShaftParams`.
+
+    Examples
+    --------
+    >>> sys = state_space()
+    >>> sys.state_labels
+    ['w_m1', 'w1', 'w2', 'phi']
+    >>> round(float(sys.A[1, 1]), 4)   # -(Kv + Kt Ku / R) / J
+    -1.0448
+    """
+    p = _params(params)
+    damping1 = p.Kv + p.Kt * p.Ku / p.R  # bearing friction plus back-emf braking
+    A = np.array(
+        [
+            [-1 / p.T1, 1 / p.T1, 0.0, 0.0],
+            [0.0, -damping1 / p.J, 0.0, -p.f / p.J],
+            [0.0, 0.0, -p.Kv / p.J, p.f / p.J],
+            [0.0, 1.0, -1.0, 0.0],
+        ]
+    )
+    B = np.array(
+        [
+            [0.0, 0.0],
+            [p.Kt / (p.R * p.J), 0.0],
+            [0.0, -p.Kt / p.J],
+            [0.0, 0.0],
+        ]
+    )
+    C = np.array([[1.0, 0.0, 0.0, 0.0]])
+    D = np.zeros((1, 2))
+    return control.ss(
+        A, B, C, D, states=list(STATES), inputs=list(INPUTS), outputs=list(OUTPUTS), name="flexible_shaft"
+    )
+
+
+def _markov_relative_degree(sys):
+    """Relative degree of a SISO state-space system from its Markov parameters.
+
+    The first nonzero of ``D, CB, CAB, CA²B, ...`` gives the relative degree and
+    the high-frequency gain. A product counts as zero when it is below 1e-10
+    of the norms that bound it, which separates structural zeros from real
+    coefficients by many orders of magnitude for physical models.
+    """
+    A, B, C, D = (np.asarray(m, dtype=float) for m in (sys.A, sys.B, sys.C, sys.D))
+    n = A.shape[0]
+    if abs(D[0, 0]) > 0:
+        return 0, float(D[0, 0])
+    norm_A = max(np.linalg.norm(A, 2), 1.0)
+    bound = np.linalg.norm(C) * np.linalg.norm(B)
+    row = C
+    for k in range(n):
+        value = float((row @ B)[0, 0])
+        if abs(value) > 1e-10 * bound * norm_A**k:
+            return k + 1, value
+        row = row @ A
+    return None, 0.0  # the input does not reach the output at all
+
+
+def clean_transfer_function(sys, name=None):
+    """Transfer function of a SISO state-space system, free of numerical debris.
+
+    A conversion through the characteristic polynomials (``control.tf(sys)``
+    without slycot) leaves round-off coefficients such as ``5.7e-14 s³`` in
+    front of the numerator, i.e. fake zeros near 1e16. Here the transfer
+    function is assembled from its factors instead: the poles (eigenvalues of
+    A), the finite transmission zeros (QZ on the system pencil), and the
+    high-frequency gain from the first nonzero Markov parameter, so the
+    numerator has exactly the degree that the structure gives it.
+
+    Parameters
+    ----------
+    sys : control.StateSpace
+        A single-input, single-output system.
+    name : str, optional
+        Name of the returned system.
+
+    Returns
+    -------
+    control.TransferFunction
+        With a monic denominator, the system's input and output labels.
+
+    Raises
+    ------
+    ValueError
+        If ``sys`` is not SISO.
+    """
+    if sys.ninputs != 1 or sys.noutputs != 1:
+        raise ValueError(f"sys must be single-input single-output, got {sys.ninputs} inputs and {sys.noutputs} outputs")
+    order, gain = _markov_relative_degree(sys)
+    system_poles = np.linalg.eigvals(sys.A)
+    den = np.real(np.poly(system_poles))
+    if order is None:
+        num = np.array([0.0])
+    else:
+        finite_zeros = np.asarray(sys.zeros(), dtype=complex)
+        n_zeros = sys.nstates - order
+        # keep the n_zeros smallest: anything else is an infinite zero seen through round-off
+        finite_zeros = finite_zeros[np.argsort(np.abs(finite_zeros))][:n_zeros]
+        if finite_zeros.size != n_zeros:
+            raise ValueError(
+                f"found {finite_zeros.size} finite zeros, the relative degree {order} implies {n_zeros}"
+            )
+        num = gain * np.real(np.poly(finite_zeros))
+    return control.tf(num, den, inputs=sys.input_labels, outputs=sys.output_labels, name=name)
+
+
+def transfer_functions(params=None):
+    """The input-output and disturbance transfer functions ``G`` and ``Gz``.
+
+    ``G(s) = Y(s)/U(s)`` (eq. 1.12) and ``Gz(s) = Y(s)/Z(s)`` (eq. 1.13), as
+    clean transfer functions (see :func:`clean_transfer_function`).
+
+    Parameters
+    ----------
+    params : ShaftParams, optional
+        Model constants; the nominal values if omitted.
+
+    Returns
+    -------
+    G, Gz : control.TransferFunction
+        ``G`` has relative degree 2 and a lightly damped zero pair (the
+        antiresonance); ``Gz`` has the same poles, no finite zeros, and
+        relative degree 4.
+
+    Examples
+    --------
+    >>> G, Gz = transfer_functions()
+    >>> relative_degree(G), relative_degree(Gz)
+    (2, 4)
+    >>> Gz.zeros().size
+    0
+    """
+    sys = state_space(params)
+    G = clean_transfer_function(sys[0, 0], name="G")
+    Gz = clean_transfer_function(sys[0, 1], name="Gz")
+    return G, Gz
+
+
+def _as_siso(system, what="system"):
+    if not isinstance(system, control.LTI):
+        raise TypeError(f"{what} must be a python-control LTI system, got {type(system).__name__}")
+    if system.ninputs != 1 or system.noutputs != 1:
+        raise ValueError(f"{what} must be single-input single-output, got {system.ninputs} inputs and {system.noutputs} outputs")
+    return system
+
+
+def _sorted_roots(roots):
+    """Roots in a stable order: slowest first (by magnitude), then by imaginary part."""
+    roots = np.asarray(roots, dtype=complex)
+    order = np.lexsort((roots.imag, np.round(np.abs(roots), 12)))
+    return roots[order]
+
+
+def poles(system):
+    """Poles of a SISO system (or eigenvalues of a state-space model), slowest first.
+
+    Parameters
+    ----------
+    system : control.LTI
+        A transfer function or state-space system.
+
+    Returns
+    -------
+    numpy.ndarray of complex
+        Sorted by magnitude, then imaginary part, so printed output is stable.
+
+    Examples
+    --------
+    >>> G, _ = transfer_functions()
+    >>> round(float(poles(G)[0].real), 3)
+    -0.55
+    """
+    if not isinstance(system, control.LTI):
+        raise TypeError(f"system must be a python-control LTI system, got {type(system).__name__}")
+    return _sorted_roots(system.poles())
+
+
+def zeros(system):
+    """Finite zeros of a SISO system, slowest first (empty if it has none).
+
+    For a state-space system these are the transmission zeros (python-control
+    solves the generalised eigenvalue problem, no slycot needed).
+
+    Parameters
+    ----------
+    system : control.LTI
+        A SISO transfer function or state-space system.
+
+    Returns
+    -------
+    numpy.ndarray of complex
+
+    Raises
+    ------
+    ValueError
+        If ``system`` is not SISO.
+    """
+    system = _as_siso(system)
+    if isinstance(system, control.StateSpace):
+        system = clean_transfer_function(system)
+    return _sorted_roots(system.zeros())
+
+
+def relative_degree(system):
+    """Relative degree: number of poles minus number of finite zeros.
+
+    Parameters
+    ----------
+    system : control.LTI
+        A SISO transfer function or state-space system.
+
+    Returns
+    -------
+    int
+        The high-frequency slope of the magnitude is ``-20 * relative_degree`` dB/decade.
+
+    Examples
+    --------
+    >>> G, Gz = transfer_functions()
+    >>> relative_degree(G)
+    2
+    """
+    system = _as_siso(system)
+    if isinstance(system, control.StateSpace):
+        system = clean_transfer_function(system)
+    num = np.trim_zeros(np.atleast_1d(system.num[0][0]), "f")
+    den = np.trim_zeros(np.atleast_1d(system.den[0][0]), "f")
+    if num.size == 0:
+        raise ValueError("system is identically zero: its relative degree is undefined")
+    return int(den.size - num.size)
+
+
+def _least_damped_pair(roots, what, feature):
+    pairs = [r for r in roots if r.imag > 0]
+    if not pairs:
+        raise ValueError(f"the system has no complex {what} pair, so it shows no {feature}")
+    return min(pairs, key=lambda r: -r.real / abs(r))  # smallest damping ratio
+
+
+def antiresonance_frequency(G):
+    """Antiresonance frequency of ``G``, rad/s: where ``|G(jω)|`` dips.
+
+    Defined as the damped frequency (imaginary part) of the least damped
+    complex zero pair. For the shaft's light damping, the dip in the Bode
+    diagram sits within 0.01 % of it.
+
+    Parameters
+    ----------
+    G : control.LTI
+        A SISO system, e.g. the input-output transfer function.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ValueError
+        If ``G`` has no complex zero pair.
+
+    Examples
+    --------
+    >>> G, _ = transfer_functions()
+    >>> round(antiresonance_frequency(G), 2)
+    4.99
+    """
+    G = _as_siso(G, "G")
+    return float(_least_damped_pair(zeros(G), "zero", "antiresonance").imag)
+
+
+def resonance_frequency(G):
+    """Resonance frequency of ``G``, rad/s: where ``|G(jω)|`` peaks.
+
+    Defined as the damped frequency (imaginary part) of the least damped
+    complex pole pair. The peak in the Bode diagram of the nominal ``G`` sits
+    about 0.4 % higher, pulled up by the rising slope of the zero pair below it.
+
+    Parameters
+    ----------
+    G : control.LTI
+        A SISO system.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ValueError
+        If ``G`` has no complex pole pair.
+
+    Examples
+    --------
+    >>> G, _ = transfer_functions()
+    >>> round(resonance_frequency(G), 2)
+    7.03
+    """
+    G = _as_siso(G, "G")
+    return float(_least_damped_pair(poles(G), "pole", "resonance").imag)
+
+
+def magnitude_slope(system, omega):
+    """Slope of the Bode magnitude, dB per decade, at the frequencies ``omega``.
+
+    A straight stretch of slope ``-20 k`` dB/decade means ``k`` more poles
+    than zeros lie below that frequency, which is how poles, zeros and the
+    relative degree are read off a Bode diagram.
+
+    Parameters
+    ----------
+    system : control.LTI
+        A SISO system.
+    omega : float or array_like
+        Frequencies in rad/s (> 0).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``d(20 log10 |G(jω)|) / d(log10 ω)``, by a central difference over a
+        factor 1e-4 in frequency.
+
+    Examples
+    --------
+    >>> G, Gz = transfer_functions()
+    >>> np.round(magnitude_slope(Gz, [1e4]), 1)
+    array([-80.])
+    """
+    system = _as_siso(system)
+    omega = np.atleast_1d(np.asarray(omega, dtype=float))
+    if omega.size == 0 or not np.all(np.isfinite(omega)) or np.any(omega <= 0):
+        raise ValueError("omega must hold finite frequencies > 0 rad/s")
+    h = 1e-4
+    upper = np.abs(system(1j * omega * (1 + h)))
+    lower = np.abs(system(1j * omega / (1 + h)))
+    return 20 * np.log10(upper / lower) / (2 * np.log10(1 + h))

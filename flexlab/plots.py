@@ -1,0 +1,164 @@
+"""Figures for the tasks: Bode diagrams with the antiresonance and resonance marked, pole-zero maps.
+
+All drawing goes through python-control's current plotting API
+(``control.bode_plot`` and ``control.pole_zero_plot``, which return a
+``ControlPlot``). When no axes are given, a new pyplot figure is made, so the
+notebooks' inline backend shows it; the widgets pass axes of their own
+figures instead.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import control
+import matplotlib.pyplot as plt
+
+from .model import antiresonance_frequency, resonance_frequency, poles, zeros
+
+__all__ = ["DEFAULT_OMEGA", "bode_diagram", "mark_resonances", "pole_zero_map"]
+
+#: Frequency grid of the Bode diagrams, rad/s: 0.1 to 1000, dense enough for the sharp antiresonance.
+DEFAULT_OMEGA = np.logspace(-1, 3, 2000)
+
+
+def _systems_and_labels(systems, labels):
+    if isinstance(systems, control.LTI):
+        systems = [systems]
+    systems = list(systems)
+    if not systems or not all(isinstance(s, control.LTI) for s in systems):
+        raise TypeError("systems must be a python-control LTI system or a non-empty list of them")
+    if labels is None:
+        labels = [s.name for s in systems]
+    elif isinstance(labels, str):
+        labels = [labels]
+    if len(labels) != len(systems):
+        raise ValueError(f"labels must have one entry per system: {len(systems)} systems, {len(labels)} labels")
+    return systems, list(labels)
+
+
+def mark_resonances(axes, G, color="0.4"):
+    """Draw the antiresonance and resonance of ``G`` as dashed lines on each of ``axes``.
+
+    Parameters
+    ----------
+    axes : sequence of matplotlib.axes.Axes
+        The first axes (the magnitude plot) also gets a text label per line.
+    G : control.LTI
+        The system whose complex zero and pole pairs give the frequencies;
+        a feature it lacks is skipped.
+    color : str, optional
+        Line colour.
+
+    Returns
+    -------
+    dict
+        ``{"antiresonance": w or None, "resonance": w or None}`` in rad/s.
+    """
+    found = {}
+    for feature, finder in (("antiresonance", antiresonance_frequency), ("resonance", resonance_frequency)):
+        try:
+            w = finder(G)
+        except ValueError:
+            found[feature] = None
+            continue
+        found[feature] = w
+        for ax in axes:
+            ax.axvline(w, color=color, linestyle="--", linewidth=0.8)
+        # both labels low in the magnitude plot, on either side of the pair of lines
+        axes[0].text(
+            w, 0.04, f" {feature} \n {w:.2f} rad/s ", transform=axes[0].get_xaxis_transform(),
+            va="bottom", ha="left" if feature == "resonance" else "right", fontsize=8, color=color,
+        )
+    return found
+
+
+def bode_diagram(systems, labels=None, omega=None, mark=None, ax=None, title=None):
+    """Bode diagram (magnitude in dB, phase in degrees) of one or more SISO systems.
+
+    Parameters
+    ----------
+    systems : control.LTI or list of control.LTI
+        E.g. ``[G, Gz]``.
+    labels : list of str, optional
+        Legend entries; the systems' names by default.
+    omega : array_like, optional
+        Frequencies in rad/s; :data:`DEFAULT_OMEGA` by default.
+    mark : control.LTI or False, optional
+        System whose antiresonance and resonance are marked; by default the
+        first one; False marks nothing.
+    ax : array of matplotlib.axes.Axes, shape (2, 1), optional
+        Axes to draw on; a new figure by default.
+    title : str, optional
+        Figure title.
+
+    Returns
+    -------
+    control.ControlPlot
+        ``.figure``, ``.axes`` and ``.lines`` of the plot.
+
+    Examples
+    --------
+    >>> from flexlab import transfer_functions
+    >>> G, Gz = transfer_functions()
+    >>> cplt = bode_diagram([G, Gz])
+    >>> cplt.axes.shape
+    (2, 1)
+    """
+    systems, labels = _systems_and_labels(systems, labels)
+    omega = DEFAULT_OMEGA if omega is None else np.asarray(omega, dtype=float)
+    if ax is None:
+        _, ax = plt.subplots(2, 1, sharex=True, squeeze=False, figsize=(7, 5), layout="constrained")
+    responses = [control.frequency_response(s, omega) for s in systems]
+    cplt = control.bode_plot(responses, ax=ax, dB=True, label=labels, title=title or "")
+    if mark is None:
+        mark = systems[0]
+    if mark is not False:
+        mark_resonances(list(np.ravel(cplt.axes)), mark)
+    return cplt
+
+
+def pole_zero_map(systems, labels=None, zoom=(-1.2, 0.3, -9.0, 9.0), ax=None, title=None):
+    """Pole-zero map, whole and zoomed on the lightly damped pairs.
+
+    Poles are crosses, zeros circles. Each later system is drawn with smaller
+    markers, so that coinciding poles (those of ``G`` and ``Gz``) stay visible.
+
+    Parameters
+    ----------
+    systems : control.LTI or list of control.LTI
+    labels : list of str, optional
+    zoom : tuple of 4 floats or None, optional
+        ``(re_min, re_max, im_min, im_max)`` of the zoomed panel; None draws
+        only the whole map.
+    ax : sequence of matplotlib.axes.Axes, optional
+        One axes (whole map) or two (whole, zoom).
+    title : str, optional
+
+    Returns
+    -------
+    list of matplotlib.axes.Axes
+    """
+    systems, labels = _systems_and_labels(systems, labels)
+    panels = 1 if zoom is None else 2
+    if ax is None:
+        _, ax = plt.subplots(1, panels, figsize=(7 if panels == 2 else 4.5, 3.6), layout="constrained")
+    axes = list(np.atleast_1d(ax))
+    if len(axes) != panels:
+        raise ValueError(f"ax must hold {panels} axes for zoom={zoom!r}, got {len(axes)}")
+    for k, (system, label) in enumerate(zip(systems, labels)):
+        for a in axes:
+            control.pole_zero_plot(system, ax=a, label=label, marker_size=9 - 3 * min(k, 2), title="")
+    axes[0].set_title("pole-zero map" if title is None else title, fontsize=10)
+    if panels == 2:
+        re_min, re_max, im_min, im_max = zoom
+        axes[1].set_xlim(re_min, re_max)
+        axes[1].set_ylim(im_min, im_max)
+        axes[1].set_title("zoom on the oscillatory pairs", fontsize=10)
+        if axes[1].get_legend() is not None:
+            axes[1].get_legend().remove()
+    for a in axes:
+        a.grid(True, linewidth=0.4)
+        a.set_xlabel("Re s [1/s]")
+    axes[0].set_ylabel("Im s [rad/s]")
+    return axes
+

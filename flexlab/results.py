@@ -1,0 +1,126 @@
+"""The results file: what one notebook hands to a later one.
+
+A small JSON file (``flexlab-results.json`` beside the notebooks by default)
+with one section per task, e.g. ``{"task01": {"G": {...}}, "task07": {"Kp":
+0.256, "Ki": 2.12}}``. Writing merges into the existing file and replaces it
+atomically, so an interrupted notebook never leaves half a file behind. A
+later notebook asks for a value with a default, so it also runs when the
+earlier task has not been done.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import control
+
+__all__ = ["DEFAULT_RESULTS_FILE", "to_jsonable", "save_results", "load_results", "get_result"]
+
+#: Default file name, resolved against the working directory (the notebooks' folder in Jupyter).
+DEFAULT_RESULTS_FILE = "flexlab-results.json"
+
+
+def _task_key(task):
+    if isinstance(task, bool) or not isinstance(task, (int, np.integer)) or not 1 <= int(task) <= 11:
+        raise ValueError(f"task must be a task number from 1 to 11, got {task!r}")
+    return f"task{int(task):02d}"
+
+
+def to_jsonable(value):
+    """Convert a result to plain JSON types.
+
+    Numpy scalars and arrays become numbers and lists; complex numbers become
+    ``[re, im]`` pairs; a SISO ``control.TransferFunction`` becomes
+    ``{"num": [...], "den": [...]}`` (coefficients, highest power first).
+
+    Raises
+    ------
+    TypeError
+        For a value with no JSON form (the message names its type).
+    """
+    if isinstance(value, control.TransferFunction):
+        if value.ninputs != 1 or value.noutputs != 1:
+            raise TypeError("only SISO transfer functions can be saved as results")
+        return {"num": to_jsonable(value.num[0][0]), "den": to_jsonable(value.den[0][0])}
+    if isinstance(value, dict):
+        return {str(k): to_jsonable(v) for k, v in value.items()}
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if isinstance(value, (list, tuple)):
+        return [to_jsonable(v) for v in value]
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        return float(value)
+    if isinstance(value, (complex, np.complexfloating)):
+        return [float(value.real), float(value.imag)]
+    if value is None or isinstance(value, str):
+        return value
+    raise TypeError(f"cannot save a result of type {type(value).__name__}")
+
+
+def load_results(path=DEFAULT_RESULTS_FILE):
+    """Read the results file; an absent file gives an empty dict.
+
+    Raises
+    ------
+    ValueError
+        If the file exists but is not a JSON object (the message names the file).
+    """
+    path = Path(path)
+    if not path.exists():
+        return {}
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"results file {path} is not valid JSON ({exc}); delete or repair it") from None
+    if not isinstance(data, dict):
+        raise ValueError(f"results file {path} must hold a JSON object, found {type(data).__name__}")
+    return data
+
+
+def save_results(task, values, path=DEFAULT_RESULTS_FILE):
+    """Merge ``values`` into the section of ``task`` and write the file atomically.
+
+    Parameters
+    ----------
+    task : int
+        Task number, 1 to 11.
+    values : dict
+        Name -> value; see :func:`to_jsonable` for what can be saved.
+    path : str or Path, optional
+        The results file.
+
+    Returns
+    -------
+    dict
+        The JSON form of what was saved for this task.
+    """
+    key = _task_key(task)
+    path = Path(path)
+    data = load_results(path)
+    section = data.get(key, {})
+    section.update(to_jsonable(dict(values)))
+    data[key] = section
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=".results-", suffix=".json", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            json.dump(data, fh, indent=2, sort_keys=True)
+            fh.write("\n")
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return section
+
+
+def get_result(task, name, default=None, path=DEFAULT_RESULTS_FILE):
+    """One saved value, or ``default`` when the task or the name is absent."""
+    return load_results(path).get(_task_key(task), {}).get(name, default)

@@ -1,0 +1,187 @@
+"""The notebooks: conventions of the design (§5), clean committed outputs, and papermill runs.
+
+nbval (configured in pyproject.toml) re-executes the committed notebooks and compares their outputs. The
+papermill runs here execute every notebook with a non-default inertia and check that its saved results
+changed as the physics says, against the closed-form results of tests/derivations.py.
+"""
+
+import json
+import re
+from pathlib import Path
+
+import nbformat
+import numpy as np
+import papermill
+import pytest
+
+from flexlab import ShaftParams
+
+from derivations import antiresonance, dc_gains, resonance
+
+NOTEBOOKS_DIR = Path(__file__).resolve().parent.parent / "notebooks"
+NOTEBOOKS = sorted(NOTEBOOKS_DIR.glob("[0-9][0-9]_*.ipynb"))
+IDS = [p.stem for p in NOTEBOOKS]
+NOMINAL = ShaftParams()
+DOUBLED = ShaftParams(J=2 * NOMINAL.J)
+
+VOLATILE = {
+    "a memory address": re.compile(r"0x[0-9a-fA-F]{6,}"),
+    "a timing": re.compile(r"(Wall time|CPU times|\d+(\.\d+)?\s*(ms|µs|us)\b|elapsed|it/s)"),
+    "a warning": re.compile(r"Warning|warn\(", re.IGNORECASE),
+    "a temporary path": re.compile(r"/tmp/"),
+}
+
+
+def load(path):
+    return nbformat.read(path, as_version=4)
+
+
+def code_cells(nb):
+    return [c for c in nb.cells if c.cell_type == "code"]
+
+
+def output_text(output):
+    if output.output_type == "stream":
+        return output.text
+    if output.output_type == "error":
+        return "\n".join(output.traceback)
+    return "\n".join(str(v) for k, v in output.get("data", {}).items() if k.startswith("text/"))
+
+
+def test_the_foundation_notebooks_exist():
+    tasks = {int(p.name[:2]) for p in NOTEBOOKS}
+    assert {1, 2, 3, 4, 6} <= tasks
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=IDS)
+def test_opening_follows_the_conventions(path):
+    nb = load(path)
+    task = int(path.name[:2])
+    assert nb.metadata["flexlab"]["task"] == task
+    first = nb.cells[0]
+    assert first.cell_type == "markdown" and first.source.startswith(f"# Task {task} — ")
+    assert len(first.source.split("\n\n")) >= 2, "a purpose paragraph follows the title"
+    imports, parameters = nb.cells[1], nb.cells[2]
+    assert imports.cell_type == "code"
+    assert all(re.match(r"(import |from |\s|\)|$)", line) for line in imports.source.splitlines())
+    assert parameters.metadata.get("tags") == ["parameters"]
+    tagged = [c for c in nb.cells if "parameters" in c.metadata.get("tags", [])]
+    assert len(tagged) == 1
+    for line in parameters.source.splitlines():
+        assert re.match(r"\w+: \w+ = .+  # .+", line), f"parameter not annotated and commented: {line!r}"
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=IDS)
+def test_solutions_are_marked(path):
+    nb = load(path)
+    opened = 0
+    for cell in code_cells(nb):
+        begins = cell.source.count("### BEGIN SOLUTION")
+        ends = cell.source.count("### END SOLUTION")
+        assert begins == ends, f"unbalanced solution markers in {cell.source[:60]!r}"
+        opened += begins
+    solution_markdown = [c for c in nb.cells if "solution" in c.metadata.get("tags", [])]
+    assert opened >= 1, "every notebook has at least one exercise"
+    assert all(c.cell_type == "markdown" for c in solution_markdown)
+    # every written answer follows a question or exercise heading
+    headings = [c for c in nb.cells if c.cell_type == "markdown" and re.search(r"^## (Question|Exercise)", c.source, re.M)]
+    assert headings
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=IDS)
+def test_committed_outputs_are_clean(path):
+    nb = load(path)
+    counts = [c.execution_count for c in code_cells(nb)]
+    assert counts == list(range(1, len(counts) + 1)), "executed top to bottom, every cell"
+    for cell in code_cells(nb):
+        for output in cell.outputs:
+            assert output.output_type != "error", cell.source
+            assert not (output.output_type == "stream" and output.name == "stderr"), output.text
+            text = output_text(output)
+            for what, pattern in VOLATILE.items():
+                assert not pattern.search(text), f"{what} in the output of {cell.source[:60]!r}: {text[:200]!r}"
+            if "application/vnd.jupyter.widget-view+json" in output.get("data", {}):
+                assert "nbval-ignore-output" in cell.metadata.get("tags", []), "widget cells are not compared"
+            if "image/png" in output.get("data", {}):
+                assert len(output.data["image/png"]) < 200_000, "figures at modest dpi"
+    assert path.stat().st_size < 400_000
+
+
+def run_with(path, tmp_path, **parameters):
+    results_file = tmp_path / "results.json"
+    out = tmp_path / path.name
+    papermill.execute_notebook(
+        str(path), str(out), parameters={"results_file": str(results_file), **parameters},
+        cwd=str(path.parent), progress_bar=False,
+    )
+    executed = load(out)
+    for cell in code_cells(executed):
+        for output in cell.outputs:
+            assert not (output.output_type == "stream" and output.name == "stderr"), output.text
+            assert not VOLATILE["a warning"].search(output_text(output))
+    task = int(path.name[:2])
+    return json.loads(results_file.read_text())[f"task{task:02d}"]
+
+
+def complex_list(pairs):
+    return np.array([complex(re, im) for re, im in pairs])
+
+
+def check_task01(saved):
+    # the zeros of the saved G sit at the doubled-J antiresonance; the DC gains do not depend on J
+    zeros = np.roots(saved["G"]["num"])
+    assert max(zeros.imag) == pytest.approx(antiresonance(DOUBLED), rel=1e-9)
+    assert max(zeros.imag) == pytest.approx(antiresonance(NOMINAL) / np.sqrt(2), rel=1e-3)
+    assert np.polyval(saved["G"]["num"], 0) / np.polyval(saved["G"]["den"], 0) == pytest.approx(dc_gains()[0])
+    assert saved["dc_gain_Gz"] == pytest.approx(dc_gains()[1])
+
+
+def check_frequencies(saved):
+    assert saved["antiresonance"] == pytest.approx(antiresonance(NOMINAL) / np.sqrt(2), rel=1e-3)
+    assert saved["resonance"] == pytest.approx(resonance(NOMINAL) / np.sqrt(2), rel=3e-3)
+
+
+def check_task03(saved):
+    check_frequencies(saved)
+    assert (saved["relative_degree_G"], saved["relative_degree_Gz"]) == (2, 4)
+
+
+def check_task04(saved):
+    zeros_G = complex_list(saved["zeros_G"])
+    assert max(zeros_G.imag) == pytest.approx(antiresonance(NOMINAL) / np.sqrt(2), rel=1e-3)
+    poles_G = complex_list(saved["poles_G"])
+    assert poles_G[-1] == pytest.approx(-1 / NOMINAL.T1)  # the filter pole does not move
+    assert max(poles_G.imag) == pytest.approx(resonance(NOMINAL) / np.sqrt(2), rel=3e-3)
+    assert saved["zeros_Gz"] == []
+    np.testing.assert_allclose(complex_list(saved["poles_Gz"]), poles_G)
+
+
+def check_task06(saved):
+    # run with J four times the nominal: the frequencies halve, the reference stays
+    assert saved["antiresonance"] == pytest.approx(antiresonance(NOMINAL) / 2, rel=1e-3)
+    assert saved["resonance"] == pytest.approx(resonance(NOMINAL) / 2, rel=3e-3)
+    assert saved["antiresonance_reference"] == pytest.approx(antiresonance(NOMINAL), rel=1e-9)
+
+
+PAPERMILL_RUNS = {
+    1: ({"J": DOUBLED.J}, check_task01),
+    2: ({"J": DOUBLED.J}, check_frequencies),
+    3: ({"J": DOUBLED.J}, check_task03),
+    4: ({"J": DOUBLED.J}, check_task04),
+    6: ({"J": 4 * NOMINAL.J, "J_reference": NOMINAL.J}, check_task06),
+}
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=IDS)
+def test_papermill_run_with_another_inertia(path, tmp_path):
+    task = int(path.name[:2])
+    assert task in PAPERMILL_RUNS, f"notebook {path.name} needs a papermill check in PAPERMILL_RUNS"
+    parameters, check = PAPERMILL_RUNS[task]
+    check(run_with(path, tmp_path, **parameters))
+
+
+def test_papermill_help_explains_the_parameters():
+    params = papermill.inspect_notebook(str(NOTEBOOKS[0]))
+    assert params["J"]["inferred_type_name"] == "float"
+    assert "inertia" in params["J"]["help"]
+    assert params["results_file"]["default"] == '"flexlab-results.json"'

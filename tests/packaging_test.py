@@ -1,0 +1,80 @@
+"""Packaging: pyproject, environment.yml and constraints.txt agree; CI and README keep their promises."""
+
+import re
+import tomllib
+from pathlib import Path
+
+import pytest
+import yaml
+from packaging.requirements import Requirement
+from packaging.utils import canonicalize_name
+
+ROOT = Path(__file__).resolve().parent.parent
+PYPROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())
+
+
+def declared_requirements():
+    project = PYPROJECT["project"]
+    requirements = [Requirement(r) for r in project["dependencies"]]
+    for extra in project["optional-dependencies"].values():
+        requirements += [Requirement(r) for r in extra if not r.startswith("flexlab[")]
+    return {canonicalize_name(r.name): r for r in requirements}
+
+
+def conda_requirements():
+    env = yaml.safe_load((ROOT / "environment.yml").read_text())
+    specs = [d for d in env["dependencies"] if isinstance(d, str)]
+    found = {}
+    for spec in specs:
+        name, _, bound = re.match(r"([A-Za-z0-9_.\-]+)(>=)?(.*)", spec).groups()
+        if name not in ("python", "pip"):
+            found[canonicalize_name(name)] = bound
+    return found
+
+
+def pinned_versions():
+    pins = {}
+    for line in (ROOT / "constraints.txt").read_text().splitlines():
+        if line and not line.startswith("#"):
+            name, version = line.split("==")
+            pins[canonicalize_name(name)] = version
+    return pins
+
+
+def test_environment_yml_lists_the_same_dependencies_with_the_same_bounds():
+    declared = declared_requirements()
+    conda = conda_requirements()
+    assert set(conda) == set(declared)
+    for name, requirement in declared.items():
+        lower = [s.version for s in requirement.specifier if s.operator == ">="]
+        assert conda[name] == (lower[0] if lower else ""), name
+
+
+def test_python_requirement_matches():
+    assert PYPROJECT["project"]["requires-python"] == ">=3.11"
+    env = yaml.safe_load((ROOT / "environment.yml").read_text())
+    assert "python>=3.11" in env["dependencies"]
+
+
+def test_constraints_pin_every_dependency_within_its_bounds():
+    pins = pinned_versions()
+    for name, requirement in declared_requirements().items():
+        assert name in pins, f"{name} is not pinned in constraints.txt"
+        assert requirement.specifier.contains(pins[name]), f"{name}=={pins[name]} violates {requirement}"
+
+
+def test_ci_calls_the_readme_test_command():
+    assert re.search(r"^make test$", (ROOT / ".ci" / "run").read_text(), re.M)
+    readme = (ROOT / "README.md").read_text()
+    assert "make lab" in readme and "make test" in readme
+
+
+def test_readme_task_map_names_every_notebook():
+    readme = (ROOT / "README.md").read_text()
+    for notebook in sorted((ROOT / "notebooks").glob("[0-9][0-9]_*.ipynb")):
+        assert notebook.name in readme, f"README's task map misses {notebook.name}"
+
+
+@pytest.mark.parametrize("pattern", [".ipynb_checkpoints/", ".venv/", "build/", "flexlab-results.json"])
+def test_build_products_are_ignored(pattern):
+    assert pattern in (ROOT / ".gitignore").read_text().split()

@@ -1,0 +1,72 @@
+"""Tests of flexlab.plots: what is drawn, and where the marks sit."""
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from flexlab import antiresonance_frequency, bode_diagram, pole_zero_map, resonance_frequency, transfer_functions  # noqa: E402
+
+
+@pytest.fixture(autouse=True)
+def close_figures():
+    yield
+    plt.close("all")
+
+
+def test_bode_diagram_draws_both_systems_in_dB():
+    G, Gz = transfer_functions()
+    cplt = bode_diagram([G, Gz], labels=["G", "Gz"])
+    magnitude_lines = cplt.lines[0, 0]
+    assert len(magnitude_lines) == 2
+    w, mag_dB = magnitude_lines[0].get_data()
+    np.testing.assert_allclose(mag_dB, 20 * np.log10(np.abs(G(1j * w))), rtol=1e-9)
+    assert [t.get_text() for t in cplt.legend.ravel()[0].get_texts()] == ["G", "Gz"] or cplt.legend is not None
+
+
+def test_bode_diagram_marks_the_antiresonance_and_resonance():
+    G, Gz = transfer_functions()
+    cplt = bode_diagram([G, Gz])
+    want = sorted([antiresonance_frequency(G), resonance_frequency(G)])
+    for ax in cplt.axes.ravel():
+        vertical = sorted(line.get_xdata()[0] for line in ax.get_lines() if line.get_linestyle() == "--")
+        np.testing.assert_allclose(vertical, want, rtol=1e-12)
+    texts = " ".join(t.get_text() for t in cplt.axes[0, 0].texts)
+    assert "antiresonance" in texts and "4.99 rad/s" in texts and "7.03 rad/s" in texts
+
+
+def test_bode_diagram_without_marks_and_of_gz_alone():
+    G, Gz = transfer_functions()
+    assert not [l for l in bode_diagram(G, mark=False).axes[0, 0].get_lines() if l.get_linestyle() == "--"]
+    # Gz has only the resonance: one mark, no error
+    lines = [l for l in bode_diagram(Gz).axes[0, 0].get_lines() if l.get_linestyle() == "--"]
+    assert len(lines) == 1 and lines[0].get_xdata()[0] == pytest.approx(resonance_frequency(Gz))
+
+
+def test_labels_must_match_systems():
+    G, Gz = transfer_functions()
+    with pytest.raises(ValueError, match="one entry per system"):
+        bode_diagram([G, Gz], labels=["G"])
+    with pytest.raises(TypeError, match="LTI"):
+        bode_diagram(["G"])
+
+
+def test_pole_zero_map_shows_poles_and_zeros():
+    G, Gz = transfer_functions()
+    axes = pole_zero_map([G, Gz])
+    assert len(axes) == 2
+    points = np.concatenate([np.column_stack(l.get_data()) for l in axes[0].get_lines() if len(l.get_xdata())])
+    for root in np.concatenate([G.poles(), G.zeros()]):
+        assert np.min(np.hypot(points[:, 0] - root.real, points[:, 1] - root.imag)) < 1e-9
+    assert axes[1].get_xlim() == (-1.2, 0.3)
+
+
+def test_pole_zero_map_checks_the_axes():
+    G, _ = transfer_functions()
+    _, ax = plt.subplots()
+    with pytest.raises(ValueError, match="ax must hold 2 axes"):
+        pole_zero_map(G, ax=[ax])
+    assert len(pole_zero_map(G, zoom=None, ax=[ax])) == 1

@@ -1,0 +1,60 @@
+"""Tests of flexlab.results: the results file that notebooks hand on."""
+
+import json
+
+import control
+import numpy as np
+import pytest
+
+from flexlab import get_result, load_results, save_results, transfer_functions
+from flexlab.results import to_jsonable
+
+
+def test_round_trip_and_merge(tmp_path):
+    path = tmp_path / "results.json"
+    G, _ = transfer_functions()
+    save_results(1, {"G": G, "gain": np.float64(22.7)}, path)
+    save_results(1, {"other": 3}, path)
+    save_results(7, {"Kp": 0.256}, path)
+    data = load_results(path)
+    assert set(data) == {"task01", "task07"}
+    assert data["task01"]["gain"] == 22.7 and data["task01"]["other"] == 3
+    np.testing.assert_allclose(data["task01"]["G"]["num"], G.num[0][0])
+    np.testing.assert_allclose(data["task01"]["G"]["den"], G.den[0][0])
+    assert get_result(7, "Kp", path=path) == 0.256
+    assert not list(tmp_path.glob(".results-*")), "temporary file left behind"
+
+
+def test_complex_values_become_pairs():
+    assert to_jsonable(np.array([1 + 2j, 3 - 1j])) == [[1.0, 2.0], [3.0, -1.0]]
+    assert to_jsonable((np.int32(2), True, None, "x")) == [2, True, None, "x"]
+
+
+def test_defaults_when_absent(tmp_path):
+    path = tmp_path / "none.json"
+    assert load_results(path) == {}
+    assert get_result(7, "Kp", default=0.3, path=path) == 0.3
+
+
+def test_unsaveable_values_are_refused(tmp_path):
+    with pytest.raises(TypeError, match="cannot save a result of type object"):
+        save_results(1, {"x": object()}, tmp_path / "r.json")
+    with pytest.raises(TypeError, match="only SISO"):
+        to_jsonable(control.tf([[[1]], [[1]]], [[[1, 1]], [[1, 2]]]))
+
+
+@pytest.mark.parametrize("task", [0, 12, "1", 1.0, True])
+def test_task_number_is_checked(tmp_path, task):
+    with pytest.raises(ValueError, match="task must be a task number from 1 to 11"):
+        save_results(task, {}, tmp_path / "r.json")
+
+
+def test_corrupt_file_is_reported_not_overwritten(tmp_path):
+    path = tmp_path / "r.json"
+    path.write_text("{not json")
+    with pytest.raises(ValueError, match="is not valid JSON"):
+        save_results(1, {"x": 1}, path)
+    assert path.read_text() == "{not json"
+    path.write_text(json.dumps([1, 2]))
+    with pytest.raises(ValueError, match="must hold a JSON object"):
+        load_results(path)

@@ -1,0 +1,76 @@
+"""Tests of flexlab.widgets: the callbacks, driven without a browser."""
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from flexlab import InertiaExplorer, ShaftParams  # noqa: E402
+
+from derivations import antiresonance, resonance  # noqa: E402
+
+PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+def png(explorer):
+    return bytes(explorer.image.value)
+
+
+def magnitude_line(explorer):
+    return explorer._bode_axes[0][0].get_lines()[0]
+
+
+def test_starts_at_the_given_inertia():
+    explorer = InertiaExplorer(ShaftParams(J=804e-6))
+    assert explorer.slider.value == pytest.approx(804)
+    assert explorer.antiresonance == pytest.approx(antiresonance(ShaftParams(J=804e-6)), rel=1e-9)
+    assert png(explorer).startswith(PNG_SIGNATURE)
+
+
+def test_moving_the_slider_follows_the_physics():
+    explorer = InertiaExplorer()
+    before_png = png(explorer)
+    explorer.slider.value = 804  # the callback runs as in the browser
+    params = ShaftParams(J=804e-6)
+    assert explorer.antiresonance == pytest.approx(antiresonance(params), rel=1e-9)
+    assert explorer.resonance == pytest.approx(resonance(params), rel=1e-9)
+    # the figure was redrawn from the new model ...
+    w, mag_dB = magnitude_line(explorer).get_data()
+    np.testing.assert_allclose(mag_dB, 20 * np.log10(np.abs(explorer.G(1j * w))), rtol=1e-9)
+    assert png(explorer) != before_png and png(explorer).startswith(PNG_SIGNATURE)
+    # ... and the readout says so
+    assert "J = 804·10⁻⁶ kg m²" in explorer.readout.value
+    assert f"antiresonance {antiresonance(params):.3f} rad/s" in explorer.readout.value
+
+
+def test_redraw_does_not_pile_up_lines():
+    explorer = InertiaExplorer()
+    count = len(explorer._bode_axes[0][0].get_lines())
+    for value in (500, 700, 402):
+        explorer.slider.value = value
+    assert len(explorer._bode_axes[0][0].get_lines()) == count
+
+
+def test_default_range_reaches_the_given_inertia():
+    explorer = InertiaExplorer(ShaftParams(J=5e-3))
+    assert explorer.slider.min <= 2500 and explorer.slider.max >= 10_000
+    assert explorer.slider.value == pytest.approx(5000)
+
+
+def test_update_validates_J():
+    explorer = InertiaExplorer()
+    with pytest.raises(ValueError, match="ShaftParams.J"):
+        explorer.update(-1.0)
+    assert explorer.slider.value == pytest.approx(402)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"J_min": 1e-3, "J_max": 1e-4}, "0 < J_min < J_max"),
+    ({"params": ShaftParams(J=5e-3), "J_max": 1e-3}, "must lie within"),
+    ({"params": {"J": 1}}, "params must be a ShaftParams"),
+])
+def test_bad_construction(kwargs, message):
+    with pytest.raises((ValueError, TypeError), match=message):
+        InertiaExplorer(**kwargs)
