@@ -2,6 +2,7 @@
 #   make lab    set up the environment, then open JupyterLab on the notebooks
 #   make test   set up the environment, then run the whole test suite (notebooks included)
 #   make run    execute every notebook headlessly into build/run, with HTML copies
+#   make bench  run the benchmarks (full size; they print their ratios)
 # Maintainers: make refresh (re-execute the committed notebooks in place), make lock (re-pin constraints.txt).
 
 PYTHON ?= python3
@@ -9,7 +10,7 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.flexlab-installed
 
-.PHONY: lab test run refresh lock clean
+.PHONY: lab test run bench refresh lock clean
 
 $(STAMP): pyproject.toml constraints.txt
 	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else "flexlab needs Python 3.11 or newer: run make with PYTHON=python3.11 (or newer)")'
@@ -25,6 +26,9 @@ test: $(STAMP)
 
 run: $(STAMP)
 	$(BIN)/flexlab run --out build/run
+
+bench: $(STAMP)
+	$(BIN)/python benchmarks/rig_benchmark.py
 
 refresh: $(STAMP)
 	$(BIN)/flexlab refresh

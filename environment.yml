@@ -26,3 +26,4 @@ dependencies:
   - nbval>=0.11
   - pyyaml>=6
   - packaging>=23
+  - pandas>=2.1

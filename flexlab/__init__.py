@@ -8,7 +8,7 @@ and tests.
 
 from importlib import import_module
 
-from .params import J_INCREASED, J_NOMINAL, ShaftParams
+from .params import J_INCREASED, J_NOMINAL, LabParams, ShaftParams
 from .model import (
     antiresonance_frequency,
     clean_transfer_function,
@@ -20,8 +20,12 @@ from .model import (
     transfer_functions,
     zeros,
 )
-from .formatting import format_complex, format_number, format_roots
+from .formatting import format_complex, format_fixed, format_number, format_roots
 from .results import DEFAULT_RESULTS_FILE, get_result, load_results, save_results
+from .recording import Recording
+from .profiles import PROFILES, closed_loop_disturbance, disturbance_steps, input_steps, profile, reference_steps
+from .plant import LinearPlant, Plant, VirtualLab
+from .experiment import plateaus, record_profile, run_closed_loop, run_open_loop
 
 __version__ = "0.1.0"
 
@@ -30,11 +34,13 @@ _LAZY = {
     "bode_diagram": "plots",
     "pole_zero_map": "plots",
     "mark_resonances": "plots",
+    "plot_recordings": "plots",
     "InertiaExplorer": "widgets",
 }
 
 __all__ = [
     "ShaftParams",
+    "LabParams",
     "J_NOMINAL",
     "J_INCREASED",
     "state_space",
@@ -47,12 +53,27 @@ __all__ = [
     "antiresonance_frequency",
     "resonance_frequency",
     "format_number",
+    "format_fixed",
     "format_complex",
     "format_roots",
     "DEFAULT_RESULTS_FILE",
     "save_results",
     "load_results",
     "get_result",
+    "Recording",
+    "PROFILES",
+    "profile",
+    "input_steps",
+    "disturbance_steps",
+    "reference_steps",
+    "closed_loop_disturbance",
+    "Plant",
+    "LinearPlant",
+    "VirtualLab",
+    "run_open_loop",
+    "run_closed_loop",
+    "plateaus",
+    "record_profile",
     *_LAZY,
 ]
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["format_number", "format_complex", "format_roots"]
+__all__ = ["format_number", "format_fixed", "format_complex", "format_roots"]
 
 
 def format_number(x, digits=4):
@@ -28,6 +28,22 @@ def format_number(x, digits=4):
     if float(text) == 0.0:
         return "0"
     return text
+
+
+def format_fixed(x, decimals=1, width=0):
+    """Format with a fixed number of decimals, right-aligned in ``width``, never as ``-0.0``.
+
+    Examples
+    --------
+    >>> format_fixed(-0.04)
+    '0.0'
+    >>> format_fixed(-2.46, 1, 6)
+    '  -2.5'
+    """
+    text = f"{float(x):.{decimals}f}"
+    if float(text) == 0.0:
+        text = f"{0.0:.{decimals}f}"
+    return text.rjust(width)
 
 
 def format_complex(z, digits=4, decimals=None):

@@ -13,7 +13,7 @@ import math
 import numbers
 from dataclasses import dataclass, fields
 
-__all__ = ["ShaftParams", "J_NOMINAL", "J_INCREASED", "check_number"]
+__all__ = ["ShaftParams", "LabParams", "J_NOMINAL", "J_INCREASED", "check_number"]
 
 #: Inertia of each flywheel with its half shaft, kg m² (the manual's value).
 J_NOMINAL = 402e-6
@@ -141,3 +141,139 @@ class ShaftParams:
             )
             # frozen dataclass: store the float form of e.g. numpy scalars
             object.__setattr__(self, field.name, value)
+
+
+@dataclass(frozen=True)
+class LabParams:
+    """Constants of the virtual lab rig, which is close to the nominal model but not equal to it.
+
+    The rig departs from :class:`ShaftParams` the way real hardware does:
+    unequal flywheels, a damped spring, Coulomb friction with stiction, motor
+    inductance, a quantised encoder, supply and load-current limits, and a
+    little torque ripple. The committed values are documented in
+    ``data/lab_params.toml``; :meth:`from_toml` loads that file or a real
+    rig's calibration in the same format.
+
+    Parameters
+    ----------
+    J1, J2 : float
+        Inertias of the driven and of the load flywheel, kg m² (> 0).
+    f : float
+        Spring constant, N m/rad (> 0).
+    d : float
+        Spring damping, N m s/rad (>= 0).
+    Kv1, Kv2 : float
+        Viscous friction of each bearing, N m s/rad (>= 0).
+    Mc : float
+        Coulomb friction torque per bearing, N m (>= 0).
+    Ms : float
+        Stiction (breakaway) torque per bearing, N m (>= Mc).
+    R : float
+        Resistance of motor 1, Ω (> 0).
+    L : float
+        Inductance of motor 1, H (> 0); its time constant L/R is shorter than
+        Ts, which the exact discretisation handles.
+    Kt, Ku : float
+        Torque and back-emf constants, N m/A and V s/rad (> 0).
+    T1 : float
+        Time constant of the digital speed low-pass, s (> 0).
+    Ts : float
+        Sample time, s (> 0).
+    encoder_counts : int
+        Encoder counts per revolution (>= 1).
+    u_max : float
+        Supply limit: the drive voltage is limited to ±u_max, V (> 0).
+    z_max : float
+        Load-current limit: ±z_max, A (> 0).
+    torque_noise : float
+        Standard deviation of the torque ripple on flywheel 1 per sample, N m (>= 0).
+
+    Raises
+    ------
+    TypeError, ValueError
+        If a field is not a number of its allowed range; the message names it.
+    """
+
+    J1: float = 410e-6
+    J2: float = 395e-6
+    f: float = 0.0102
+    d: float = 1e-4
+    Kv1: float = 2.4e-5
+    Kv2: float = 2.0e-5
+    Mc: float = 0.8e-3
+    Ms: float = 1.4e-3
+    R: float = 4.05
+    L: float = 2e-3
+    Kt: float = 0.0398
+    Ku: float = 0.0398
+    T1: float = 0.02
+    Ts: float = 1e-3
+    encoder_counts: int = 2000
+    u_max: float = 24.0
+    z_max: float = 1.0
+    torque_noise: float = 2e-5
+
+    _RULES = {
+        "J1": ("kg m²", False), "J2": ("kg m²", False), "f": ("N m/rad", False), "d": ("N m s/rad", True),
+        "Kv1": ("N m s/rad", True), "Kv2": ("N m s/rad", True), "Mc": ("N m", True), "Ms": ("N m", True),
+        "R": ("Ω", False), "L": ("H", False), "Kt": ("N m/A", False), "Ku": ("V s/rad", False),
+        "T1": ("s", False), "Ts": ("s", False), "u_max": ("V", False), "z_max": ("A", False),
+        "torque_noise": ("N m", True),
+    }
+
+    def __post_init__(self):
+        for field in fields(self):
+            if field.name == "encoder_counts":
+                value = self.encoder_counts
+                if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
+                    raise ValueError(f"LabParams.encoder_counts must be a whole number >= 1, got {value!r}")
+                object.__setattr__(self, "encoder_counts", int(value))
+                continue
+            unit, zero_allowed = self._RULES[field.name]
+            value = check_number(f"LabParams.{field.name}", getattr(self, field.name), inclusive=zero_allowed, unit=unit)
+            object.__setattr__(self, field.name, value)
+        if self.Ms < self.Mc:
+            raise ValueError(f"LabParams.Ms (stiction, {self.Ms!r} N m) must be >= LabParams.Mc (Coulomb friction, {self.Mc!r} N m)")
+
+    @classmethod
+    def from_toml(cls, path):
+        """Load rig constants from a TOML file with a ``[rig]`` table.
+
+        Keys that the file leaves out keep their defaults; an unknown key is an error.
+
+        Parameters
+        ----------
+        path : str or Path
+
+        Returns
+        -------
+        LabParams
+
+        Raises
+        ------
+        FileNotFoundError
+            If the file does not exist.
+        ValueError
+            If the file is not valid TOML, has no ``[rig]`` table, or names an unknown constant.
+        """
+        import tomllib
+        from pathlib import Path
+
+        path = Path(path)
+        try:
+            data = tomllib.loads(path.read_text(encoding="utf-8"))
+        except tomllib.TOMLDecodeError as exc:
+            raise ValueError(f"{path} is not valid TOML: {exc}") from None
+        table = data.get("rig")
+        if not isinstance(table, dict):
+            raise ValueError(f"{path} must have a [rig] table with the rig's constants")
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(table) - known)
+        if unknown:
+            raise ValueError(f"{path}: unknown rig constants {unknown}; allowed are {sorted(known)}")
+        return cls(**table)
+
+    def nominal(self):
+        """The closest nominal model: :class:`ShaftParams` with averaged inertias and friction."""
+        return ShaftParams(J=(self.J1 + self.J2) / 2, R=self.R, Kt=self.Kt, Ku=self.Ku,
+                           Kv=(self.Kv1 + self.Kv2) / 2, f=self.f, T1=self.T1)

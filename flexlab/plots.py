@@ -15,7 +15,7 @@ import matplotlib.pyplot as plt
 
 from .model import antiresonance_frequency, resonance_frequency, poles, zeros
 
-__all__ = ["DEFAULT_OMEGA", "bode_diagram", "mark_resonances", "pole_zero_map"]
+__all__ = ["DEFAULT_OMEGA", "bode_diagram", "mark_resonances", "pole_zero_map", "plot_recordings"]
 
 #: Frequency grid of the Bode diagrams, rad/s: 0.1 to 1000, dense enough for the sharp antiresonance.
 DEFAULT_OMEGA = np.logspace(-1, 3, 2000)
@@ -162,3 +162,53 @@ def pole_zero_map(systems, labels=None, zoom=(-1.2, 0.3, -9.0, 9.0), ax=None, ti
     axes[0].set_ylabel("Im s [rad/s]")
     return axes
 
+
+
+def plot_recordings(recordings, columns=("y", "u", "z"), title=None, ax=None):
+    """Recordings over time, overlaid: e.g. ``{"virtual rig": rec, "model": sim}``.
+
+    Parameters
+    ----------
+    recordings : dict of str -> Recording
+        Label -> recording; drawn in order, so put the measurement first.
+    columns : sequence of {"y", "r", "u", "z"}
+        One panel each, sharing the time axis; the reference (if any) is drawn
+        dashed in the ``y`` panel.
+    title : str, optional
+    ax : sequence of matplotlib.axes.Axes, optional
+        One per column.
+
+    Returns
+    -------
+    list of matplotlib.axes.Axes
+    """
+    from .recording import UNITS
+
+    if not isinstance(recordings, dict) or not recordings:
+        raise TypeError("recordings must be a non-empty dict of label -> Recording")
+    columns = list(columns)
+    unknown = [c for c in columns if c not in ("y", "r", "u", "z")]
+    if unknown:
+        raise ValueError(f"columns must be among 'y', 'r', 'u', 'z', got {unknown}")
+    if ax is None:
+        heights = [2.2 if c in ("y", "r") else 1.0 for c in columns]
+        _, ax = plt.subplots(len(columns), 1, sharex=True, figsize=(8, 1.2 + 1.4 * sum(heights)),
+                             gridspec_kw={"height_ratios": heights}, layout="constrained", squeeze=False)
+        ax = ax[:, 0]
+    axes = list(np.atleast_1d(ax))
+    names = {"y": "speed y", "r": "reference r", "u": "voltage u", "z": "load current z"}
+    for a, column in zip(axes, columns):
+        for k, (label, rec) in enumerate(recordings.items()):
+            a.plot(rec.t, getattr(rec, column), label=label, linewidth=1.0 if k == 0 else 1.3,
+                   alpha=0.9 if k == 0 else 0.8)
+        if column == "y":
+            first = next(iter(recordings.values()))
+            if not np.all(np.isnan(first.r)):
+                a.plot(first.t, first.r, "k--", linewidth=0.8, label="reference r")
+        a.set_ylabel(f"{names[column]} [{UNITS[column]}]")
+        a.grid(True, linewidth=0.4)
+    axes[0].legend(loc="best", fontsize=8)
+    axes[-1].set_xlabel("time t [s]")
+    if title:
+        axes[0].set_title(title, fontsize=10)
+    return axes

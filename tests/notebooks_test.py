@@ -26,7 +26,8 @@ DOUBLED = ShaftParams(J=2 * NOMINAL.J)
 
 VOLATILE = {
     "a memory address": re.compile(r"0x[0-9a-fA-F]{6,}"),
-    "a timing": re.compile(r"(Wall time|CPU times|\d+(\.\d+)?\s*(ms|µs|us)\b|elapsed|it/s)"),
+    # wall-clock measurements (%time, tqdm bars, "took 1.2 s"); physical times like "Ts = 1 ms" are fine
+    "a timing": re.compile(r"(Wall time|CPU times|elapsed|took \d|\d\s*(it/s|s/it)|\[\d\d:\d\d<)"),
     "a warning": re.compile(r"Warning|warn\(", re.IGNORECASE),
     "a temporary path": re.compile(r"/tmp/"),
 }
@@ -48,9 +49,9 @@ def output_text(output):
     return "\n".join(str(v) for k, v in output.get("data", {}).items() if k.startswith("text/"))
 
 
-def test_the_foundation_notebooks_exist():
+def test_the_notebooks_exist():
     tasks = {int(p.name[:2]) for p in NOTEBOOKS}
-    assert {1, 2, 3, 4, 6} <= tasks
+    assert {1, 2, 3, 4, 5, 6, 9} <= tasks
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=IDS)
@@ -108,6 +109,7 @@ def test_committed_outputs_are_clean(path):
 
 
 def run_with(path, tmp_path, **parameters):
+    tmp_path.mkdir(parents=True, exist_ok=True)
     results_file = tmp_path / "results.json"
     out = tmp_path / path.name
     papermill.execute_notebook(
@@ -163,13 +165,40 @@ def check_task06(saved):
     assert saved["antiresonance_reference"] == pytest.approx(antiresonance(NOMINAL), rel=1e-9)
 
 
+def check_task05(saved):
+    # with twice the inertia and long holds, the speeds still settle at DC gain x level: J is not in G(0)
+    gain_G, gain_Gz = dc_gains()
+    levels_u = [0.0, 5.0, 10.0, 5.0, -5.0, -10.0, -5.0, 0.0]
+    levels_z = [0.0, 0.3, 0.0, -0.3, 0.0]
+    np.testing.assert_allclose(saved["input_step_speeds"], gain_G * np.array(levels_u), rtol=0, atol=0.01 * 227)
+    np.testing.assert_allclose(saved["load_step_speeds"], gain_Gz * np.array(levels_z), rtol=0, atol=0.01 * 27)
+
+
+def check_task09_replay(saved):
+    # the committed recordings were made by data/make_recordings.py with the notebook's defaults
+    ratios = np.array(saved["input_step_ratios"])
+    assert ratios.size == 6 and np.all((0.94 < ratios) & (ratios < 1.0)), ratios  # the rig is slower
+    rig, model = np.array(saved["load_step_speeds_rig"]), np.array(saved["load_step_speeds_model"])
+    assert np.all(np.abs(rig) <= np.abs(model) + 1e-9)  # friction: the rig never outruns the model
+    assert abs(rig[2]) < 1e-9 and abs(rig[4]) < 1e-9  # stiction: at rest once the load is gone
+
+
 PAPERMILL_RUNS = {
     1: ({"J": DOUBLED.J}, check_task01),
     2: ({"J": DOUBLED.J}, check_frequencies),
     3: ({"J": DOUBLED.J}, check_task03),
     4: ({"J": DOUBLED.J}, check_task04),
+    5: ({"J": DOUBLED.J, "hold": 30.0}, check_task05),
     6: ({"J": 4 * NOMINAL.J, "J_reference": NOMINAL.J}, check_task06),
+    9: ({"source": str(NOTEBOOKS_DIR.parent / "data" / "recordings")}, check_task09_replay),
 }
+
+
+def test_replayed_recordings_give_the_virtual_rigs_results(tmp_path):
+    path = NOTEBOOKS_DIR / "09_rig_step_responses.ipynb"
+    replayed = run_with(path, tmp_path / "replay", source=str(NOTEBOOKS_DIR.parent / "data" / "recordings"))
+    virtual = run_with(path, tmp_path / "virtual")
+    assert replayed == virtual
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=IDS)

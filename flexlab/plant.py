@@ -1,0 +1,453 @@
+"""Plants: one interface for the simulator, the virtual lab rig and any real rig.
+
+A plant has a sample time ``Ts``, ``reset() -> y`` (initial state, first
+measurement) and ``step(u, z) -> y`` (hold u and z for one sample period,
+return the measurement at its end). ``simulate(u, z)`` is the batch form of
+``step`` over whole arrays; a plant may compute it faster, but it must give the
+same samples as stepping.
+
+Both plants here are exact in the sense of sampled-data systems: within a
+sample the inputs are held (zero-order hold) and the linear dynamics are
+integrated exactly. They share one engine, :class:`ModalRecursion`: the
+continuous system is diagonalised, each mode advances by a scalar recursion run
+by ``scipy.signal.lfilter``, and physical quantities are formed from the modes
+with real arithmetic in a fixed order. Every per-sample operation is the same
+whether a call covers one sample or thousands, so ``step`` and ``simulate``
+agree bit for bit, and the batch path runs at compiled speed.
+"""
+
+from __future__ import annotations
+
+import abc
+import math
+
+import numpy as np
+from scipy.signal import lfilter
+
+from .model import state_space
+from .params import LabParams, ShaftParams, check_number
+
+__all__ = ["Plant", "ModalRecursion", "LinearPlant", "VirtualLab"]
+
+
+class Plant(abc.ABC):
+    """The plant interface shared by the simulator, the virtual rig and a real rig.
+
+    Attributes
+    ----------
+    Ts : float
+        Sample time in s.
+    u_max, z_max : float
+        Input limits (V, A) that experiments check their profiles against.
+    name : str
+        Shown in recordings' metadata.
+    """
+
+    Ts: float
+    u_max: float = math.inf
+    z_max: float = math.inf
+    name: str = "plant"
+
+    @abc.abstractmethod
+    def reset(self):
+        """Restore the initial state; return the first measurement y[0]."""
+
+    @abc.abstractmethod
+    def step(self, u, z):
+        """Hold ``u`` (V) and ``z`` (A) for one sample period; return the measurement at its end."""
+
+    def simulate(self, u, z):
+        """Apply the sequences ``u`` and ``z`` from the current state.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``y[k]`` measured at the end of sample ``k``, as ``step`` would give.
+        """
+        u, z = _as_input_arrays(u, z)
+        return np.array([self.step(a, b) for a, b in zip(u, z)])
+
+    def metadata(self):
+        """What a recording should note about this plant."""
+        return {"plant": self.name, "Ts": self.Ts}
+
+
+def _as_input_arrays(u, z):
+    u = np.asarray(u, dtype=float).reshape(-1)
+    z = np.asarray(z, dtype=float).reshape(-1)
+    if u.shape != z.shape:
+        raise ValueError(f"u and z must have the same length, got {u.size} and {z.size}")
+    return u, z
+
+
+def _check_sample(u, z):
+    for name, value in (("u", u), ("z", z)):
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+            raise TypeError(f"{name} must be a real number, got {value!r}")
+        if not math.isfinite(value):
+            raise ValueError(f"{name} must be finite, got {value!r}")
+    return float(u), float(z)
+
+
+class ModalRecursion:
+    """Exact zero-order-hold discretisation of ``dx/dt = A x + B w`` in modal coordinates.
+
+    Mode ``j`` obeys ``q[k+1] = λj q[k] + (Bq w[k])j`` with ``λj = exp(μj Ts)``;
+    the recursion runs in ``lfilter``, whose internal state is carried between
+    calls, so splitting a sequence into calls changes no bit of the result.
+
+    Parameters
+    ----------
+    A : (n, n) array
+        Continuous system matrix; must be diagonalisable (distinct eigenvalues).
+    B : (n, m) array
+        Input matrix.
+    Ts : float
+        Sample time.
+    integral_rows : sequence of int, optional
+        States whose integral over each sample is wanted (e.g. a speed, to
+        advance an angle exactly); see :meth:`advance`.
+    """
+
+    def __init__(self, A, B, Ts, integral_rows=()):
+        A = np.asarray(A, dtype=float)
+        B = np.asarray(B, dtype=float)
+        mu, V = np.linalg.eig(A)
+        if np.linalg.cond(V) > 1e10:
+            raise ValueError("A is not diagonalisable to working precision")
+        Vinv = np.linalg.inv(V)
+        small = np.abs(mu * Ts) < 1e-12
+        safe_mu = np.where(small, 1.0, mu)
+        gamma = np.where(small, Ts, np.expm1(mu * Ts) / safe_mu)  # ∫0^Ts e^{μ t} dt
+        eta = np.where(small, Ts**2 / 2, (gamma - Ts) / safe_mu)  # ∫0^Ts (e^{μ t} - 1)/μ dt
+        self.n, self.m = B.shape
+        self.Ts = Ts
+        self.lam = np.exp(mu * Ts)
+        self.V = V
+        self.Vinv = Vinv
+        self.Bq = gamma[:, None] * (Vinv @ B)  # complex (n, m)
+        # physical state i = Σ_j (Vr q_r - Vi q_i): real coefficients
+        self._Vr, self._Vi = V.real.copy(), V.imag.copy()
+        # integral over a sample of state i: Σ_j Re(c_ij q_j[k]) + Σ_m e_im w_m[k]
+        self.integral_rows = tuple(integral_rows)
+        self._Cr = {i: (V[i] * gamma).real for i in self.integral_rows}
+        self._Ci = {i: (V[i] * gamma).imag for i in self.integral_rows}
+        self._E = {i: ((V[i] * eta) @ (Vinv @ B)).real for i in self.integral_rows}
+
+    def initial(self, x0):
+        """Filter states for the physical state ``x0``: (q, zi) per mode."""
+        q = self.Vinv @ np.asarray(x0, dtype=float)
+        return q, self.lam * q
+
+    def advance(self, zi, w):
+        """Advance from filter state ``zi`` under inputs ``w`` (shape (m, N)).
+
+        Returns
+        -------
+        q : (n, N) complex array
+            Modal states after each sample.
+        zf : (n,) complex array
+            Filter state to continue from.
+        """
+        g = np.zeros((self.n, w.shape[1]), dtype=complex)
+        for k in range(self.m):  # fixed order of summation
+            g += self.Bq[:, k : k + 1] * w[k]
+        q = np.empty_like(g)
+        zf = np.empty(self.n, dtype=complex)
+        for j in range(self.n):
+            q[j], zj = lfilter([1.0], [1.0, -self.lam[j]], g[j], zi=zi[j : j + 1])
+            zf[j] = zj[0]
+        return q, zf
+
+    def physical(self, q):
+        """All physical states from modal states ``q`` (shape (n, N)), in real arithmetic.
+
+        The same element-wise operations in the same order for any N, so the
+        result does not depend on how a sequence is split into calls.
+        """
+        qr, qi = q.real, q.imag
+        Vr, Vi = self._Vr, self._Vi
+        out = Vr[:, :1] * qr[0] - Vi[:, :1] * qi[0]
+        for j in range(1, self.n):
+            out = out + (Vr[:, j : j + 1] * qr[j] - Vi[:, j : j + 1] * qi[j])
+        return out
+
+    def integral(self, q_start, w, row):
+        """Integral of state ``row`` over each sample, from the modal states at the samples' starts."""
+        qr, qi = q_start.real, q_start.imag
+        cr, ci, e = self._Cr[row], self._Ci[row], self._E[row]
+        out = cr[0] * qr[0] - ci[0] * qi[0]
+        for j in range(1, self.n):
+            out = out + (cr[j] * qr[j] - ci[j] * qi[j])
+        for k in range(self.m):
+            out = out + e[k] * w[k]
+        return out
+
+
+class LinearPlant(Plant):
+    """The simulator: the nominal linear model (eq. 1.11), discretised exactly at ``Ts``.
+
+    Parameters
+    ----------
+    params : ShaftParams, optional
+        Model constants; nominal by default.
+    Ts : float, optional
+        Sample time in s (> 0), default 1e-3.
+
+    Examples
+    --------
+    >>> plant = LinearPlant()
+    >>> plant.reset()
+    0.0
+    >>> y = plant.simulate([6.0] * 20000, [0.0] * 20000)   # 20 s at 6 V
+    >>> round(float(y[-1]), 1)                              # 6 V times the DC gain 22.73
+    136.4
+    """
+
+    name = "simulator"
+    u_max = 24.0
+    z_max = 1.0
+
+    def __init__(self, params=None, Ts=1e-3):
+        self.params = ShaftParams() if params is None else params
+        if not isinstance(self.params, ShaftParams):
+            raise TypeError(f"params must be a ShaftParams or None, got {type(self.params).__name__}")
+        self.Ts = check_number("Ts", Ts, unit="s")
+        self.continuous = state_space(self.params)
+        self._modes = ModalRecursion(self.continuous.A, self.continuous.B, self.Ts)
+        self.reset()
+
+    def reset(self):
+        self._q, self._zi = self._modes.initial(np.zeros(4))
+        return 0.0
+
+    def step(self, u, z):
+        u, z = _check_sample(u, z)
+        return float(self._run(np.array([[u], [z]]))[0])
+
+    def simulate(self, u, z):
+        u, z = _as_input_arrays(u, z)
+        if not (np.all(np.isfinite(u)) and np.all(np.isfinite(z))):
+            raise ValueError("u and z must be finite (no NaN or inf)")
+        return self._run(np.vstack([u, z]))
+
+    def _run(self, w):
+        q, self._zi = self._modes.advance(self._zi, w)
+        if q.shape[1]:
+            self._q = q[:, -1]
+        return self._modes.physical(q)[0]  # y = w_m1
+
+    def metadata(self):
+        return {"plant": self.name, "Ts": self.Ts, "J": self.params.J}
+
+
+# rig state layout: [i1, w1, w2, phi]
+_I1, _W1, _W2, _PHI = range(4)
+
+
+class VirtualLab(Plant):
+    """The virtual lab rig: the flexible shaft as hardware would show it.
+
+    Departures from the nominal model (constants in :class:`LabParams`): unequal
+    flywheels, spring damping, viscous plus Coulomb friction with stiction on
+    both bearings, the inductance of motor 1, the supply limit on ``u`` and the
+    load-current limit on ``z`` (inputs beyond them are clipped, as the motor
+    module would, and counted in :attr:`clipped`), torque ripple (seeded), and the
+    measurement chain of the kit: a quantised encoder angle, differenced over
+    ``Ts``, then a first-order low-pass with time constant ``T1``.
+
+    Friction is modelled per bearing in three regimes: turning forwards,
+    turning backwards (Coulomb torque ``Mc`` against the motion), or stuck.
+    A stuck flywheel breaks away once the torque on it exceeds ``Ms``; a turning
+    one sticks when its speed reaches zero. Between such events the rig is
+    linear and is integrated exactly.
+
+    Parameters
+    ----------
+    lab : LabParams, optional
+        Rig constants; those of ``data/lab_params.toml`` by default.
+    seed : int, optional
+        Seed of the torque ripple; the same seed gives the same recording.
+
+    Examples
+    --------
+    >>> rig = VirtualLab()
+    >>> rig.reset()
+    0.0
+    >>> y = rig.simulate([0.1] * 3000, [0.0] * 3000)     # below the breakaway voltage
+    >>> float(abs(y).max())
+    0.0
+    """
+
+    name = "virtual rig"
+    CHUNK = 4096  # samples simulated ahead per pass; an event discards at most this much
+
+    def __init__(self, lab=None, seed=0):
+        self.lab = LabParams() if lab is None else lab
+        if not isinstance(self.lab, LabParams):
+            raise TypeError(f"lab must be a LabParams or None, got {type(self.lab).__name__}")
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise ValueError(f"seed must be a whole number >= 0, got {seed!r}")
+        self.seed = int(seed)
+        self.Ts = self.lab.Ts
+        self.u_max = self.lab.u_max
+        self.z_max = self.lab.z_max
+        self._quantum = 2 * math.pi / self.lab.encoder_counts
+        self._alpha = math.exp(-self.Ts / self.lab.T1)
+        self._regimes = {}
+        self.reset()
+
+    # ------------------------------------------------------------------ model
+    def _matrices(self, regime):
+        """Continuous (A, B) on the free states of a friction regime; inputs [u, z, ripple, 1]."""
+        p = self.lab
+        s1, s2 = regime
+        A = np.array([
+            [-p.R / p.L, -p.Ku / p.L, 0.0, 0.0],
+            [p.Kt / p.J1, -(p.d + p.Kv1) / p.J1, p.d / p.J1, -p.f / p.J1],
+            [0.0, p.d / p.J2, -(p.d + p.Kv2) / p.J2, p.f / p.J2],
+            [0.0, 1.0, -1.0, 0.0],
+        ])
+        B = np.array([
+            [1 / p.L, 0.0, 0.0, 0.0],
+            [0.0, 0.0, 1 / p.J1, -p.Mc * s1 / p.J1],
+            [0.0, -p.Kt / p.J2, 0.0, -p.Mc * s2 / p.J2],
+            [0.0, 0.0, 0.0, 0.0],
+        ])
+        free = [_I1] + ([_W1] if s1 else []) + ([_W2] if s2 else []) + [_PHI]
+        return A[np.ix_(free, free)], B[free], free
+
+    def _regime(self, regime):
+        if regime not in self._regimes:
+            A, B, free = self._matrices(regime)
+            rows = [free.index(_W1)] if _W1 in free else []
+            self._regimes[regime] = (ModalRecursion(A, B, self.Ts, integral_rows=rows), free)
+        return self._regimes[regime]
+
+    def _torques(self, x, w):
+        """Torques on each flywheel except its own friction (arrays or scalars)."""
+        p = self.lab
+        i1, w1, w2, phi = x
+        spring = p.f * phi + p.d * (w1 - w2)
+        t1 = p.Kt * i1 - spring - p.Kv1 * w1 + w[2]
+        t2 = spring - p.Kv2 * w2 - p.Kt * w[1]
+        return t1, t2
+
+    @staticmethod
+    def _full_state(modes, free, q):
+        """Physical [i1, w1, w2, phi] after each sample, from modal states (stuck speeds are exactly 0)."""
+        x = np.zeros((4, q.shape[1]))
+        x[free] = modes.physical(q)
+        return x
+
+    # ------------------------------------------------------------------ interface
+    def reset(self):
+        self._rng = np.random.default_rng(self.seed)
+        self._state = np.zeros(4)  # physical state at the current sample
+        self._set_regime((0, 0), self._state)
+        self._theta = 0.0  # angle of flywheel 1, rad
+        self._count = 0.0  # encoder count at the last sample
+        self._y = 0.0  # filtered speed measurement
+        self._lp_zi = np.array([self._alpha * 0.0])
+        self.clipped = {"u": 0, "z": 0}
+        return 0.0
+
+    def _set_regime(self, regime, x):
+        self.regime = regime
+        modes, free = self._regime(regime)
+        self._q, self._zi = modes.initial(np.asarray(x)[free])
+
+    def step(self, u, z):
+        u, z = _check_sample(u, z)
+        return float(self._run(np.array([u]), np.array([z]))[0])
+
+    def simulate(self, u, z):
+        u, z = _as_input_arrays(u, z)
+        if not (np.all(np.isfinite(u)) and np.all(np.isfinite(z))):
+            raise ValueError("u and z must be finite (no NaN or inf)")
+        return self._run(u, z)
+
+    def metadata(self):
+        return {"plant": self.name, "Ts": self.Ts, "seed": self.seed, "clipped_u": self.clipped["u"],
+                "clipped_z": self.clipped["z"]}
+
+    # ------------------------------------------------------------------ engine
+    def _run(self, u, z):
+        p = self.lab
+        n = u.size
+        self.clipped["u"] += int(np.count_nonzero(np.abs(u) > p.u_max))
+        self.clipped["z"] += int(np.count_nonzero(np.abs(z) > p.z_max))
+        w_all = np.vstack([
+            np.clip(u, -p.u_max, p.u_max),
+            np.clip(z, -p.z_max, p.z_max),
+            self._rng.standard_normal(n) * p.torque_noise,
+            np.ones(n),
+        ])
+        theta_inc = np.zeros(n)
+        pos = 0
+        while pos < n:
+            self._decide(w_all[:, pos])
+            modes, free = self._regime(self.regime)
+            end = min(n, pos + self.CHUNK)
+            w = w_all[:, pos:end]
+            q, zf = modes.advance(self._zi, w)
+            x = self._full_state(modes, free, q)  # after each sample
+            # first event: a turning flywheel whose speed reached zero, or a stuck one that breaks away
+            event = end - pos  # number of samples accepted
+            crossing = None
+            for wheel, sign in ((_W1, self.regime[0]), (_W2, self.regime[1])):
+                if sign:
+                    hits = np.flatnonzero(sign * x[wheel] <= 0.0)
+                    if hits.size and hits[0] + 1 <= event:
+                        event, crossing = hits[0] + 1, True
+            stuck = [k for k, s in enumerate(self.regime) if s == 0]
+            if stuck and end - pos > 1:
+                # the breakaway test of sample pos+k+1 uses its own inputs
+                t = self._torques(x[:, :-1], w_all[:, pos + 1 : end])
+                for k in stuck:
+                    hits = np.flatnonzero(np.abs(t[k]) > p.Ms)
+                    if hits.size and hits[0] + 1 < event:
+                        event, crossing = hits[0] + 1, False
+            # accept samples pos .. pos+event-1
+            q_start = np.concatenate([self._q[:, None], q[:, : event - 1]], axis=1)
+            if _W1 in free:
+                theta_inc[pos : pos + event] = modes.integral(q_start, w[:, :event], free.index(_W1))
+            self._q = q[:, event - 1]
+            state = x[:, event - 1].copy()
+            if event == end - pos and crossing is None:
+                self._zi = zf
+                self._state = state
+            else:
+                if crossing:
+                    for wheel, sign in ((_W1, self.regime[0]), (_W2, self.regime[1])):
+                        if sign and sign * state[wheel] <= 0.0:
+                            state[wheel] = 0.0
+                    self.regime = tuple(0 if (s and s * state[wh] <= 0.0) else s
+                                        for s, wh in zip(self.regime, (_W1, _W2)))
+                self._state = state
+                self._set_regime(self.regime, state)
+            pos += event
+        return self._measure(theta_inc)
+
+    def _decide(self, w):
+        """Friction regime for the coming sample: stuck flywheels break away if the torque exceeds Ms."""
+        regime = list(self.regime)
+        t = self._torques(self._state, w)
+        changed = False
+        for k in (0, 1):
+            if regime[k] == 0 and abs(t[k]) > self.lab.Ms:
+                regime[k] = 1 if t[k] > 0 else -1
+                changed = True
+        if changed:
+            self._set_regime(tuple(regime), self._state)
+
+    def _measure(self, theta_inc):
+        """Encoder, differencing and low-pass for the samples just simulated."""
+        theta = np.cumsum(np.concatenate([[self._theta], theta_inc]))[1:]
+        self._theta = float(theta[-1])
+        counts = np.floor(theta / self._quantum)
+        speed = np.diff(np.concatenate([[self._count], counts])) * (self._quantum / self.Ts)
+        self._count = float(counts[-1])
+        y, self._lp_zi = lfilter([1.0 - self._alpha], [1.0, -self._alpha], speed, zi=self._lp_zi)
+        self._y = float(y[-1])
+        return y

@@ -1,0 +1,21 @@
+"""The benchmark scripts run (on a short experiment) and their two models agree; timings are not tested."""
+
+import importlib.util
+from pathlib import Path
+
+BENCHMARKS = Path(__file__).resolve().parent.parent / "benchmarks"
+
+
+def load(name):
+    spec = importlib.util.spec_from_file_location(name, BENCHMARKS / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_rig_benchmark_runs_and_the_models_agree():
+    figures = load("rig_benchmark").main(duration=4.0, repeats=1)
+    assert figures["rig_seconds"] == 4.0
+    assert figures["realtime_ratio"] > 0 and figures["speedup"] > 0
+    # python-control's integration of the same physics (smoothed friction) as an independent check of the rig
+    assert figures["max_difference"] < 0.01 * figures["max_speed"]

@@ -1,0 +1,207 @@
+"""Tests of flexlab.plant: the plant interface, the simulator and the virtual rig."""
+
+import math
+from dataclasses import replace
+
+import control
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from flexlab import LabParams, LinearPlant, Plant, ShaftParams, VirtualLab, state_space, transfer_functions
+
+RNG = np.random.default_rng(20261213)
+
+
+def plants():
+    return [LinearPlant(), VirtualLab(seed=3)]
+
+
+# ---------------------------------------------------------------- the interface, for every plant
+
+@pytest.mark.parametrize("plant", plants(), ids=["simulator", "virtual rig"])
+def test_interface(plant):
+    assert isinstance(plant, Plant)
+    assert plant.Ts == 1e-3
+    assert plant.reset() == 0.0
+    y = plant.step(6.0, 0.0)
+    assert isinstance(y, float) and math.isfinite(y)
+    assert "plant" in plant.metadata() and plant.metadata()["Ts"] == plant.Ts
+
+
+@pytest.mark.parametrize("plant", plants(), ids=["simulator", "virtual rig"])
+def test_stepping_and_batch_give_the_same_samples(plant):
+    n = 9000
+    u = np.repeat(RNG.uniform(-12, 12, n // 300), 300)  # steps through zero speed
+    z = np.repeat(RNG.uniform(-0.4, 0.4, n // 500), 500)
+    plant.reset()
+    stepped = np.array([plant.step(a, b) for a, b in zip(u, z)])
+    plant.reset()
+    batch = plant.simulate(u, z)
+    plant.reset()
+    pieces = np.concatenate([plant.simulate(u[k:k + 613], z[k:k + 613]) for k in range(0, n, 613)])
+    assert np.array_equal(stepped, batch)
+    assert np.array_equal(pieces, batch)
+
+
+@pytest.mark.parametrize("plant", plants(), ids=["simulator", "virtual rig"])
+def test_reset_restores_the_initial_state(plant):
+    u, z = np.full(2000, 5.0), np.zeros(2000)
+    plant.reset()
+    first = plant.simulate(u, z)
+    plant.reset()
+    assert np.array_equal(plant.simulate(u, z), first)
+
+
+@pytest.mark.parametrize("plant", plants(), ids=["simulator", "virtual rig"])
+@pytest.mark.parametrize("u, z, message", [
+    (math.nan, 0.0, "u must be finite"), (1.0, math.inf, "z must be finite"), ("1", 0.0, "u must be a real number"),
+])
+def test_bad_samples_are_refused(plant, u, z, message):
+    plant.reset()
+    with pytest.raises((ValueError, TypeError), match=message):
+        plant.step(u, z)
+
+
+@pytest.mark.parametrize("plant", plants(), ids=["simulator", "virtual rig"])
+def test_bad_sequences_are_refused(plant):
+    with pytest.raises(ValueError, match="same length"):
+        plant.simulate([1.0, 2.0], [0.0])
+    with pytest.raises(ValueError, match="finite"):
+        plant.simulate([1.0, math.nan], [0.0, 0.0])
+
+
+# ---------------------------------------------------------------- the simulator
+
+def exact_zoh(params, Ts):
+    sys = state_space(params)
+    n, m = sys.B.shape
+    M = np.zeros((n + m, n + m))
+    M[:n, :n], M[:n, n:] = sys.A, sys.B
+    E = expm(M * Ts)
+    return E[:n, :n], E[:n, n:], np.asarray(sys.C)
+
+
+@pytest.mark.parametrize("params, Ts", [(ShaftParams(), 1e-3), (ShaftParams(J=804e-6), 5e-3)])
+def test_simulator_is_the_exact_zoh_discretisation(params, Ts):
+    Ad, Bd, C = exact_zoh(params, Ts)
+    n = 4000
+    w = np.vstack([np.repeat(RNG.uniform(-10, 10, n // 100), 100), np.repeat(RNG.uniform(-1, 1, n // 200), 200)])
+    x = np.zeros(4)
+    want = np.empty(n)
+    for k in range(n):
+        x = Ad @ x + Bd @ w[:, k]
+        want[k] = (C @ x)[0]
+    got = LinearPlant(params, Ts).simulate(w[0], w[1])
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-9 * np.abs(want).max())
+    # python-control's discretisation as a second opinion on the matrices
+    sysd = control.sample_system(state_space(params), Ts, method="zoh")
+    np.testing.assert_allclose(sysd.A, Ad, atol=1e-12)
+
+
+def test_simulator_reaches_the_dc_gain():
+    G, Gz = transfer_functions()
+    y = LinearPlant().simulate(np.full(60000, 6.0), np.full(60000, 0.2))  # the resonance decays as exp(-0.27 t)
+    assert y[-1] == pytest.approx(6.0 * G.dcgain() + 0.2 * Gz.dcgain(), rel=1e-6)
+
+
+def test_simulator_refuses_bad_construction():
+    with pytest.raises(ValueError, match="Ts must be a finite real number > 0"):
+        LinearPlant(Ts=0)
+    with pytest.raises(TypeError, match="params must be a ShaftParams"):
+        LinearPlant(params=LabParams())
+
+
+# ---------------------------------------------------------------- the virtual rig
+
+def test_same_seed_same_recording_other_seed_another():
+    u, z = np.full(3000, 4.0), np.zeros(3000)
+    a = VirtualLab(seed=7).simulate(u, z)
+    b = VirtualLab(seed=7).simulate(u, z)
+    c = VirtualLab(seed=8).simulate(u, z)
+    assert np.array_equal(a, b)
+    assert not np.array_equal(a, c)
+    assert np.abs(a - c).max() < 0.02 * np.abs(a).max()  # only the ripple differs
+
+
+def test_stiction_holds_the_shaft_where_the_model_would_turn():
+    u, z = np.full(5000, 0.1), np.zeros(5000)
+    model = LinearPlant().simulate(u, z)
+    rig = VirtualLab().simulate(u, z)
+    assert model[-1] > 2.0  # the model turns at 0.1 V ...
+    assert np.all(rig == 0.0)  # ... the rig does not move a single count
+
+
+def test_breakaway_voltage_is_ms_r_over_kt():
+    lab = LabParams()
+    breakaway = lab.Ms * lab.R / lab.Kt  # 0.142 V
+    below = VirtualLab(replace(lab, torque_noise=0.0)).simulate(np.full(3000, 0.97 * breakaway), np.zeros(3000))
+    above = VirtualLab(replace(lab, torque_noise=0.0)).simulate(np.full(3000, 1.05 * breakaway), np.zeros(3000))
+    assert np.all(below == 0.0)
+    assert np.abs(above).max() > 0.0
+
+
+def test_steady_state_at_6V_within_5_percent_of_the_model():
+    u, z = np.full(20000, 6.0), np.zeros(20000)
+    model = LinearPlant().simulate(u, z)[-1000:].mean()
+    rig = VirtualLab().simulate(u, z)[-1000:].mean()
+    lab = LabParams()
+    # the rig's own torque balance: Kt/R (u - Ku w) = (Kv1 + Kv2) w + 2 Mc
+    expected = (lab.Kt / lab.R * 6.0 - 2 * lab.Mc) / (lab.Kv1 + lab.Kv2 + lab.Kt * lab.Ku / lab.R)
+    assert rig == pytest.approx(expected, rel=2e-3)
+    assert 0.95 * model < rig < model  # slower than the model, by less than 5 %
+
+
+def test_without_friction_and_quantisation_the_rig_is_the_model():
+    p = ShaftParams()
+    ideal = LabParams(J1=p.J, J2=p.J, f=p.f, d=0.0, Kv1=p.Kv, Kv2=p.Kv, Mc=0.0, Ms=0.0, R=p.R, L=1e-6,
+                      Kt=p.Kt, Ku=p.Ku, T1=p.T1, encoder_counts=2**24, torque_noise=0.0)
+    u = np.repeat([3.0, -6.0, 2.0], 4000)
+    z = np.repeat([0.0, 0.3, -0.2], 4000)
+    rig = VirtualLab(ideal).simulate(u, z)
+    model = LinearPlant(p).simulate(u, z)
+    # the digital differencing + low-pass lag the continuous filter by about half a sample
+    assert np.abs(rig - model).max() < 0.01 * np.abs(model).max()
+
+
+def test_the_rig_turns_both_ways_through_zero():
+    u = np.repeat([6.0, -6.0], 6000)
+    y = VirtualLab().simulate(u, np.zeros_like(u))
+    assert y[5900] > 100 and y[-1] < -100
+
+
+def test_load_steps_turn_the_unpowered_shaft_backwards():
+    z = np.repeat([0.0, 0.3, 0.0], 5000)
+    y = VirtualLab().simulate(np.zeros_like(z), z)
+    assert y[9000] < -10  # the load motor drives the shaft against its positive direction
+    assert abs(y[-1]) < abs(y[9000]) / 5  # and it coasts to a stop
+
+
+def test_encoder_quantisation_shows_in_the_measurement():
+    lab = replace(LabParams(), T1=1e-9)  # no low-pass: the raw differenced speed
+    y = VirtualLab(lab).simulate(np.full(3000, 3.0), np.zeros(3000))
+    step = 2 * math.pi / lab.encoder_counts / lab.Ts  # one count per sample, rad/s
+    levels = np.unique(np.round(y / step, 6))
+    np.testing.assert_allclose(levels, np.round(levels), atol=1e-6)
+
+
+def test_inputs_beyond_the_limits_are_clipped_and_counted():
+    rig = VirtualLab(replace(LabParams(), torque_noise=0.0))
+    a = rig.simulate([30.0] * 100, [0.0] * 100)
+    assert rig.clipped == {"u": 100, "z": 0}
+    assert rig.metadata()["clipped_u"] == 100
+    rig.reset()
+    b = rig.simulate([24.0] * 100, [0.0] * 100)
+    assert np.array_equal(a, b) and rig.clipped == {"u": 0, "z": 0}
+    rig.step(0.0, -2.0)
+    assert rig.clipped["z"] == 1
+
+
+@pytest.mark.parametrize("kwargs, error, message", [
+    ({"seed": -1}, ValueError, "seed must be a whole number"),
+    ({"seed": 1.5}, ValueError, "seed must be a whole number"),
+    ({"lab": ShaftParams()}, TypeError, "lab must be a LabParams"),
+])
+def test_rig_refuses_bad_construction(kwargs, error, message):
+    with pytest.raises(error, match=message):
+        VirtualLab(**kwargs)
