@@ -26,6 +26,9 @@ from .recording import Recording
 from .profiles import PROFILES, closed_loop_disturbance, disturbance_steps, input_steps, profile, reference_steps
 from .plant import LinearPlant, Plant, VirtualLab
 from .experiment import plateaus, record_profile, run_closed_loop, run_open_loop
+from .goertzel import goertzel
+from .frequency import (DEFAULT_OMEGAS, FrequencyResponse, measure_disturbance_response, measure_frequency_response,
+                        settling_time, snap_frequency, sweep_frequencies)
 
 __version__ = "0.1.0"
 
@@ -35,6 +38,7 @@ _LAZY = {
     "pole_zero_map": "plots",
     "mark_resonances": "plots",
     "plot_recordings": "plots",
+    "plot_frequency_responses": "plots",
     "InertiaExplorer": "widgets",
 }
 
@@ -74,6 +78,14 @@ __all__ = [
     "run_closed_loop",
     "plateaus",
     "record_profile",
+    "goertzel",
+    "DEFAULT_OMEGAS",
+    "FrequencyResponse",
+    "measure_frequency_response",
+    "measure_disturbance_response",
+    "settling_time",
+    "snap_frequency",
+    "sweep_frequencies",
     *_LAZY,
 ]
 

@@ -340,6 +340,30 @@ class VirtualLab(Plant):
         x[free] = modes.physical(q)
         return x
 
+    def linear_model(self):
+        """The rig without Coulomb friction, stiction, quantisation and ripple, as a state-space system.
+
+        States ``i1, w1, w2, phi, w_m1`` (the speed low-pass taken as continuous),
+        inputs ``u, z``, output ``y``: the rig's own linear dynamics, whose
+        antiresonance and resonance a frequency-response measurement finds.
+
+        Returns
+        -------
+        control.StateSpace
+        """
+        import control
+
+        A4, B4, _ = self._matrices((1, 1))
+        T1 = self.lab.T1
+        A = np.zeros((5, 5))
+        A[:4, :4] = A4
+        A[4, _W1], A[4, 4] = 1 / T1, -1 / T1
+        B = np.zeros((5, 2))
+        B[:4, :] = B4[:, :2]
+        C = np.array([[0.0, 0.0, 0.0, 0.0, 1.0]])
+        return control.ss(A, B, C, np.zeros((1, 2)), states=["i1", "w1", "w2", "phi", "w_m1"],
+                          inputs=["u", "z"], outputs=["y"], name="virtual_rig_linear")
+
     # ------------------------------------------------------------------ interface
     def reset(self):
         self._rng = np.random.default_rng(self.seed)

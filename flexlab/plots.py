@@ -15,7 +15,8 @@ import matplotlib.pyplot as plt
 
 from .model import antiresonance_frequency, resonance_frequency, poles, zeros
 
-__all__ = ["DEFAULT_OMEGA", "bode_diagram", "mark_resonances", "pole_zero_map", "plot_recordings"]
+__all__ = ["DEFAULT_OMEGA", "bode_diagram", "mark_resonances", "pole_zero_map", "plot_recordings",
+           "plot_frequency_responses"]
 
 #: Frequency grid of the Bode diagrams, rad/s: 0.1 to 1000, dense enough for the sharp antiresonance.
 DEFAULT_OMEGA = np.logspace(-1, 3, 2000)
@@ -212,3 +213,39 @@ def plot_recordings(recordings, columns=("y", "u", "z"), title=None, ax=None):
     if title:
         axes[0].set_title(title, fontsize=10)
     return axes
+
+
+def plot_frequency_responses(measurements, models=None, omega=None, mark=None, ax=None, title=None):
+    """Measured frequency responses (markers) over model Bode diagrams (lines).
+
+    Parameters
+    ----------
+    measurements : dict of str -> FrequencyResponse
+        Label -> measurement.
+    models : dict of str -> control.LTI, optional
+        Label -> model, drawn as lines over ``omega``.
+    omega : array_like, optional
+        Frequencies of the model lines; :data:`DEFAULT_OMEGA` by default.
+    mark : control.LTI, optional
+        System whose antiresonance and resonance are marked (default: the first model).
+    ax : array of matplotlib.axes.Axes, shape (2, 1), optional
+    title : str, optional
+
+    Returns
+    -------
+    control.ControlPlot
+        Of the last call to ``control.bode_plot`` (all on the same axes).
+    """
+    if not isinstance(measurements, dict) or not measurements:
+        raise TypeError("measurements must be a non-empty dict of label -> FrequencyResponse")
+    models = dict(models or {})
+    if ax is None:
+        _, ax = plt.subplots(2, 1, sharex=True, squeeze=False, figsize=(7, 5), layout="constrained")
+    cplt = None
+    if models:
+        cplt = bode_diagram(list(models.values()), labels=list(models), omega=omega, mark=mark, ax=ax)
+    markers = "os^v"
+    for k, (label, fr) in enumerate(measurements.items()):
+        cplt = control.bode_plot(fr.to_frd(), None, markers[k % len(markers)], ax=ax, dB=True, label=label,
+                                 markersize=4, markerfacecolor="none", title=title or "")
+    return cplt

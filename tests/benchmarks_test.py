@@ -19,3 +19,9 @@ def test_rig_benchmark_runs_and_the_models_agree():
     assert figures["realtime_ratio"] > 0 and figures["speedup"] > 0
     # python-control's integration of the same physics (smoothed friction) as an independent check of the rig
     assert figures["max_difference"] < 0.01 * figures["max_speed"]
+
+
+def test_frequency_benchmark_runs_and_goertzel_agrees():
+    figures = load("frequency_benchmark").main(samples=20_000, frequencies=4, repeat=1)
+    assert figures["lab_time"] > 0 and figures["sweep_ratio"] > 0
+    assert figures["difference"] < 1e-12

@@ -14,7 +14,7 @@ import numpy as np
 import papermill
 import pytest
 
-from flexlab import ShaftParams
+from flexlab import LabParams, ShaftParams
 
 from derivations import antiresonance, dc_gains, resonance
 
@@ -51,7 +51,7 @@ def output_text(output):
 
 def test_the_notebooks_exist():
     tasks = {int(p.name[:2]) for p in NOTEBOOKS}
-    assert {1, 2, 3, 4, 5, 6, 9} <= tasks
+    assert {1, 2, 3, 4, 5, 6, 8, 9} <= tasks
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=IDS)
@@ -183,6 +183,15 @@ def check_task09_replay(saved):
     assert abs(rig[2]) < 1e-9 and abs(rig[4]) < 1e-9  # stiction: at rest once the load is gone
 
 
+def check_task08(saved):
+    # a coarse sweep still finds the rig's own antiresonance sqrt(f/J2) and resonance ~ sqrt(f (1/J1 + 1/J2))
+    lab = LabParams()
+    assert saved["antiresonance"] == pytest.approx(np.sqrt(lab.f / lab.J2), rel=0.05)
+    assert saved["resonance"] == pytest.approx(np.sqrt(lab.f * (1 / lab.J1 + 1 / lab.J2)), rel=0.05)
+    assert len(saved["omega"]) == 16
+    assert 300 < saved["lab_time"] < 450  # 16 of the 40 frequencies: a share of the quarter hour
+
+
 PAPERMILL_RUNS = {
     1: ({"J": DOUBLED.J}, check_task01),
     2: ({"J": DOUBLED.J}, check_frequencies),
@@ -190,6 +199,7 @@ PAPERMILL_RUNS = {
     4: ({"J": DOUBLED.J}, check_task04),
     5: ({"J": DOUBLED.J, "hold": 30.0}, check_task05),
     6: ({"J": 4 * NOMINAL.J, "J_reference": NOMINAL.J}, check_task06),
+    8: ({"frequencies": 16, "measure_disturbance": False}, check_task08),
     9: ({"source": str(NOTEBOOKS_DIR.parent / "data" / "recordings")}, check_task09_replay),
 }
 

@@ -70,3 +70,30 @@ def test_pole_zero_map_checks_the_axes():
     with pytest.raises(ValueError, match="ax must hold 2 axes"):
         pole_zero_map(G, ax=[ax])
     assert len(pole_zero_map(G, zoom=None, ax=[ax])) == 1
+
+
+def test_plot_frequency_responses_draws_measurement_points():
+    from flexlab import LinearPlant, measure_frequency_response, plot_frequency_responses
+
+    G, _ = transfer_functions()
+    fr = measure_frequency_response(LinearPlant(), [1.0, 5.0, 20.0], progress=False)
+    cplt = plot_frequency_responses({"measured": fr}, {"G": G})
+    points = [l for l in cplt.axes[0, 0].get_lines() if l.get_marker() == "o"]
+    assert len(points) == 1
+    w, mag = points[0].get_data()
+    np.testing.assert_allclose(w, fr.omega)
+    np.testing.assert_allclose(mag, 20 * np.log10(np.abs(fr.response)))
+    with pytest.raises(TypeError, match="measurements must be"):
+        plot_frequency_responses({})
+
+
+def test_plot_recordings_overlays_and_checks_columns():
+    from flexlab import LinearPlant, VirtualLab, input_steps, plot_recordings, run_open_loop
+
+    u, z = input_steps(hold=0.5)
+    rig, sim = run_open_loop(VirtualLab(), u, z), run_open_loop(LinearPlant(), u, z)
+    axes = plot_recordings({"rig": rig, "model": sim}, columns=("y", "u"))
+    assert [l.get_label() for l in axes[0].get_lines()] == ["rig", "model"]
+    np.testing.assert_array_equal(axes[0].get_lines()[0].get_ydata(), rig.y)
+    with pytest.raises(ValueError, match="columns must be among"):
+        plot_recordings({"rig": rig}, columns=("speed",))

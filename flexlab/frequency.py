@@ -1,0 +1,319 @@
+"""Frequency-response measurement, the lab's procedure (task 8).
+
+Sines of distinct frequencies are applied one after another on a constant
+offset (6 V keeps the shaft turning, away from stiction). For each frequency
+the plant is first given time to become stationary, then a whole number of
+periods is recorded, spanning a whole number of samples; the Goertzel DFT of
+input and output over that window gives ``H(jω) = Y/U``.
+
+* **Snapping.** A whole number ``P`` of periods fits a whole number ``N`` of
+  samples only for ``ω = 2πP/(N Ts)``; each requested frequency is moved to
+  the nearest such one, and the frequency actually used is reported.
+* **Settling.** The waiting time is budgeted from the plant's slowest mode:
+  transients decay at least as fast as ``exp(-σ t)`` with ``σ`` the smallest
+  decay rate among the poles (for the shaft the lightly damped resonance,
+  about 0.27 1/s), so waiting ``ln(1/tolerance)/σ`` leaves at most
+  ``tolerance`` of any transient.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import control
+
+from .goertzel import goertzel
+from .model import state_space
+from .params import check_number
+
+__all__ = [
+    "DEFAULT_OMEGAS",
+    "sweep_frequencies",
+    "FrequencyResponse",
+    "snap_frequency",
+    "settling_time",
+    "measure_frequency_response",
+    "measure_disturbance_response",
+]
+
+#: Default sweep, rad/s: 0.5 to 50, logarithmic, denser between 4 and 8 rad/s (antiresonance, resonance).
+_LOG = np.geomspace(0.5, 50.0, 22)
+DEFAULT_OMEGAS = np.round(np.concatenate([_LOG[_LOG < 3.9], np.arange(4.0, 8.01, 0.2), _LOG[_LOG > 8.1]]), 3)
+
+
+def sweep_frequencies(count=None):
+    """The default sweep, or ``count`` of its frequencies spread evenly over it (for quick runs).
+
+    Parameters
+    ----------
+    count : int, optional
+        Number of frequencies (>= 2); all of :data:`DEFAULT_OMEGAS` if None or 0.
+
+    Returns
+    -------
+    numpy.ndarray
+        Frequencies in rad/s, ascending; a subset keeps the sweep's density around 4-8 rad/s.
+
+    Examples
+    --------
+    >>> sweep_frequencies(3)
+    array([ 0.5,  6. , 50. ])
+    """
+    if count is None or count == 0:
+        return DEFAULT_OMEGAS.copy()
+    if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or not 2 <= count <= DEFAULT_OMEGAS.size:
+        raise ValueError(f"count must be a whole number from 2 to {DEFAULT_OMEGAS.size} (or 0 for all), got {count!r}")
+    return DEFAULT_OMEGAS[np.unique(np.linspace(0, DEFAULT_OMEGAS.size - 1, count).round().astype(int))]
+
+
+@dataclass
+class FrequencyResponse:
+    """A measured frequency response.
+
+    Attributes
+    ----------
+    omega : numpy.ndarray
+        Frequencies as measured (snapped to whole periods in whole samples), rad/s.
+    response : numpy.ndarray of complex
+        ``H(jω) = Y/U`` at each frequency.
+    lab_time : float
+        Rig time the sweep takes, s.
+    requested : numpy.ndarray
+        The frequencies asked for, rad/s.
+    input : str
+        ``"u"`` (G) or ``"z"`` (Gz).
+    metadata : dict
+        The sweep's settings.
+    """
+
+    omega: np.ndarray
+    response: np.ndarray
+    lab_time: float
+    requested: np.ndarray
+    input: str = "u"
+    metadata: dict = field(default_factory=dict)
+
+    def __len__(self):
+        return self.omega.size
+
+    @property
+    def magnitude(self):
+        """``|H|``."""
+        return np.abs(self.response)
+
+    @property
+    def phase(self):
+        """Phase of ``H`` in degrees, unwrapped along the frequency."""
+        return np.degrees(np.unwrap(np.angle(self.response)))
+
+    def to_frd(self, name=None):
+        """The measurement as a ``control.FrequencyResponseData`` (for ``control.bode_plot`` and friends)."""
+        return control.frd(self.response, self.omega, name=name or f"measured ({self.input} → y)")
+
+    def _extremum(self, sign, feature):
+        """Most prominent local maximum of ``sign * log|H|``, refined by a parabola through its neighbours."""
+        from scipy.signal import find_peaks
+
+        order = np.argsort(self.omega)
+        w, m = self.omega[order], np.log(self.magnitude[order])
+        peaks, properties = find_peaks(sign * m, prominence=0.0)
+        if peaks.size == 0:
+            raise ValueError(f"the measured magnitude has no local {'maximum' if sign > 0 else 'minimum'}: no {feature}")
+        k = int(peaks[np.argmax(properties["prominences"])])
+        a, b, _ = np.polyfit(w[k - 1 : k + 2], m[k - 1 : k + 2], 2)
+        vertex = -b / (2 * a)
+        return float(vertex) if w[k - 1] < vertex < w[k + 1] else float(w[k])
+
+    def resonance(self):
+        """Frequency of the resonance: the most prominent peak of ``|H|``, refined between points, rad/s.
+
+        Raises
+        ------
+        ValueError
+            If the magnitude has no local maximum.
+        """
+        return self._extremum(+1, "resonance")
+
+    def antiresonance(self):
+        """Frequency of the antiresonance: the most prominent notch of ``|H|``, refined between points, rad/s.
+
+        Raises
+        ------
+        ValueError
+            If the magnitude has no local minimum.
+        """
+        return self._extremum(-1, "antiresonance")
+
+
+def snap_frequency(omega, Ts, periods):
+    """The frequency nearest ``omega`` at which ``periods`` whole periods span whole samples.
+
+    Parameters
+    ----------
+    omega : float
+        Requested frequency, rad/s.
+    Ts : float
+        Sample time, s.
+    periods : int
+        Number of periods to measure.
+
+    Returns
+    -------
+    omega_used : float
+        ``2π periods / (N Ts)``.
+    samples : int
+        ``N``.
+
+    Examples
+    --------
+    >>> w, n = snap_frequency(5.0, 1e-3, 4)
+    >>> n, round(w, 6)
+    (5027, 4.999551)
+    """
+    samples = max(2, round(periods * 2 * math.pi / (omega * Ts)))
+    return 2 * math.pi * periods / (samples * Ts), samples
+
+
+def settling_time(model, tolerance=0.01):
+    """Time after which transients of ``model`` have decayed to ``tolerance`` of their size.
+
+    Parameters
+    ----------
+    model : control.LTI
+        A stable model of the plant.
+    tolerance : float, optional
+        Remaining fraction, 0 < tolerance < 1.
+
+    Returns
+    -------
+    float
+        ``ln(1/tolerance) / σ`` with ``σ`` the smallest decay rate ``-Re p`` of the poles.
+
+    Raises
+    ------
+    ValueError
+        If the model is not asymptotically stable, or ``tolerance`` is outside (0, 1).
+    """
+    if not 0 < tolerance < 1:
+        raise ValueError(f"tolerance must lie strictly between 0 and 1, got {tolerance!r}")
+    decay = -np.real(model.poles()).max()
+    if not decay > 0:
+        raise ValueError("the settle model must be asymptotically stable to budget a settling time")
+    return math.log(1 / tolerance) / decay
+
+
+def _sweep(plant, excited, omegas, offset, amplitude, constant, progress, settle_model, settle_tolerance,
+           min_periods, min_duration):
+    from tqdm.auto import tqdm
+
+    Ts = plant.Ts
+    nyquist = math.pi / Ts
+    omegas = DEFAULT_OMEGAS if omegas is None else np.atleast_1d(np.asarray(omegas, dtype=float))
+    if omegas.ndim != 1 or omegas.size == 0 or not np.all(np.isfinite(omegas)) or np.any(omegas <= 0):
+        raise ValueError("omegas must be a non-empty sequence of finite frequencies > 0 rad/s")
+    if np.any(omegas >= nyquist / 4):
+        raise ValueError(f"omegas must lie below a quarter of the Nyquist frequency (π/Ts/4 = {nyquist / 4:g} rad/s), "
+                         f"got up to {omegas.max():g} rad/s")
+    check_number("amplitude", amplitude)
+    limit = plant.u_max if excited == "u" else plant.z_max
+    unit = "V" if excited == "u" else "A"
+    if abs(offset) + amplitude > limit:
+        raise ValueError(f"offset ± amplitude = {offset:g} ± {amplitude:g} {unit} exceeds the plant's limit ±{limit:g} {unit}")
+    if settle_model is None:
+        # what the lab knows: the nominal model (the simulator: its own)
+        settle_model = getattr(plant, "continuous", None) or state_space()
+    settle = settling_time(settle_model, settle_tolerance)
+    settle_samples = math.ceil(settle / Ts)
+
+    used, responses = [], []
+    total = 1
+    y_last = plant.reset()
+    phase = 0.0  # the sine continues where the previous one ended: a smaller transient at each switch
+    bar_format = "{l_bar}{bar}| {n_fmt}/{total_fmt} frequencies"  # no timings: notebook outputs stay stable
+    for omega in tqdm(omegas, desc="frequency response", bar_format=bar_format, disable=not progress):
+        periods = max(int(min_periods), math.ceil(min_duration * omega / (2 * math.pi)))
+        omega_used, n_measure = snap_frequency(float(omega), Ts, periods)
+        n = settle_samples + n_measure
+        k = np.arange(n)
+        excitation = offset + amplitude * np.sin(phase + omega_used * Ts * k)
+        phase = (phase + omega_used * Ts * n) % (2 * math.pi)
+        other = np.full(n, constant)
+        u, z = (excitation, other) if excited == "u" else (other, excitation)
+        y_next = plant.simulate(u, z)
+        y = np.concatenate([[y_last], y_next[:-1]])  # y[n] measured at the start of sample n
+        y_last = y_next[-1]
+        window = slice(settle_samples, n)
+        # the same sample instants for input and output: n Ts from the window's start
+        X = goertzel(excitation[window], omega_used, Ts)  # phase included: only Y/X matters
+        Y = goertzel(y[window], omega_used, Ts)
+        used.append(omega_used)
+        responses.append(Y / X)
+        total += n
+    metadata = {"offset": offset, "amplitude": amplitude, "settle_time": settle, "settle_tolerance": settle_tolerance,
+                "min_periods": min_periods, "min_duration": min_duration, **plant.metadata()}
+    return FrequencyResponse(np.array(used), np.array(responses), total * Ts, np.array(omegas, dtype=float),
+                             excited, metadata)
+
+
+def measure_frequency_response(plant, omegas=None, offset=6.0, amplitude=1.5, progress=True, *, settle_model=None,
+                               settle_tolerance=0.01, min_periods=2, min_duration=4.0):
+    """Measure ``G(jω)`` (from u to y) on ``plant`` with the lab's procedure.
+
+    Parameters
+    ----------
+    plant : Plant
+        The simulator, the virtual rig, or a real rig.
+    omegas : array_like, optional
+        Frequencies in rad/s; :data:`DEFAULT_OMEGAS` (about a quarter of an hour of lab time) by default.
+    offset, amplitude : float, optional
+        The drive voltage is ``offset + amplitude sin(ω t)``, V.
+    progress : bool, optional
+        Show a progress bar (notebook-aware).
+    settle_model : control.LTI, optional
+        Model whose slowest pole budgets the waiting time: by default the
+        nominal model (for a ``LinearPlant``, its own), which is what the lab
+        knows before it has measured anything.
+    settle_tolerance : float, optional
+        Fraction of a transient left when the measurement starts.
+    min_periods : int, optional
+        At least this many periods are measured ...
+    min_duration : float, optional
+        ... and at least this long, s.
+
+    Returns
+    -------
+    FrequencyResponse
+
+    Raises
+    ------
+    ValueError
+        For frequencies that are not positive, too close to Nyquist, or an
+        excitation beyond the plant's voltage limit.
+
+    Examples
+    --------
+    >>> from flexlab import LinearPlant
+    >>> fr = measure_frequency_response(LinearPlant(), [1.0, 10.0], progress=False)
+    >>> len(fr), fr.input
+    (2, 'u')
+    """
+    return _sweep(plant, "u", omegas, offset, amplitude, 0.0, progress, settle_model, settle_tolerance,
+                  min_periods, min_duration)
+
+
+def measure_disturbance_response(plant, omegas=None, amplitude=0.2, drive=6.0, progress=True, *, settle_model=None,
+                                 settle_tolerance=0.01, min_periods=2, min_duration=4.0):
+    """Measure ``Gz(jω)`` (from the load current z to y), the drive held at ``drive`` volts.
+
+    Parameters are those of :func:`measure_frequency_response`, except
+    ``amplitude`` (A, of the load current, which oscillates around zero) and
+    ``drive`` (V, the constant drive voltage that keeps the shaft turning).
+
+    Returns
+    -------
+    FrequencyResponse
+    """
+    return _sweep(plant, "z", omegas, 0.0, amplitude, drive, progress, settle_model, settle_tolerance,
+                  min_periods, min_duration)
