@@ -30,6 +30,7 @@ run: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python benchmarks/rig_benchmark.py
 	$(BIN)/python benchmarks/frequency_benchmark.py
+	$(BIN)/python benchmarks/tuner_benchmark.py
 
 refresh: $(STAMP)
 	$(BIN)/flexlab refresh

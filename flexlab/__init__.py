@@ -25,8 +25,10 @@ from .results import DEFAULT_RESULTS_FILE, get_result, load_results, save_result
 from .recording import Recording
 from .profiles import PROFILES, closed_loop_disturbance, disturbance_steps, input_steps, profile, reference_steps
 from .plant import LinearPlant, Plant, VirtualLab
-from .experiment import plateaus, record_profile, run_closed_loop, run_open_loop
+from .experiment import plateaus, record_profile, run_closed_loop, run_open_loop, step_characteristics
 from .goertzel import goertzel
+from .pi import (PI, DesignSpec, DiscretePI, check_design, closed_loop_recording, design_pi, loop_margins,
+                 simulate_pi_loop)
 from .frequency import (DEFAULT_OMEGAS, FrequencyResponse, measure_disturbance_response, measure_frequency_response,
                         settling_time, snap_frequency, sweep_frequencies)
 
@@ -40,6 +42,7 @@ _LAZY = {
     "plot_recordings": "plots",
     "plot_frequency_responses": "plots",
     "InertiaExplorer": "widgets",
+    "PITuner": "widgets",
 }
 
 __all__ = [
@@ -78,6 +81,7 @@ __all__ = [
     "run_closed_loop",
     "plateaus",
     "record_profile",
+    "step_characteristics",
     "goertzel",
     "DEFAULT_OMEGAS",
     "FrequencyResponse",
@@ -86,6 +90,14 @@ __all__ = [
     "settling_time",
     "snap_frequency",
     "sweep_frequencies",
+    "PI",
+    "DiscretePI",
+    "DesignSpec",
+    "check_design",
+    "design_pi",
+    "loop_margins",
+    "simulate_pi_loop",
+    "closed_loop_recording",
     *_LAZY,
 ]
 

@@ -8,11 +8,13 @@ measured effect.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .recording import Recording
 
-__all__ = ["run_open_loop", "run_closed_loop", "check_inputs", "plateaus", "record_profile"]
+__all__ = ["run_open_loop", "run_closed_loop", "check_inputs", "plateaus", "record_profile", "step_characteristics"]
 
 
 def _as_signal(name, value, length=None):
@@ -174,7 +176,8 @@ def plateaus(recording, column="u"):
     list of dict
         One per stretch: ``start`` and ``end`` (s), ``level`` (the column's
         value), ``y_end`` (mean of y over the last 5 % of the stretch, at least
-        one sample: the settled speed if the stretch was long enough).
+        one sample: the settled speed if the stretch was long enough), and
+        ``peak_error`` (largest ``|r - y|`` in the stretch; NaN without a reference).
 
     Raises
     ------
@@ -197,8 +200,10 @@ def plateaus(recording, column="u"):
     result = []
     for a, b in zip(starts, ends):
         tail = max(1, (b - a) // 20)
+        error = np.abs(recording.r[a:b] - recording.y[a:b])
         result.append({"start": float(recording.t[a]), "end": float(recording.t[b - 1] + recording.Ts),
-                       "level": float(signal[a]), "y_end": float(recording.y[b - tail : b].mean())})
+                       "level": float(signal[a]), "y_end": float(recording.y[b - tail : b].mean()),
+                       "peak_error": float(error.max()) if np.all(np.isfinite(error)) else math.nan})
     return result
 
 
@@ -250,3 +255,45 @@ def record_profile(name, plant, replay_from=None, **options):
             rec.metadata["replayed_from"] = candidate.name
             return rec
     raise FileNotFoundError(f"no recording of {name!r} in {folder} (looked for {name}.csv and {name}.csv.gz)")
+
+
+def step_characteristics(recording, settling_threshold=0.02):
+    """Rise time, overshoot and settling time of every reference step in a closed-loop recording.
+
+    Each step of ``r`` is measured from the speed's change relative to the previous
+    level, by ``control.step_info`` over the time until the next step.
+
+    Parameters
+    ----------
+    recording : Recording
+        A closed-loop recording (with a piecewise-constant ``r``).
+    settling_threshold : float, optional
+        Band around the final value for the settling time, as a fraction of the step.
+
+    Returns
+    -------
+    list of dict
+        Per step: ``start`` (s), ``from`` and ``to`` (rad/s), ``rise_time`` and
+        ``settling_time`` (s, from the step), ``overshoot`` (% of the step).
+
+    Raises
+    ------
+    ValueError
+        If the recording has no reference (open loop).
+    """
+    import control
+
+    if np.all(np.isnan(recording.r)):
+        raise ValueError("the recording has no reference r: step characteristics need a closed-loop recording")
+    stretches = plateaus(recording, "r")
+    result = []
+    for previous, current in zip(stretches, stretches[1:]):
+        step = current["level"] - previous["level"]
+        a = int(round(current["start"] / recording.Ts))
+        b = int(round(current["end"] / recording.Ts))
+        info = control.step_info(recording.y[a:b] - previous["level"], timepts=recording.t[a:b] - recording.t[a],
+                                 final_output=step, SettlingTimeThreshold=settling_threshold)
+        result.append({"start": current["start"], "from": previous["level"], "to": current["level"],
+                       "rise_time": float(info["RiseTime"]), "settling_time": float(info["SettlingTime"]),
+                       "overshoot": float(info["Overshoot"])})
+    return result

@@ -18,6 +18,9 @@ from .model import antiresonance_frequency, resonance_frequency, poles, zeros
 __all__ = ["DEFAULT_OMEGA", "bode_diagram", "mark_resonances", "pole_zero_map", "plot_recordings",
            "plot_frequency_responses"]
 
+#: Resolution of the figures made here: modest, so that notebooks committed with their outputs stay small.
+FIGURE_DPI = 72
+
 #: Frequency grid of the Bode diagrams, rad/s: 0.1 to 1000, dense enough for the sharp antiresonance.
 DEFAULT_OMEGA = np.logspace(-1, 3, 2000)
 
@@ -108,7 +111,7 @@ def bode_diagram(systems, labels=None, omega=None, mark=None, ax=None, title=Non
     systems, labels = _systems_and_labels(systems, labels)
     omega = DEFAULT_OMEGA if omega is None else np.asarray(omega, dtype=float)
     if ax is None:
-        _, ax = plt.subplots(2, 1, sharex=True, squeeze=False, figsize=(7, 5), layout="constrained")
+        _, ax = plt.subplots(2, 1, sharex=True, squeeze=False, figsize=(7, 5), layout="constrained", dpi=FIGURE_DPI)
     responses = [control.frequency_response(s, omega) for s in systems]
     cplt = control.bode_plot(responses, ax=ax, dB=True, label=labels, title=title or "")
     if mark is None:
@@ -142,7 +145,7 @@ def pole_zero_map(systems, labels=None, zoom=(-1.2, 0.3, -9.0, 9.0), ax=None, ti
     systems, labels = _systems_and_labels(systems, labels)
     panels = 1 if zoom is None else 2
     if ax is None:
-        _, ax = plt.subplots(1, panels, figsize=(7 if panels == 2 else 4.5, 3.6), layout="constrained")
+        _, ax = plt.subplots(1, panels, figsize=(7 if panels == 2 else 4.5, 3.6), layout="constrained", dpi=FIGURE_DPI)
     axes = list(np.atleast_1d(ax))
     if len(axes) != panels:
         raise ValueError(f"ax must hold {panels} axes for zoom={zoom!r}, got {len(axes)}")
@@ -194,7 +197,8 @@ def plot_recordings(recordings, columns=("y", "u", "z"), title=None, ax=None):
     if ax is None:
         heights = [2.2 if c in ("y", "r") else 1.0 for c in columns]
         _, ax = plt.subplots(len(columns), 1, sharex=True, figsize=(8, 1.2 + 1.4 * sum(heights)),
-                             gridspec_kw={"height_ratios": heights}, layout="constrained", squeeze=False)
+                             gridspec_kw={"height_ratios": heights}, layout="constrained", squeeze=False,
+                             dpi=FIGURE_DPI)
         ax = ax[:, 0]
     axes = list(np.atleast_1d(ax))
     names = {"y": "speed y", "r": "reference r", "u": "voltage u", "z": "load current z"}
@@ -240,7 +244,7 @@ def plot_frequency_responses(measurements, models=None, omega=None, mark=None, a
         raise TypeError("measurements must be a non-empty dict of label -> FrequencyResponse")
     models = dict(models or {})
     if ax is None:
-        _, ax = plt.subplots(2, 1, sharex=True, squeeze=False, figsize=(7, 5), layout="constrained")
+        _, ax = plt.subplots(2, 1, sharex=True, squeeze=False, figsize=(7, 5), layout="constrained", dpi=FIGURE_DPI)
     cplt = None
     if models:
         cplt = bode_diagram(list(models.values()), labels=list(models), omega=omega, mark=mark, ax=ax)

@@ -15,6 +15,7 @@ import io
 from dataclasses import replace
 
 import ipywidgets as widgets
+import numpy as np
 from matplotlib.figure import Figure
 
 from .formatting import format_roots
@@ -22,7 +23,7 @@ from .model import antiresonance_frequency, poles, resonance_frequency, transfer
 from .params import ShaftParams
 from .plots import bode_diagram, pole_zero_map
 
-__all__ = ["InertiaExplorer", "render_png"]
+__all__ = ["InertiaExplorer", "PITuner", "render_png"]
 
 
 def render_png(figure, dpi=72):
@@ -130,5 +131,129 @@ class InertiaExplorer(widgets.VBox):
             f"resonance {self.resonance:.3f} rad/s<br>poles of G and Gz: {format_roots(poles(self.G), 4)}"
             f"<br>zeros of G: {format_roots(zeros(self.G), 4)}; zeros of Gz: {format_roots(zeros(self.Gz), 4)}"
         )
+        self.image.value = render_png(self.figure, self.dpi)
+        return self
+
+
+class PITuner(widgets.VBox):
+    """Sliders for Kp, Ki and J: the Bode diagram of L, the margins, a reference step and the spec verdict.
+
+    The figure shows ``L = G Gr`` with every gain crossover and the
+    antiresonance marked, and the simulated closed-loop response to a
+    reference step (discrete PI at Ts, clamped) with the command and the ±18 V
+    band. The readout gives the margins and the verdict of
+    :func:`~flexlab.pi.check_design` for the current values.
+
+    Parameters
+    ----------
+    Kp, Ki : float, optional
+        Starting gains (default: the pack's reference design).
+    params : ShaftParams, optional
+        Constants other than J, and the starting J.
+    spec : DesignSpec, optional
+    step : float, optional
+        Size of the reference step shown, rad/s.
+    dpi : int, optional
+
+    Attributes
+    ----------
+    kp_slider, ki_slider, j_slider : ipywidgets.FloatSlider
+    readout : ipywidgets.HTML
+    image : ipywidgets.Image
+    report : DesignReport
+        The check of the current values.
+    margins : LoopMargins
+
+    Examples
+    --------
+    >>> tuner = PITuner()
+    >>> tuner.report.passed
+    True
+    >>> tuner.kp_slider.value = 1.0
+    >>> tuner.report.passed
+    False
+    """
+
+    def __init__(self, Kp=0.2563, Ki=2.115, params=None, spec=None, step=50.0, dpi=72):
+        from .pi import DesignSpec
+
+        self.params = ShaftParams() if params is None else params
+        if not isinstance(self.params, ShaftParams):
+            raise TypeError(f"params must be a ShaftParams or None, got {type(self.params).__name__}")
+        self.spec = DesignSpec() if spec is None else spec
+        self.step_size = step
+        self.dpi = dpi
+        common = dict(continuous_update=False, style={"description_width": "initial"}, layout=widgets.Layout(width="520px"))
+        self.kp_slider = widgets.FloatSlider(value=Kp, min=0.01, max=2.0, step=0.001, readout_format=".3f",
+                                             description="Kp [V s/rad]", **common)
+        self.ki_slider = widgets.FloatSlider(value=Ki, min=0.0, max=10.0, step=0.01, readout_format=".2f",
+                                             description="Ki [1/s]", **common)
+        self.j_slider = widgets.FloatSlider(value=self.params.J * 1e6, min=min(100.0, self.params.J * 5e5),
+                                            max=max(1600.0, self.params.J * 2e6), step=2.0, readout_format=".0f",
+                                            description="J [10⁻⁶ kg m²]", **common)
+        self.readout = widgets.HTML()
+        self.image = widgets.Image(format="png")
+        self.figure = Figure(figsize=(9.5, 5.2), layout="constrained")
+        grid = self.figure.add_gridspec(3, 2, width_ratios=(1.2, 1), height_ratios=(1.3, 1, 0.8))
+        self._bode_axes = [[self.figure.add_subplot(grid[0, 0])], [self.figure.add_subplot(grid[1:, 0])]]
+        self._y_axes = self.figure.add_subplot(grid[:2, 1])
+        self._u_axes = self.figure.add_subplot(grid[2, 1], sharex=self._y_axes)
+        for slider in (self.kp_slider, self.ki_slider, self.j_slider):
+            slider.observe(self._on_slider, names="value")
+        super().__init__([self.kp_slider, self.ki_slider, self.j_slider, self.readout, self.image])
+        self.update()
+
+    def _on_slider(self, change):
+        self.update()
+
+    def update(self):
+        """Recompute margins, step response and verdict for the sliders' values and redraw."""
+        import control
+
+        from .model import antiresonance_frequency
+        from .pi import PI, check_design, simulate_pi_loop
+        from .profiles import staircase
+
+        params = replace(self.params, J=self.j_slider.value * 1e-6)
+        pi = PI(self.kp_slider.value, self.ki_slider.value)
+        G, _ = transfer_functions(params)
+        self.report = check_design(pi, params, self.spec)
+        self.margins = self.report.margins
+        L = G * pi.tf()
+        for row in self._bode_axes:
+            row[0].clear()
+        bode_diagram(L, labels=["L = G Gr"], ax=self._bode_axes, mark=False)
+        w_ar = antiresonance_frequency(G)
+        for ax in (self._bode_axes[0][0], self._bode_axes[1][0]):
+            ax.axvline(w_ar, color="0.4", linestyle="--", linewidth=0.8)
+            for wc in self.margins.crossovers:
+                ax.axvline(wc, color="crimson", linestyle=":", linewidth=1.0)
+        self._bode_axes[0][0].axhline(0.0, color="0.2", linewidth=0.6)
+        self._bode_axes[0][0].set_title("L = G Gr: crossovers (dotted), antiresonance (dashed)", fontsize=9)
+        # a single reference step, simulated with the clamped discrete PI
+        r = staircase([0.0, self.step_size], [0.5, 4.5], self.spec.Ts)
+        y, u, raw = simulate_pi_loop(pi.discrete(self.spec.Ts, u_max=self.spec.u_max), r, params=params)
+        t = np.arange(r.size) * self.spec.Ts
+        self._y_axes.clear()
+        self._u_axes.clear()
+        self._y_axes.plot(t, r, "k--", linewidth=0.8, label="reference")
+        self._y_axes.plot(t, y, label="speed y")
+        self._y_axes.set_ylabel("speed [rad/s]")
+        self._y_axes.set_title("closed-loop reference step (simulator)", fontsize=9)
+        self._y_axes.legend(fontsize=8, loc="lower right")
+        self._u_axes.axhspan(-self.spec.u_max, self.spec.u_max, color="green", alpha=0.08)
+        self._u_axes.plot(t, raw, color="crimson", linewidth=1.0, label="command before the clamp")
+        self._u_axes.set_ylabel("u [V]")
+        self._u_axes.set_xlabel("time t [s]")
+        limit = max(1.3 * self.spec.u_max, min(4 * self.spec.u_max, float(np.abs(raw).max()) * 1.1))
+        self._u_axes.set_ylim(-limit, limit)
+        for ax in (self._y_axes, self._u_axes):
+            ax.grid(True, linewidth=0.4)
+        m = self.margins
+        crossings = ", ".join(f"{w:.2f} rad/s (PM {p:.0f}°)" for w, p in zip(m.crossovers, m.phase_margins))
+        gm = "∞" if not np.isfinite(m.gain_margin) else f"{20 * np.log10(m.gain_margin):.1f} dB"
+        self.readout.value = (f"<b>Kp = {pi.Kp:.3f}, Ki = {pi.Ki:.2f}, J = {params.J * 1e6:.0f}·10⁻⁶ kg m²</b>: "
+                              f"gain crossovers {crossings or 'none'}; gain margin {gm}; "
+                              f"antiresonance {w_ar:.2f} rad/s<br>" + self.report._repr_html_())
         self.image.value = render_png(self.figure, self.dpi)
         return self

@@ -25,3 +25,8 @@ def test_frequency_benchmark_runs_and_goertzel_agrees():
     figures = load("frequency_benchmark").main(samples=20_000, frequencies=4, repeat=1)
     assert figures["lab_time"] > 0 and figures["sweep_ratio"] > 0
     assert figures["difference"] < 1e-12
+
+
+def test_tuner_benchmark_runs():
+    figures = load("tuner_benchmark").main(repeats=1)
+    assert figures["update"] > 0 and figures["redraw"] > 0 and figures["ratio"] > 0

@@ -98,3 +98,30 @@ def test_closed_loop_refuses_bad_controllers_and_signals():
 
     with pytest.raises(ValueError, match=r"commanded u = nan at sample 0"):
         run_closed_loop(LinearPlant(), Broken(1), [1.0, 1.0], [0.0, 0.0])
+
+
+def test_step_characteristics_agree_with_control_step_info():
+    import control
+
+    from flexlab import PI, closed_loop_recording, reference_steps, step_characteristics
+
+    rec = closed_loop_recording(PI(0.2563, 2.115).discrete(), *reference_steps(levels=(0.0, 50.0, 0.0), hold=6.0))
+    steps = step_characteristics(rec)
+    assert [(s["from"], s["to"]) for s in steps] == [(0.0, 50.0), (50.0, 0.0)]
+    # the loop is linear and unsaturated: the overshoot is that of the closed loop's own step response
+    G = transfer_functions()[0]
+    Gd = control.sample_system(G, 1e-3, "zoh") * control.sample_system(PI(0.2563, 2.115).tf(), 1e-3, "tustin")
+    info = control.step_info(control.feedback(Gd, 1), timepts=np.arange(6000) * 1e-3)
+    assert steps[0]["overshoot"] == pytest.approx(info["Overshoot"], rel=0.02)
+    assert steps[1]["overshoot"] == pytest.approx(steps[0]["overshoot"], rel=1e-4)  # linear, unclamped: the same
+    with pytest.raises(ValueError, match="no reference"):
+        step_characteristics(run_open_loop(LinearPlant(), [1.0] * 10, [0.0] * 10))
+
+
+def test_plateaus_peak_error():
+    from flexlab import plateaus
+
+    rec = run_closed_loop(LinearPlant(), ProportionalController(0.05), np.repeat([0.0, 50.0], 2000), np.zeros(4000))
+    stretches = plateaus(rec, "r")
+    assert stretches[1]["peak_error"] == pytest.approx(50.0)  # at the step itself
+    assert math.isnan(plateaus(run_open_loop(LinearPlant(), [1.0] * 10, [0.0] * 10))[0]["peak_error"])

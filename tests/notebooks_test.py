@@ -16,7 +16,7 @@ import pytest
 
 from flexlab import LabParams, ShaftParams
 
-from derivations import antiresonance, dc_gains, resonance
+from derivations import antiresonance, closed_form, dc_gains, resonance
 
 NOTEBOOKS_DIR = Path(__file__).resolve().parent.parent / "notebooks"
 NOTEBOOKS = sorted(NOTEBOOKS_DIR.glob("[0-9][0-9]_*.ipynb"))
@@ -51,7 +51,7 @@ def output_text(output):
 
 def test_the_notebooks_exist():
     tasks = {int(p.name[:2]) for p in NOTEBOOKS}
-    assert {1, 2, 3, 4, 5, 6, 8, 9} <= tasks
+    assert {1, 2, 3, 4, 5, 6, 7, 8, 9, 10} <= tasks
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=IDS)
@@ -192,6 +192,26 @@ def check_task08(saved):
     assert 300 < saved["lab_time"] < 450  # 16 of the 40 frequencies: a share of the quarter hour
 
 
+def check_task07(saved):
+    # run with wc = 2 rad/s: the hint procedure, derived here from the closed-form G, gives the gains
+    num, _, den = closed_form()
+    G_2j = np.polyval(num, 2j) / np.polyval(den, 2j)
+    Ki = 2.0 * np.tan(np.radians(180 + np.degrees(np.angle(G_2j)) - 60))
+    Kp = 1 / abs(G_2j * (1 - 1j * Ki / 2.0))
+    assert saved["Kp"] == pytest.approx(Kp, rel=1e-9) and saved["Ki"] == pytest.approx(Ki, rel=1e-9)
+    assert saved["crossovers"][0] == pytest.approx(2.0, rel=1e-6)
+    assert saved["phase_margins"][0] == pytest.approx(60.0, abs=1e-6)
+    assert saved["passed"] and saved["peak_command"] < 15.0  # a slower design pushes less than the 3 rad/s one
+
+
+def check_task10(saved):
+    assert (saved["Kp"], saved["Ki"]) == (0.135, 1.8)
+    # the rig follows the simulation closely: overshoot within 5 points, settling within 0.3 s
+    np.testing.assert_allclose(saved["overshoot_rig"], saved["overshoot_model"], atol=5)
+    np.testing.assert_allclose(saved["settling_time_rig"], saved["settling_time_model"], atol=0.3)
+    assert len(saved["load_peak_errors_rig"]) == 6 and max(saved["load_peak_errors_rig"]) < 10
+
+
 PAPERMILL_RUNS = {
     1: ({"J": DOUBLED.J}, check_task01),
     2: ({"J": DOUBLED.J}, check_frequencies),
@@ -199,7 +219,9 @@ PAPERMILL_RUNS = {
     4: ({"J": DOUBLED.J}, check_task04),
     5: ({"J": DOUBLED.J, "hold": 30.0}, check_task05),
     6: ({"J": 4 * NOMINAL.J, "J_reference": NOMINAL.J}, check_task06),
+    7: ({"wc": 2.0}, check_task07),
     8: ({"frequencies": 16, "measure_disturbance": False}, check_task08),
+    10: ({"Kp": 0.135, "Ki": 1.8}, check_task10),
     9: ({"source": str(NOTEBOOKS_DIR.parent / "data" / "recordings")}, check_task09_replay),
 }
 
@@ -224,3 +246,15 @@ def test_papermill_help_explains_the_parameters():
     assert params["J"]["inferred_type_name"] == "float"
     assert "inertia" in params["J"]["help"]
     assert params["results_file"]["default"] == '"flexlab-results.json"'
+
+
+def test_task_10_takes_its_gains_from_task_7(tmp_path):
+    """The results file hands task 7's design to task 10."""
+    results_file = tmp_path / "results.json"
+    for name, parameters in (("07_pi_design.ipynb", {"wc": 2.5}), ("10_pi_verification.ipynb", {})):
+        papermill.execute_notebook(str(NOTEBOOKS_DIR / name), str(tmp_path / name),
+                                   parameters={"results_file": str(results_file), **parameters},
+                                   cwd=str(NOTEBOOKS_DIR), progress_bar=False)
+    saved = json.loads(results_file.read_text())
+    assert saved["task10"]["Kp"] == saved["task07"]["Kp"] and saved["task10"]["Ki"] == saved["task07"]["Ki"]
+    assert saved["task07"]["crossovers"][0] == pytest.approx(2.5, rel=1e-6)

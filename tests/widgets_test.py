@@ -74,3 +74,41 @@ def test_update_validates_J():
 def test_bad_construction(kwargs, message):
     with pytest.raises((ValueError, TypeError), match=message):
         InertiaExplorer(**kwargs)
+
+
+# ---------------------------------------------------------------- the PI tuner
+
+def test_tuner_readout_follows_the_kp_slider():
+    from flexlab import PI, PITuner, check_design, design_pi, loop_margins, transfer_functions
+
+    G, _ = transfer_functions()
+    reference = design_pi(G, 3.0, 60)
+    tuner = PITuner(reference.Kp, reference.Ki)
+    assert tuner.report.passed and "PASSED" in tuner.readout.value
+    before = png(tuner)
+    tuner.kp_slider.value = 1.0
+    assert not tuner.report.passed and "FAILED" in tuner.readout.value
+    want = loop_margins(G, PI(1.0, tuner.ki_slider.value))
+    np.testing.assert_allclose(tuner.margins.crossovers, want.crossovers)
+    assert f"{want.crossovers[0]:.2f} rad/s (PM {want.phase_margins[0]:.0f}°)" in tuner.readout.value
+    assert png(tuner) != before
+    assert tuner.report.peak_command == pytest.approx(check_design(PI(1.0, tuner.ki_slider.value)).peak_command)
+
+
+def test_tuner_ki_and_j_sliders():
+    from flexlab import PITuner
+
+    tuner = PITuner()
+    tuner.ki_slider.value = 0.0
+    assert "Ki = 0.00" in tuner.readout.value
+    tuner.j_slider.value = 804
+    assert tuner.report.antiresonance == pytest.approx(antiresonance(ShaftParams(J=804e-6)), rel=1e-9)
+    # the step response panel shows the clamp band and the command
+    assert any(p.get_height() == pytest.approx(36.0) for p in tuner._u_axes.patches)
+
+
+def test_tuner_refuses_bad_params():
+    from flexlab import PITuner
+
+    with pytest.raises(TypeError, match="params must be a ShaftParams"):
+        PITuner(params="nominal")

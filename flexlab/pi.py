@@ -1,0 +1,536 @@
+"""The PI speed controller: continuous design, digital (Tustin) implementation, margins and the design check.
+
+``Gr(s) = Kp (1 + Ki/s)``, designed in continuous time on ``L = G Gr``, and run
+by the control unit as its trapezoidal (Tustin) equivalent
+
+    Gr(z) = Kp (1 + Ki Ts (z + 1) / (2 (z - 1))),
+
+with the command clamped to ±18 V and, by default, conditional integration as
+anti-windup (the integrator holds while the clamped command pushes further into
+the bound).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import control
+from scipy.linalg import expm
+
+from .model import antiresonance_frequency, transfer_functions
+from .params import ShaftParams, check_number
+from .profiles import reference_steps
+
+__all__ = ["U_MAX", "PI", "DiscretePI", "LoopMargins", "loop_margins", "design_pi", "DesignSpec", "Criterion",
+           "DesignReport", "check_design", "simulate_pi_loop", "closed_loop_recording"]
+
+#: Bound of the control action, V.
+U_MAX = 18.0
+
+
+class PI:
+    """A PI controller ``Gr(s) = Kp (1 + Ki/s)``.
+
+    Parameters
+    ----------
+    Kp : float
+        Proportional gain, V/(rad/s) (> 0).
+    Ki : float
+        Integral gain, 1/s (>= 0; 0 gives a P controller).
+
+    Raises
+    ------
+    ValueError, TypeError
+        For negative, zero (Kp), NaN, infinite or non-numeric gains.
+
+    Examples
+    --------
+    >>> pi = PI(0.256, 2.12)
+    >>> value = complex(pi.tf()(1j * 3.0))     # Kp (1 - j Ki / ω) at 3 rad/s
+    >>> round(value.real, 6), round(value.imag, 6)
+    (0.256, -0.180907)
+    """
+
+    def __init__(self, Kp, Ki):
+        self.Kp = check_number("Kp", Kp, unit="V s/rad")
+        self.Ki = check_number("Ki", Ki, inclusive=True, unit="1/s")
+
+    def __repr__(self):
+        return f"PI(Kp={self.Kp:.6g}, Ki={self.Ki:.6g})"
+
+    def tf(self):
+        """``Gr(s) = Kp (s + Ki) / s`` as a ``control.TransferFunction``."""
+        if self.Ki == 0:
+            return control.tf([self.Kp], [1.0], inputs="e", outputs="u", name="Gr")
+        return control.tf([self.Kp, self.Kp * self.Ki], [1.0, 0.0], inputs="e", outputs="u", name="Gr")
+
+    def discrete(self, Ts=1e-3, u_max=U_MAX, anti_windup=True):
+        """The digital controller: Tustin form at ``Ts``, clamped to ±``u_max``.
+
+        Parameters
+        ----------
+        Ts : float, optional
+            Sample time in s (> 0).
+        u_max : float, optional
+            Clamp of the command, V (> 0; ``math.inf`` for none).
+        anti_windup : bool, optional
+            Hold the integrator while the clamp is active in the direction of the error.
+
+        Returns
+        -------
+        DiscretePI
+        """
+        return DiscretePI(self.Kp, self.Ki, Ts, u_max, anti_windup)
+
+
+class DiscretePI:
+    """The Tustin PI with the controller interface: ``reset()``, ``step(r, y) -> u``.
+
+    ``I[n] = I[n-1] + Ki Ts (e[n] + e[n-1]) / 2`` and ``u[n] = Kp (e[n] + I[n])``
+    with ``e = r - y``, then clamped. :attr:`unclamped` holds the last command
+    before the clamp, :attr:`saturated` counts the clamped samples.
+
+    Parameters
+    ----------
+    Kp, Ki : float
+    Ts : float
+    u_max : float
+    anti_windup : bool
+    """
+
+    def __init__(self, Kp, Ki, Ts=1e-3, u_max=U_MAX, anti_windup=True):
+        self.Kp = check_number("Kp", Kp, unit="V s/rad")
+        self.Ki = check_number("Ki", Ki, inclusive=True, unit="1/s")
+        self.Ts = check_number("Ts", Ts, unit="s")
+        self.u_max = u_max if u_max == math.inf else check_number("u_max", u_max, unit="V")
+        self.anti_windup = bool(anti_windup)
+        self.reset()
+
+    def __repr__(self):
+        return (f"DiscretePI(Kp={self.Kp:.6g}, Ki={self.Ki:.6g}, Ts={self.Ts:g}, u_max={self.u_max:g}, "
+                f"anti_windup={self.anti_windup})")
+
+    def reset(self):
+        """Zero the integrator and the stored error."""
+        self.integral = 0.0
+        self._e_previous = 0.0
+        self.unclamped = 0.0
+        self.saturated = 0
+
+    def step(self, r, y):
+        """The command for reference ``r`` and measurement ``y`` (rad/s), V."""
+        e = r - y
+        integral = self.integral + 0.5 * self.Ki * self.Ts * (e + self._e_previous)
+        u = self.Kp * (e + integral)
+        self.unclamped = u
+        if abs(u) > self.u_max:
+            self.saturated += 1
+            if self.anti_windup and e * u > 0:
+                integral = self.integral  # conditional integration: do not wind further into the bound
+            u = math.copysign(self.u_max, u)
+        self.integral = integral
+        self._e_previous = e
+        return u
+
+
+def _gr(controller):
+    if isinstance(controller, (PI, DiscretePI)):
+        return PI(controller.Kp, controller.Ki).tf()
+    if isinstance(controller, control.LTI):
+        return controller
+    raise TypeError(f"controller must be a PI, a DiscretePI or a python-control LTI system, got {type(controller).__name__}")
+
+
+@dataclass
+class LoopMargins:
+    """Margins of ``L = G Gr``.
+
+    Attributes
+    ----------
+    crossovers : numpy.ndarray
+        Every gain crossover frequency (|L| = 1), ascending, rad/s.
+    phase_margins : numpy.ndarray
+        At each crossover, the angular distance of ``L(jωc)`` from -180°, degrees.
+    gain_margin : float
+        Smallest ``1/|L|`` at a phase crossover (∠L = -180°); ``inf`` if there is none.
+    phase_crossovers : numpy.ndarray
+        Frequencies where ∠L = -180°, rad/s.
+    """
+
+    crossovers: np.ndarray
+    phase_margins: np.ndarray
+    gain_margin: float
+    phase_crossovers: np.ndarray
+
+    @property
+    def first_crossover(self):
+        """Where |L| first falls through 0 dB, rad/s (NaN if it never does)."""
+        return float(self.crossovers[0]) if self.crossovers.size else math.nan
+
+
+def loop_margins(G, controller):
+    """Every gain crossover of ``L = G Gr``, the phase margin at each, and the gain margin.
+
+    The lightly damped resonance can lift |L| above 0 dB again after the first
+    crossover; all crossovers are reported.
+
+    Parameters
+    ----------
+    G : control.LTI
+        The plant (SISO).
+    controller : PI, DiscretePI or control.LTI
+        The controller ``Gr``.
+
+    Returns
+    -------
+    LoopMargins
+
+    Examples
+    --------
+    >>> G, _ = transfer_functions()
+    >>> m = loop_margins(G, PI(0.2563, 2.115))
+    >>> np.round(m.crossovers, 2), np.round(m.phase_margins, 0)
+    (array([3.  , 6.07, 9.76]), array([ 60., 127.,  76.]))
+    """
+    L = G * _gr(controller)
+    gm, _, _, wpc, wgc, _ = control.stability_margins(L, returnall=True)
+    wgc = np.sort(np.asarray(wgc, dtype=float))
+    wgc = wgc[np.isfinite(wgc) & (wgc > 0)]
+    phases = np.degrees(np.angle(L(1j * wgc))) if wgc.size else np.array([])
+    margins = 180.0 - np.abs(phases)  # distance from -180 (= +180) on the circle
+    gm = np.asarray(gm, dtype=float)
+    gm = gm[np.isfinite(gm) & (gm > 0)]
+    wpc = np.sort(np.asarray(wpc, dtype=float))
+    return LoopMargins(wgc, margins, float(gm.min()) if gm.size else math.inf, wpc[np.isfinite(wpc) & (wpc > 0)])
+
+
+def design_pi(G, wc, pm):
+    """The manual's procedure: pick the crossover, tune Ki for the phase margin there, then Kp for |L| = 1.
+
+    With ``Gr(jω) = Kp (1 - j Ki/ω)`` the controller's phase is ``-atan(Ki/ω)``,
+    so ``Ki = wc tan(180° + ∠G(j wc) - pm)`` gives the phase margin ``pm`` at
+    ``wc``, and ``Kp = 1 / |G(j wc) (1 - j Ki / wc)|`` puts the crossover there.
+
+    Parameters
+    ----------
+    G : control.LTI
+        The plant.
+    wc : float
+        Desired gain crossover, rad/s (> 0).
+    pm : float
+        Desired phase margin, degrees (0 < pm < 180).
+
+    Returns
+    -------
+    PI
+
+    Raises
+    ------
+    ValueError
+        If the phase margin cannot be reached at ``wc`` with a PI (the plant's
+        own phase there leaves too little room, or too much for a PI to remove).
+
+    Examples
+    --------
+    >>> G, _ = transfer_functions()
+    >>> design_pi(G, wc=3.0, pm=60)
+    PI(Kp=0.256323, Ki=2.11504)
+    """
+    wc = check_number("wc", wc, unit="rad/s")
+    pm = check_number("pm", pm, unit="degrees")
+    if pm >= 180:
+        raise ValueError(f"pm must be below 180 degrees, got {pm!r}")
+    response = complex(G(1j * wc))
+    plant_phase = math.degrees(math.atan2(response.imag, response.real))
+    room = 180.0 + plant_phase - pm  # phase the PI may take away, degrees
+    if not 0 <= room < 90:
+        raise ValueError(
+            f"a PI cannot give pm = {pm:g}° at wc = {wc:g} rad/s: the plant's phase there is {plant_phase:.1f}°, "
+            f"so the PI would have to add {-room:.1f}° (it can only take 0 to 90° away)")
+    Ki = wc * math.tan(math.radians(room))
+    Kp = 1.0 / abs(response * complex(1.0, -Ki / wc))
+    return PI(Kp, Ki)
+
+
+@dataclass(frozen=True)
+class DesignSpec:
+    """The task-7 design specification, in one place so an instructor can change it.
+
+    Parameters
+    ----------
+    min_phase_margin : float
+        Phase margin required at every gain crossover, degrees (default 45).
+    u_max : float
+        Bound on the unclamped command on the reference profile, V (default 18).
+    max_crossover : float or None
+        Upper limit of the first gain crossover, rad/s; None: the antiresonance of G.
+    Ts : float
+        Sample time of the digital controller, s.
+    reference_levels : tuple of float
+        Speeds of the reference profile, rad/s.
+    reference_hold : float
+        Hold time per reference level, s.
+    """
+
+    min_phase_margin: float = 45.0
+    u_max: float = U_MAX
+    max_crossover: float | None = None
+    Ts: float = 1e-3
+    reference_levels: tuple = (0.0, 50.0, 100.0, 50.0, 0.0, -50.0, -100.0, -50.0, 0.0)
+    reference_hold: float = 4.0
+
+    def __post_init__(self):
+        check_number("DesignSpec.min_phase_margin", self.min_phase_margin, inclusive=True, unit="degrees")
+        check_number("DesignSpec.u_max", self.u_max, unit="V")
+        check_number("DesignSpec.Ts", self.Ts, unit="s")
+        check_number("DesignSpec.reference_hold", self.reference_hold, unit="s")
+        if self.max_crossover is not None:
+            check_number("DesignSpec.max_crossover", self.max_crossover, unit="rad/s")
+
+    def reference(self):
+        """The reference profile ``(r, z)``."""
+        return reference_steps(Ts=self.Ts, levels=self.reference_levels, hold=self.reference_hold)
+
+
+@dataclass
+class Criterion:
+    """One criterion of the design check: its name, verdict, figure, limit and the reason in words."""
+
+    name: str
+    passed: bool
+    value: float
+    limit: float
+    reason: str
+
+
+@dataclass(repr=False)
+class DesignReport:
+    """The outcome of :func:`check_design`.
+
+    Attributes
+    ----------
+    passed : bool
+        All criteria met.
+    criteria : list of Criterion
+    margins : LoopMargins
+    antiresonance : float
+        rad/s.
+    closed_loop_radius : float
+        Largest |pole| of the discrete closed loop (< 1: stable).
+    peak_command : float
+        Largest |u| before the clamp on the reference profile, V.
+    notes : list of str
+        Things worth saying that are not criteria (e.g. extra crossovers from the resonance).
+    recording : Recording
+        The simulated reference profile.
+    """
+
+    controller: object
+    passed: bool
+    criteria: list
+    margins: LoopMargins
+    antiresonance: float
+    closed_loop_radius: float
+    peak_command: float
+    notes: list = field(default_factory=list)
+    recording: object = None
+
+    def __repr__(self):
+        return str(self)
+
+    def __str__(self):
+        lines = [f"design check of {self.controller!r}: {'PASSED' if self.passed else 'FAILED'}"]
+        for c in self.criteria:
+            lines.append(f"  [{'pass' if c.passed else 'FAIL'}] {c.name}: {c.reason}")
+        lines += [f"  note: {n}" for n in self.notes]
+        return "\n".join(lines)
+
+    def _repr_html_(self):
+        import html
+
+        rows = "".join(
+            f"<tr><td style='text-align:left'>{html.escape(c.name)}</td>"
+            f"<td style='color:{'green' if c.passed else 'crimson'};font-weight:bold'>{'pass' if c.passed else 'FAIL'}</td>"
+            f"<td style='text-align:left'>{html.escape(c.reason)}</td></tr>"
+            for c in self.criteria
+        )
+        notes = "".join(f"<li>{html.escape(n)}</li>" for n in self.notes)
+        verdict = "PASSED" if self.passed else "FAILED"
+        return (f"<p><b>Design check of {html.escape(repr(self.controller))}: "
+                f"<span style='color:{'green' if self.passed else 'crimson'}'>{verdict}</span></b></p>"
+                f"<table><tr><th>criterion</th><th>verdict</th><th>figures</th></tr>{rows}</table>"
+                + (f"<ul>{notes}</ul>" if notes else ""))
+
+
+def _zoh(params, Ts):
+    from .model import state_space
+
+    sys = state_space(params)
+    n, m = sys.B.shape
+    M = np.zeros((n + m, n + m))
+    M[:n, :n], M[:n, n:] = sys.A, sys.B
+    E = expm(M * Ts)
+    return E[:n, :n], E[:n, n:]
+
+
+def simulate_pi_loop(controller, r, z=None, params=None, Ts=None):
+    """Closed loop of the simulator (the linear model, exact ZOH) and a discrete PI, as a fast scalar loop.
+
+    Gives the same samples as ``run_closed_loop(LinearPlant(params, Ts), controller, r, z)``
+    (to round-off) at a fraction of the time, which the design check and the
+    tuner need. The unclamped commands are returned too.
+
+    Parameters
+    ----------
+    controller : DiscretePI
+    r, z : array_like
+        Reference (rad/s) and load current (A); ``z`` zero if None.
+    params : ShaftParams, optional
+    Ts : float, optional
+        Default: the controller's.
+
+    Returns
+    -------
+    y, u, unclamped : numpy.ndarray
+    """
+    if not isinstance(controller, DiscretePI):
+        raise TypeError(f"controller must be a DiscretePI, got {type(controller).__name__}")
+    Ts = controller.Ts if Ts is None else Ts
+    r = np.asarray(r, dtype=float)
+    z = np.zeros_like(r) if z is None else np.asarray(z, dtype=float)
+    Ad, Bd = _zoh(params or ShaftParams(), Ts)
+    a = Ad.tolist()
+    b = Bd.tolist()
+    x0 = x1 = x2 = x3 = 0.0
+    n = r.size
+    y = np.empty(n)
+    u = np.empty(n)
+    raw = np.empty(n)
+    controller.reset()
+    (a00, a01, a02, a03), (a10, a11, a12, a13), (a20, a21, a22, a23), (a30, a31, a32, a33) = a
+    (b00, b01), (b10, b11), (b20, b21), (b30, b31) = b
+    step = controller.step
+    for k, (rk, zk) in enumerate(zip(r.tolist(), z.tolist())):
+        y[k] = x0
+        uk = step(rk, x0)
+        u[k] = uk
+        raw[k] = controller.unclamped
+        x0, x1, x2, x3 = (a00 * x0 + a01 * x1 + a02 * x2 + a03 * x3 + b00 * uk + b01 * zk,
+                          a10 * x0 + a11 * x1 + a12 * x2 + a13 * x3 + b10 * uk + b11 * zk,
+                          a20 * x0 + a21 * x1 + a22 * x2 + a23 * x3 + b20 * uk + b21 * zk,
+                          a30 * x0 + a31 * x1 + a32 * x2 + a33 * x3 + b30 * uk + b31 * zk)
+    return y, u, raw
+
+
+def closed_loop_recording(controller, r, z=None, params=None, metadata=None):
+    """The simulator's closed loop with a discrete PI (:func:`simulate_pi_loop`) as a :class:`Recording`.
+
+    Parameters
+    ----------
+    controller : DiscretePI
+    r, z : array_like
+        Reference (rad/s) and load current (A).
+    params : ShaftParams, optional
+    metadata : dict, optional
+
+    Returns
+    -------
+    Recording
+        With ``metadata["peak_unclamped"]`` (V) and ``metadata["saturated"]`` (samples).
+    """
+    from .recording import Recording
+
+    r = np.asarray(r, dtype=float)
+    z = np.zeros_like(r) if z is None else np.asarray(z, dtype=float)
+    y, u, raw = simulate_pi_loop(controller, r, z, params)
+    meta = {"plant": "simulator", "mode": "closed loop", "Ts": controller.Ts, "Kp": controller.Kp,
+            "Ki": controller.Ki, "anti_windup": controller.anti_windup, "peak_unclamped": float(np.abs(raw).max()),
+            "saturated": controller.saturated, **(metadata or {})}
+    return Recording(t=np.arange(r.size) * controller.Ts, r=r, u=u, z=z, y=y, metadata=meta)
+
+
+def check_design(controller, params=None, spec=None):
+    """Check a PI design against the specification; a report with every figure and a verdict per criterion.
+
+    Criteria:
+
+    1. the first gain crossover of ``L = G Gr`` lies below the antiresonance;
+    2. the phase margin (angular distance of ``L(jωc)`` from -180°) is at least
+       ``spec.min_phase_margin`` at every gain crossover;
+    3. the discrete closed loop (ZOH plant, Tustin PI at ``spec.Ts``) is stable;
+    4. on the reference profile, simulated with the clamped discrete PI, the command
+       *before* the clamp stays within ±``spec.u_max``: a design that keeps inside
+       the bound only by saturating fails.
+
+    Parameters
+    ----------
+    controller : PI or DiscretePI
+    params : ShaftParams, optional
+        The plant model; nominal by default.
+    spec : DesignSpec, optional
+
+    Returns
+    -------
+    DesignReport
+
+    Examples
+    --------
+    >>> G, _ = transfer_functions()
+    >>> check_design(design_pi(G, wc=3.0, pm=60)).passed
+    True
+    >>> check_design(PI(1, 5)).passed
+    False
+    """
+    if not isinstance(controller, (PI, DiscretePI)):
+        raise TypeError(f"controller must be a PI or a DiscretePI, got {type(controller).__name__}")
+    spec = DesignSpec() if spec is None else spec
+    if not isinstance(spec, DesignSpec):
+        raise TypeError(f"spec must be a DesignSpec, got {type(spec).__name__}")
+    params = ShaftParams() if params is None else params
+    G, _ = transfer_functions(params)
+    pi = PI(controller.Kp, controller.Ki)
+    margins = loop_margins(G, pi)
+    w_ar = antiresonance_frequency(G)
+    limit = w_ar if spec.max_crossover is None else spec.max_crossover
+    limit_name = "the antiresonance" if spec.max_crossover is None else "the specified maximum"
+    criteria, notes = [], []
+
+    first = margins.first_crossover
+    criteria.append(Criterion(
+        "crossover below the antiresonance", bool(first < limit), first, limit,
+        (f"first gain crossover {first:.3f} rad/s {'<' if first < limit else '>='} {limit_name} {limit:.3f} rad/s"
+         if math.isfinite(first) else "|L| never crosses 0 dB")))
+
+    pms = margins.phase_margins
+    worst = float(pms.min()) if pms.size else math.nan
+    ok = bool(pms.size) and bool(np.all(pms >= spec.min_phase_margin))
+    listing = ", ".join(f"{m:.1f}° at {w:.2f} rad/s" for w, m in zip(margins.crossovers, pms)) or "no crossover"
+    criteria.append(Criterion(f"phase margin >= {spec.min_phase_margin:g}° at every crossover", ok, worst,
+                              spec.min_phase_margin, listing))
+    if margins.crossovers.size > 1:
+        notes.append(f"the resonance lifts |L| above 0 dB again: {margins.crossovers.size} gain crossovers "
+                     f"({', '.join(f'{w:.2f}' for w in margins.crossovers)} rad/s); the margin is checked at each")
+
+    Gd = control.sample_system(control.ss(G), spec.Ts, method="zoh")
+    Cd = control.sample_system(pi.tf(), spec.Ts, method="tustin")
+    closed = control.feedback(Gd * Cd, 1)
+    radius = float(np.abs(closed.poles()).max())
+    criteria.append(Criterion("discrete closed loop stable", bool(radius < 1.0), radius, 1.0,
+                              f"largest closed-loop pole magnitude {radius:.6f} {'<' if radius < 1 else '>='} 1 "
+                              f"at Ts = {spec.Ts * 1e3:g} ms"))
+
+    r, z = spec.reference()
+    clamped = pi.discrete(spec.Ts, u_max=spec.u_max, anti_windup=True)
+    recording = closed_loop_recording(clamped, r, z, params, metadata={"profile": "reference_steps"})
+    peak = recording.metadata["peak_unclamped"]
+    criteria.append(Criterion(f"command within ±{spec.u_max:g} V before the clamp", bool(peak <= spec.u_max), peak,
+                              spec.u_max, f"peak |u| = {peak:.2f} V on the reference profile "
+                              f"({'within' if peak <= spec.u_max else 'beyond'} ±{spec.u_max:g} V)"))
+    if clamped.saturated:
+        notes.append(f"the clamp was active on {clamped.saturated} samples ({clamped.saturated * spec.Ts:.2f} s)")
+    if radius >= 1.0:
+        notes.append("the closed loop is unstable: the simulated response is bounded only by the clamp")
+
+    return DesignReport(pi, all(c.passed for c in criteria), criteria, margins, w_ar, radius, peak, notes, recording)
