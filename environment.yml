@@ -27,3 +27,4 @@ dependencies:
   - pyyaml>=6
   - packaging>=23
   - pandas>=2.1
+  - playwright>=1.45
