@@ -31,6 +31,7 @@ bench: $(STAMP)
 	$(BIN)/python benchmarks/rig_benchmark.py
 	$(BIN)/python benchmarks/frequency_benchmark.py
 	$(BIN)/python benchmarks/tuner_benchmark.py
+	$(BIN)/python benchmarks/grading_benchmark.py
 
 refresh: $(STAMP)
 	$(BIN)/flexlab refresh

@@ -21,7 +21,8 @@ from .model import (
     zeros,
 )
 from .formatting import format_complex, format_fixed, format_number, format_roots
-from .results import DEFAULT_RESULTS_FILE, get_result, load_results, save_results
+from .results import DEFAULT_RESULTS_FILE, get_result, load_results, save_results, summarise
+from .answers import check
 from .recording import Recording
 from .profiles import PROFILES, closed_loop_disturbance, disturbance_steps, input_steps, profile, reference_steps
 from .plant import LinearPlant, Plant, VirtualLab
@@ -43,6 +44,7 @@ _LAZY = {
     "plot_frequency_responses": "plots",
     "InertiaExplorer": "widgets",
     "PITuner": "widgets",
+    "FeedbackForm": "widgets",
 }
 
 __all__ = [
@@ -67,6 +69,8 @@ __all__ = [
     "save_results",
     "load_results",
     "get_result",
+    "summarise",
+    "check",
     "Recording",
     "PROFILES",
     "profile",

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import control
 
-__all__ = ["DEFAULT_RESULTS_FILE", "to_jsonable", "save_results", "load_results", "get_result"]
+__all__ = ["DEFAULT_RESULTS_FILE", "to_jsonable", "save_results", "load_results", "get_result", "summarise"]
 
 #: Default file name, resolved against the working directory (the notebooks' folder in Jupyter).
 DEFAULT_RESULTS_FILE = "flexlab-results.json"
@@ -124,3 +124,49 @@ def save_results(task, values, path=DEFAULT_RESULTS_FILE):
 def get_result(task, name, default=None, path=DEFAULT_RESULTS_FILE):
     """One saved value, or ``default`` when the task or the name is absent."""
     return load_results(path).get(_task_key(task), {}).get(name, default)
+
+
+def summarise(results):
+    """The student's own results across the tasks, model beside measurement, for the conclusion (task 11).
+
+    Missing results (a task not done yet) fall back to what the model gives,
+    marked as such, so the table is always complete.
+
+    Parameters
+    ----------
+    results : dict
+        As returned by :func:`load_results`.
+
+    Returns
+    -------
+    list of dict
+        Rows with ``quantity``, ``model``, ``rig`` (text, already rounded) and ``source``.
+    """
+    from .model import antiresonance_frequency, resonance_frequency, transfer_functions
+
+    def get(task, name):
+        return results.get(f"task{task:02d}", {}).get(name)
+
+    G, _ = transfer_functions()
+    rows = []
+
+    def row(quantity, model, rig, source):
+        rows.append({"quantity": quantity, "model": model, "rig": rig, "source": source})
+
+    ar_model = get(3, "antiresonance") or antiresonance_frequency(G)
+    r_model = get(3, "resonance") or resonance_frequency(G)
+    ar_rig, r_rig = get(8, "antiresonance"), get(8, "resonance")
+    row("antiresonance [rad/s]", f"{ar_model:.2f}", "—" if ar_rig is None else f"{ar_rig:.2f}",
+        "tasks 3 and 8" if get(3, "antiresonance") else "model (task 3 not saved); task 8")
+    row("resonance [rad/s]", f"{r_model:.2f}", "—" if r_rig is None else f"{r_rig:.2f}", "tasks 3 and 8")
+    ratios = get(9, "input_step_ratios")
+    row("steady speed, rig / model", "1", "—" if not ratios else f"{min(ratios):.3f} to {max(ratios):.3f}", "task 9")
+    Kp, Ki = get(7, "Kp"), get(7, "Ki")
+    row("PI design Kp [V s/rad], Ki [1/s]", "—" if Kp is None else f"{Kp:.4f}, {Ki:.4f}", "same on the rig", "task 7")
+    over_model, over_rig = get(10, "overshoot_model"), get(10, "overshoot_rig")
+    row("overshoot of a reference step [%]", "—" if not over_model else f"{max(over_model):.0f}",
+        "—" if not over_rig else f"{max(over_rig):.0f}", "task 10")
+    load_model, load_rig = get(10, "load_peak_errors_model"), get(10, "load_peak_errors_rig")
+    row("largest error after a load step [rad/s]", "—" if not load_model else f"{max(load_model):.1f}",
+        "—" if not load_rig else f"{max(load_rig):.1f}", "task 10")
+    return rows

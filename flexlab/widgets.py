@@ -23,7 +23,7 @@ from .model import antiresonance_frequency, poles, resonance_frequency, transfer
 from .params import ShaftParams
 from .plots import bode_diagram, pole_zero_map
 
-__all__ = ["InertiaExplorer", "PITuner", "render_png"]
+__all__ = ["InertiaExplorer", "PITuner", "FeedbackForm", "render_png"]
 
 
 def render_png(figure, dpi=72):
@@ -257,3 +257,78 @@ class PITuner(widgets.VBox):
                               f"antiresonance {w_ar:.2f} rad/s<br>" + self.report._repr_html_())
         self.image.value = render_png(self.figure, self.dpi)
         return self
+
+
+class FeedbackForm(widgets.VBox):
+    """The lab's feedback form: a few ratings and comments, saved to a JSON file.
+
+    Parameters
+    ----------
+    path : str or Path
+        Where :meth:`save` writes the answers (replaced atomically).
+
+    Attributes
+    ----------
+    ratings : dict of str -> ipywidgets.IntSlider
+        1 (poor) to 5 (excellent).
+    hours : ipywidgets.FloatText
+        Time spent on the lab, h.
+    comments : ipywidgets.Textarea
+    save_button : ipywidgets.Button
+    status : ipywidgets.HTML
+        What happened at the last save.
+    """
+
+    QUESTIONS = {
+        "preparation": "How well did the preparation tasks (1-7) prepare you for the lab?",
+        "clarity": "How clear were the notebooks and their questions?",
+        "model_vs_rig": "How much did comparing model and rig teach you?",
+        "overall": "Overall, how would you rate the experiment?",
+    }
+
+    def __init__(self, path="flexlab-feedback.json"):
+        from pathlib import Path
+
+        self.path = Path(path)
+        style = {"description_width": "initial"}
+        self.ratings = {key: widgets.IntSlider(value=3, min=1, max=5, description=text, style=style,
+                                               layout=widgets.Layout(width="640px"))
+                        for key, text in self.QUESTIONS.items()}
+        self.hours = widgets.FloatText(value=0.0, description="Hours spent on the lab:", style=style)
+        self.comments = widgets.Textarea(placeholder="What should we keep, what should we change?",
+                                         layout=widgets.Layout(width="640px", height="90px"))
+        self.save_button = widgets.Button(description="Save feedback", button_style="primary")
+        self.status = widgets.HTML()
+        self.save_button.on_click(lambda _: self.save())
+        super().__init__([*self.ratings.values(), self.hours, widgets.HTML("Comments:"), self.comments,
+                          self.save_button, self.status])
+
+    def values(self):
+        """The form's current answers as a dict."""
+        return {"ratings": {k: int(s.value) for k, s in self.ratings.items()}, "hours": float(self.hours.value),
+                "comments": self.comments.value}
+
+    def save(self):
+        """Write the answers to :attr:`path`; report in :attr:`status`; return the path.
+
+        Raises
+        ------
+        ValueError
+            If the hours are negative or not finite (also shown in :attr:`status`).
+        """
+        import json
+        import math
+        import os
+        import tempfile
+
+        data = self.values()
+        if not math.isfinite(data["hours"]) or data["hours"] < 0:
+            self.status.value = "<span style='color:crimson'>Hours must be a number >= 0.</span>"
+            raise ValueError(f"hours must be a finite number >= 0, got {data['hours']!r}")
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=".feedback-", suffix=".json", dir=self.path.parent)
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            json.dump(data, fh, indent=2)
+        os.replace(tmp, self.path)
+        self.status.value = f"Saved to {self.path.name}. Thank you!"
+        return self.path

@@ -12,7 +12,8 @@ from __future__ import annotations
 import dataclasses
 from pathlib import Path
 
-__all__ = ["NOTEBOOKS_DIR", "NotebookRun", "find_notebooks", "run_notebooks", "refresh_notebooks"]
+__all__ = ["NOTEBOOKS_DIR", "NotebookRun", "find_notebooks", "run_notebooks", "refresh_notebooks", "STUB",
+           "ANSWER_PLACEHOLDER", "strip_solution_code", "release_notebook", "release_notebooks"]
 
 #: The notebooks folder of a source checkout.
 NOTEBOOKS_DIR = Path(__file__).resolve().parent.parent / "notebooks"
@@ -140,3 +141,85 @@ def refresh_notebooks(notebooks=None, timeout=600):
             cell.metadata.pop("execution", None)
         nbformat.write(nb, path)
     return notebooks
+
+
+# ---------------------------------------------------------------------------- the student release
+
+#: What replaces a solution in the student's copy.
+STUB = 'raise NotImplementedError("your solution goes here")'
+#: What replaces a written answer (markdown cell tagged ``solution``) in the student's copy.
+ANSWER_PLACEHOLDER = "**Your answer:** *write it here.*"
+
+_BEGIN, _END = "### BEGIN SOLUTION", "### END SOLUTION"
+
+
+def strip_solution_code(source):
+    """Replace every ``### BEGIN SOLUTION`` ... ``### END SOLUTION`` block by an indented stub.
+
+    Raises
+    ------
+    ValueError
+        For unbalanced markers (the message quotes the source's first line).
+    """
+    lines, out, inside = source.splitlines(), [], False
+    for line in lines:
+        stripped = line.strip()
+        if stripped == _BEGIN:
+            if inside:
+                raise ValueError(f"nested {_BEGIN!r} in cell starting {lines[0]!r}")
+            inside = True
+            out.append(line[: len(line) - len(line.lstrip())] + STUB)
+        elif stripped == _END:
+            if not inside:
+                raise ValueError(f"{_END!r} without {_BEGIN!r} in cell starting {lines[0]!r}")
+            inside = False
+        elif not inside:
+            out.append(line)
+    if inside:
+        raise ValueError(f"{_BEGIN!r} without {_END!r} in cell starting {lines[0]!r}")
+    return "\n".join(out)
+
+
+def release_notebook(nb):
+    """The student version of a source notebook (a new object; the source is not changed).
+
+    Solution code becomes a stub that raises ``NotImplementedError``, markdown
+    cells tagged ``solution`` become an answer placeholder (tagged ``answer``, so
+    the grader can gather what the student writes there), every output and
+    execution count is cleared, and metadata is reduced to the kernel, the
+    language and ``flexlab.task``: saved widget state, which holds solution
+    outputs, is dropped.
+    """
+    import copy
+
+    import nbformat
+
+    released = copy.deepcopy(nb)
+    released.metadata = nbformat.NotebookNode(
+        {k: copy.deepcopy(nb.metadata[k]) for k in ("kernelspec", "language_info", "flexlab") if k in nb.metadata})
+    for cell in released.cells:
+        tags = [t for t in cell.metadata.get("tags", []) if t != "solution"]
+        if cell.cell_type == "markdown" and "solution" in cell.metadata.get("tags", []):
+            cell.source = ANSWER_PLACEHOLDER
+            tags.append("answer")
+        if cell.cell_type == "code":
+            cell.source = strip_solution_code(cell.source)
+            cell.outputs = []
+            cell.execution_count = None
+        cell.pop("attachments", None)
+        cell.metadata = nbformat.NotebookNode({"tags": tags} if tags else {})
+    return released
+
+
+def release_notebooks(out_dir, notebooks=None):
+    """Write the student versions of the notebooks into ``out_dir``; return the paths written."""
+    import nbformat
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = []
+    for path in find_notebooks() if notebooks is None else [Path(p) for p in notebooks]:
+        target = out_dir / path.name
+        nbformat.write(release_notebook(nbformat.read(path, as_version=4)), target)
+        written.append(target)
+    return written

@@ -30,3 +30,8 @@ def test_frequency_benchmark_runs_and_goertzel_agrees():
 def test_tuner_benchmark_runs():
     figures = load("tuner_benchmark").main(repeats=1)
     assert figures["update"] > 0 and figures["redraw"] > 0 and figures["ratio"] > 0
+
+
+def test_grading_benchmark_runs():
+    figures = load("grading_benchmark").main(submissions=2)
+    assert figures["jobs1"] > 0 and figures["jobs2"] > 0 and figures["bare"] > 0

@@ -51,7 +51,7 @@ def output_text(output):
 
 def test_the_notebooks_exist():
     tasks = {int(p.name[:2]) for p in NOTEBOOKS}
-    assert {1, 2, 3, 4, 5, 6, 7, 8, 9, 10} <= tasks
+    assert tasks == set(range(1, 12))
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=IDS)
@@ -82,9 +82,10 @@ def test_solutions_are_marked(path):
         assert begins == ends, f"unbalanced solution markers in {cell.source[:60]!r}"
         opened += begins
     solution_markdown = [c for c in nb.cells if "solution" in c.metadata.get("tags", [])]
-    assert opened >= 1, "every notebook has at least one exercise"
     assert all(c.cell_type == "markdown" for c in solution_markdown)
-    # every written answer follows a question or exercise heading
+    if path.name.startswith("11"):
+        return  # the conclusion asks for no exercise: a checklist and the feedback form
+    assert opened >= 1, "every notebook of tasks 1-10 has at least one exercise"
     headings = [c for c in nb.cells if c.cell_type == "markdown" and re.search(r"^## (Question|Exercise)", c.source, re.M)]
     assert headings
 
@@ -233,7 +234,8 @@ def test_replayed_recordings_give_the_virtual_rigs_results(tmp_path):
     assert replayed == virtual
 
 
-@pytest.mark.parametrize("path", NOTEBOOKS, ids=IDS)
+@pytest.mark.parametrize("path", [p for p in NOTEBOOKS if not p.name.startswith("11")],
+                         ids=[i for i in IDS if not i.startswith("11")])
 def test_papermill_run_with_another_inertia(path, tmp_path):
     task = int(path.name[:2])
     assert task in PAPERMILL_RUNS, f"notebook {path.name} needs a papermill check in PAPERMILL_RUNS"
@@ -258,3 +260,17 @@ def test_task_10_takes_its_gains_from_task_7(tmp_path):
     saved = json.loads(results_file.read_text())
     assert saved["task10"]["Kp"] == saved["task07"]["Kp"] and saved["task10"]["Ki"] == saved["task07"]["Ki"]
     assert saved["task07"]["crossovers"][0] == pytest.approx(2.5, rel=1e-6)
+
+
+def test_conclusion_shows_the_students_own_results(tmp_path):
+    """Task 11 reads the results file: the figures in it appear in the table, missing ones fall back."""
+    results_file = tmp_path / "results.json"
+    results_file.write_text(json.dumps({"task08": {"antiresonance": 5.04321, "resonance": 7.1987}}))
+    out = tmp_path / "11.ipynb"
+    papermill.execute_notebook(str(NOTEBOOKS_DIR / "11_conclusion.ipynb"), str(out),
+                               parameters={"results_file": str(results_file),
+                                           "feedback_file": str(tmp_path / "fb.json")},
+                               cwd=str(NOTEBOOKS_DIR), progress_bar=False)
+    html = " ".join(o.get("data", {}).get("text/html", "") for c in code_cells(load(out)) for o in c.outputs)
+    assert "<td>5.04</td>" in html and "<td>7.20</td>" in html  # the student's measured values
+    assert "<td>4.99</td>" in html  # the model's, task 3 not having been saved

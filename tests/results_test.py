@@ -58,3 +58,16 @@ def test_corrupt_file_is_reported_not_overwritten(tmp_path):
     path.write_text(json.dumps([1, 2]))
     with pytest.raises(ValueError, match="must hold a JSON object"):
         load_results(path)
+
+
+def test_summarise_fills_in_what_is_missing(tmp_path):
+    from flexlab import summarise
+
+    rows = {r["quantity"]: r for r in summarise({})}
+    assert rows["antiresonance [rad/s]"]["model"] == "4.99" and rows["antiresonance [rad/s]"]["rig"] == "—"
+    results = {"task08": {"antiresonance": 5.05, "resonance": 7.19}, "task07": {"Kp": 0.25, "Ki": 2.0},
+               "task09": {"input_step_ratios": [0.96, 0.98]}}
+    rows = {r["quantity"]: r for r in summarise(results)}
+    assert rows["resonance [rad/s]"]["rig"] == "7.19"
+    assert rows["PI design Kp [V s/rad], Ki [1/s]"]["model"] == "0.2500, 2.0000"
+    assert rows["steady speed, rig / model"]["rig"] == "0.960 to 0.980"

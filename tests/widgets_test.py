@@ -112,3 +112,26 @@ def test_tuner_refuses_bad_params():
 
     with pytest.raises(TypeError, match="params must be a ShaftParams"):
         PITuner(params="nominal")
+
+
+# ---------------------------------------------------------------- the feedback form
+
+def test_feedback_form_saves_what_was_entered(tmp_path):
+    import json
+
+    from flexlab import FeedbackForm
+
+    form = FeedbackForm(tmp_path / "fb.json")
+    form.ratings["overall"].value = 5
+    form.hours.value = 3.5
+    form.comments.value = "more rig time"
+    form.save_button.click()  # the button's callback, as in the browser
+    saved = json.loads((tmp_path / "fb.json").read_text())
+    assert saved == {"ratings": {"preparation": 3, "clarity": 3, "model_vs_rig": 3, "overall": 5}, "hours": 3.5,
+                     "comments": "more rig time"}
+    assert "Saved" in form.status.value
+    form.hours.value = -1
+    with pytest.raises(ValueError, match="hours must be"):
+        form.save()
+    assert "Hours must be" in form.status.value
+    assert json.loads((tmp_path / "fb.json").read_text())["hours"] == 3.5  # the earlier save is kept
