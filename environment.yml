@@ -23,6 +23,7 @@ dependencies:
   - papermill>=2.6
   # test
   - pytest>=8
+  - pytest-xdist>=3.5
   - nbval>=0.11
   - pyyaml>=6
   - packaging>=23
