@@ -116,17 +116,25 @@ def load_value(kind, value):
     return value
 
 
-def _as_native(kind, value):
-    """A live notebook value in the same form as :func:`load_value` gives."""
+def _encode(kind, value):
+    """The JSON form of a live notebook value, as the grader receives it."""
     from .results import to_jsonable
 
     if kind == "frequency_response":
-        return load_value(kind, {"omega": to_jsonable(value.omega), "response": to_jsonable(value.response)})
+        return {"omega": to_jsonable(value.omega), "response": to_jsonable(value.response)}
     if kind == "roots":
-        return load_value(kind, to_jsonable(np.atleast_1d(np.asarray(value, dtype=complex))))
-    if kind == "tf":
-        return load_value(kind, to_jsonable(value))
-    return value
+        return to_jsonable(np.atleast_1d(np.asarray(value, dtype=complex)))
+    return to_jsonable(value)
+
+
+def _as_native(kind, value):
+    """A live value through the grader's round trip, so that self-check and grader judge the same thing."""
+    if kind in ("int", "design", "companion"):
+        return value
+    try:
+        return load_value(kind, _encode(kind, value))
+    except (TypeError, ValueError, AttributeError):
+        return value  # not of the expected kind: the check says so
 
 
 def _hint(answer):
@@ -262,20 +270,13 @@ def dump_answers(namespace, task, path):
     The grader appends a cell that calls this at the end of a submission. Values
     that cannot be serialised are recorded as missing, with the reason.
     """
-    from .results import to_jsonable
-
     data, problems = {}, {}
     for answer in _task(task):
         if answer.name not in namespace:
             continue
         value = namespace[answer.name]
         try:
-            if answer.kind == "frequency_response":
-                value = {"omega": to_jsonable(value.omega), "response": to_jsonable(value.response)}
-            elif answer.kind == "roots":
-                value = to_jsonable(np.atleast_1d(np.asarray(value, dtype=complex)))
-            else:
-                value = to_jsonable(value)
+            value = _encode(answer.kind, value)
             json.dumps(value)
             data[answer.name] = value
         except Exception as exc:

@@ -69,6 +69,13 @@ def check_number(name, value, *, minimum=0.0, inclusive=False, unit=""):
     return value
 
 
+def _validate_fields(obj, rules):
+    """Check every field named in ``rules`` (field -> (unit, zero allowed)) and store it as a float."""
+    for name, (unit, zero_allowed) in rules.items():
+        value = check_number(f"{type(obj).__name__}.{name}", getattr(obj, name), inclusive=zero_allowed, unit=unit)
+        object.__setattr__(obj, name, value)  # frozen dataclass: keep the float form of e.g. numpy scalars
+
+
 @dataclass(frozen=True)
 class ShaftParams:
     """Constants of the nominal flexible-shaft model (manual eq. 1.11).
@@ -131,16 +138,7 @@ class ShaftParams:
     }
 
     def __post_init__(self):
-        for field in fields(self):
-            unit, zero_allowed = self._RULES[field.name]
-            value = check_number(
-                f"ShaftParams.{field.name}",
-                getattr(self, field.name),
-                inclusive=zero_allowed,
-                unit=unit,
-            )
-            # frozen dataclass: store the float form of e.g. numpy scalars
-            object.__setattr__(self, field.name, value)
+        _validate_fields(self, self._RULES)
 
 
 @dataclass(frozen=True)
@@ -222,16 +220,11 @@ class LabParams:
     }
 
     def __post_init__(self):
-        for field in fields(self):
-            if field.name == "encoder_counts":
-                value = self.encoder_counts
-                if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
-                    raise ValueError(f"LabParams.encoder_counts must be a whole number >= 1, got {value!r}")
-                object.__setattr__(self, "encoder_counts", int(value))
-                continue
-            unit, zero_allowed = self._RULES[field.name]
-            value = check_number(f"LabParams.{field.name}", getattr(self, field.name), inclusive=zero_allowed, unit=unit)
-            object.__setattr__(self, field.name, value)
+        counts = self.encoder_counts
+        if isinstance(counts, bool) or not isinstance(counts, numbers.Integral) or counts < 1:
+            raise ValueError(f"LabParams.encoder_counts must be a whole number >= 1, got {counts!r}")
+        object.__setattr__(self, "encoder_counts", int(counts))
+        _validate_fields(self, self._RULES)
         if self.Ms < self.Mc:
             raise ValueError(f"LabParams.Ms (stiction, {self.Ms!r} N m) must be >= LabParams.Mc (Coulomb friction, {self.Mc!r} N m)")
 

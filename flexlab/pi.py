@@ -17,7 +17,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import control
-from scipy.linalg import expm
 
 from .model import antiresonance_frequency, transfer_functions
 from .params import ShaftParams, check_number
@@ -364,17 +363,6 @@ class DesignReport:
                 + (f"<ul>{notes}</ul>" if notes else ""))
 
 
-def _zoh(params, Ts):
-    from .model import state_space
-
-    sys = state_space(params)
-    n, m = sys.B.shape
-    M = np.zeros((n + m, n + m))
-    M[:n, :n], M[:n, n:] = sys.A, sys.B
-    E = expm(M * Ts)
-    return E[:n, :n], E[:n, n:]
-
-
 def simulate_pi_loop(controller, r, z=None, params=None, Ts=None):
     """Closed loop of the simulator (the linear model, exact ZOH) and a discrete PI, as a fast scalar loop.
 
@@ -400,7 +388,10 @@ def simulate_pi_loop(controller, r, z=None, params=None, Ts=None):
     Ts = controller.Ts if Ts is None else Ts
     r = np.asarray(r, dtype=float)
     z = np.zeros_like(r) if z is None else np.asarray(z, dtype=float)
-    Ad, Bd = _zoh(params or ShaftParams(), Ts)
+    from .model import state_space
+
+    sampled = control.sample_system(state_space(params or ShaftParams()), Ts, method="zoh")
+    Ad, Bd = np.asarray(sampled.A), np.asarray(sampled.B)
     a = Ad.tolist()
     b = Bd.tolist()
     x0 = x1 = x2 = x3 = 0.0
