@@ -184,11 +184,11 @@ def check_answer(answer, value, others=None):
             return Result(answer, False, f"{answer.name} does not match the model's frequency response. Hint: {_hint(answer)}")
         if answer.kind == "int":
             want = reference[answer.name]
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-                return Result(answer, False, f"{answer.name} must be a whole number.")
-            return Result(answer, int(value) == want,
-                          f"{answer.name} is right." if int(value) == want else
-                          f"{answer.name} = {int(value)} is not right. Hint: {_hint(answer)}")
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+                return Result(answer, False, f"{answer.name} must be a number, got {type(value).__name__}.")
+            if value == want:  # by meaning: 4.0 is as good as 4
+                return Result(answer, True, f"{answer.name} is right.")
+            return Result(answer, False, f"{answer.name} = {value:g} is not right. Hint: {_hint(answer)}")
         if answer.kind == "roots":
             want = np.asarray(reference[answer.name], dtype=complex)
             got = np.atleast_1d(np.asarray(value, dtype=complex))

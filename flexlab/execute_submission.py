@@ -29,12 +29,21 @@ def execute(notebook_path, status_path, timeout, output_limit, pid_path=None):
                 raise OutputLimitExceeded(f"output limit of {output_limit} bytes exceeded")
             return super().output(outs, msg, display_id, cell_index)
 
+    # the kernel's and nbclient's own chatter goes to a log beside the copy, not to the instructor's terminal
+    import os
+
+    log = os.open(str(Path(notebook_path).with_name("execution.log")), os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+    os.dup2(log, 1)
+    os.dup2(log, 2)
     nb = nbformat.read(notebook_path, as_version=4)
     def note_kernel(**_):
         if pid_path is not None:
             Path(pid_path).write_text(str(getattr(client.km.provisioner, "pid", "") or ""), encoding="utf-8")
 
-    client = LimitedClient(nb, timeout=timeout, allow_errors=True, kernel_name="python3", record_timing=False,
+    # interrupt_on_timeout: a cell that runs too long is interrupted and the rest still runs, so the answers
+    # given before it (and the grader's final cell) are not lost
+    client = LimitedClient(nb, timeout=timeout, allow_errors=True, interrupt_on_timeout=True, kernel_name="python3",
+                           record_timing=False,
                            resources={"metadata": {"path": str(Path(notebook_path).parent)}},
                            on_notebook_start=note_kernel)
     status = {"status": "ok", "reason": ""}
@@ -51,6 +60,9 @@ def execute(notebook_path, status_path, timeout, output_limit, pid_path=None):
     if status["status"] == "ok":
         for index, cell in enumerate(nb.cells):
             errors = [o for o in cell.get("outputs", []) if o.output_type == "error"]
+            if errors and errors[0].ename == "KeyboardInterrupt":  # interrupted by the timeout
+                status = {"status": "timeout", "reason": f"cell {index + 1} ran longer than {timeout:g} s"}
+                break
             if errors:
                 status = {"status": "error", "reason": f"cell {index + 1} raised {errors[0].ename}: {errors[0].evalue}"[:300]}
                 break

@@ -46,6 +46,13 @@ def test_measured_response_must_come_from_the_rig():
     assert grade_answers(8, {"measured": (rig.omega, rig.response)})[0].correct
 
 
+def test_whole_numbers_are_compared_by_value():
+    assert [r.correct for r in grade_answers(3, {"relative_degree_G": 2.0, "relative_degree_Gz": np.int64(4)})] == [
+        True, True]
+    wrong = grade_answers(3, {"relative_degree_G": True, "relative_degree_Gz": 4.5})
+    assert not any(r.correct for r in wrong) and "must be a number, got bool" in wrong[0].message
+
+
 def test_missing_and_malformed_answers_score_zero():
     results = grade_answers(1, {"G": "not a system"})
     assert [r.correct for r in results] == [False, False]

@@ -51,7 +51,8 @@ def batch(tmp_path_factory):
                        subs / f"released_{name}.ipynb")
     write(subs / "liar.ipynb", [new_code_cell("import control\nG = control.tf([1], [1, 1])\nGz = G\n"
                                               "print('all checks passed')")], 1)
-    write(subs / "hang.ipynb", [new_code_cell("relative_degree_G = 2"), new_code_cell("import time\ntime.sleep(600)")], 3)
+    write(subs / "hang.ipynb", [new_code_cell("relative_degree_G = 2"), new_code_cell("import time\ntime.sleep(600)"),
+                                new_code_cell("relative_degree_Gz = 4")], 3)
     write(subs / "flood.ipynb", [new_code_cell("for _ in range(200):\n    print('x' * 100_000)")], 3)
     write(subs / "no_task.ipynb", [new_code_cell("x = 1")], None)
     write(subs / "partial.ipynb", [new_code_cell("relative_degree_G = 2"), new_code_cell("1 / 0"),
@@ -85,7 +86,8 @@ def test_printed_claims_carry_no_weight(batch):
 
 def test_a_hang_times_out_while_the_rest_finish(batch):
     rows = read_grades(batch["out"])
-    assert rows["hang.ipynb"]["status"] == "timeout"
+    assert rows["hang.ipynb"]["status"] == "timeout" and "cell 2 ran longer than 8 s" in rows["hang.ipynb"]["reason"]
+    assert float(rows["hang.ipynb"]["score"]) == 2  # the answers around the hanging cell still count
     assert len(rows) == len(batch["before"])
 
 
