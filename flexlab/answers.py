@@ -33,7 +33,7 @@ class Answer:
     task: int
     name: str
     points: float
-    kind: str  # "tf", "roots", "int", "design", "frequency_response"
+    kind: str  # "tf", "roots", "int", "design", "companion", "frequency_response", "recording"
     hint: str
 
 
@@ -62,7 +62,23 @@ ANSWERS = {
         Answer(6, "zeros_G", 2, "roots", "the zeros of G for the increased inertia J")),
     7: (Answer(7, "Kp", 4, "design", "follow the hint procedure: crossover first, then Ki for the phase margin, then Kp"),
         Answer(7, "Ki", 0, "companion", "Ki is judged together with Kp")),
+    5: (Answer(5, "steps", 2, "recording", "run the input-step profile on the simulator with run_open_loop"),
+        Answer(5, "load_steps", 2, "recording", "run the disturbance-step profile on the simulator (u = 0)")),
     8: (Answer(8, "measured", 3, "frequency_response", "measure the virtual rig (not the simulator) at the given omegas"),),
+    9: (Answer(9, "measured", 2, "recording", "record the input-step profile on the rig (record_profile)"),
+        Answer(9, "measured_load", 2, "recording", "record the disturbance-step profile on the rig")),
+    10: (Answer(10, "rig_reference", 2, "recording", "run the reference profile on the rig with the digital PI"),
+         Answer(10, "rig_disturbance", 2, "recording", "run the closed-loop disturbance profile on the rig")),
+}
+
+#: What each recording answer must be: (profile, plant, its piecewise-constant input, closed loop?)
+_RECORDINGS = {
+    (5, "steps"): ("input_steps", "simulator", "u", False),
+    (5, "load_steps"): ("disturbance_steps", "simulator", "z", False),
+    (9, "measured"): ("input_steps", "virtual rig", "u", False),
+    (9, "measured_load"): ("disturbance_steps", "virtual rig", "z", False),
+    (10, "rig_reference"): ("reference_steps", "virtual rig", "r", True),
+    (10, "rig_disturbance"): ("closed_loop_disturbance", "virtual rig", "z", True),
 }
 
 
@@ -124,6 +140,12 @@ def _encode(kind, value):
         return {"omega": to_jsonable(value.omega), "response": to_jsonable(value.response)}
     if kind == "roots":
         return to_jsonable(np.atleast_1d(np.asarray(value, dtype=complex)))
+    if kind == "recording":  # a summary: the whole time series would be megabytes
+        from .experiment import plateaus
+
+        column = "r" if not np.all(np.isnan(value.r)) else ("u" if np.any(value.u != 0) else "z")
+        return {"metadata": to_jsonable(value.metadata), "samples": len(value), "column": column,
+                "plateaus": [{k: p[k] for k in ("level", "y_end")} for p in plateaus(value, column)]}
     return to_jsonable(value)
 
 
@@ -131,6 +153,11 @@ def _as_native(kind, value):
     """A live value through the grader's round trip, so that self-check and grader judge the same thing."""
     if kind in ("int", "design", "companion"):
         return value
+    if kind == "recording":
+        try:
+            return _encode(kind, value)
+        except (TypeError, ValueError, AttributeError):
+            return value
     try:
         return load_value(kind, _encode(kind, value))
     except (TypeError, ValueError, AttributeError):
@@ -211,6 +238,8 @@ def check_answer(answer, value, others=None):
                 return Result(answer, True, "the design with these Kp and Ki meets every criterion of the specification.")
             failed = "; ".join(c.name for c in report.criteria if not c.passed)
             return Result(answer, False, f"the design fails: {failed}. Hint: {_hint(answer)}")
+        if answer.kind == "recording":
+            return _check_recording(answer, value)
         if answer.kind == "companion":  # judged with another answer; nothing of its own to say
             return Result(answer, True, "")
         if answer.kind == "frequency_response":
@@ -228,6 +257,52 @@ def check_answer(answer, value, others=None):
     except Exception as exc:  # a value of the wrong shape must not crash a check
         return Result(answer, False, f"{answer.name} could not be checked ({type(exc).__name__}: {exc}).")
     raise ValueError(f"unknown answer kind {answer.kind!r}")
+
+
+def _profile_levels(profile, column):
+    """The successive levels of ``column`` in the named profile with its default options."""
+    from .profiles import profile as make_profile
+
+    first, second = make_profile(profile)
+    signal = first if column in ("u", "r") else second
+    edges = np.flatnonzero(np.diff(signal) != 0) + 1
+    return [float(signal[k]) for k in np.concatenate([[0], edges])]
+
+
+def _check_recording(answer, summary):
+    from .model import transfer_functions
+
+    from .recording import Recording
+
+    profile, plant, column, closed = _RECORDINGS[(answer.task, answer.name)]
+    if isinstance(summary, Recording):  # a live value: summarise it as the grader does
+        summary = _encode("recording", summary)
+    if not isinstance(summary, dict) or "plateaus" not in summary:
+        return Result(answer, False, f"{answer.name} must be a Recording. Hint: {_hint(answer)}")
+    meta = summary.get("metadata", {})
+    if meta.get("profile") != profile:
+        return Result(answer, False, f"{answer.name} is not a recording of the {profile} profile. Hint: {_hint(answer)}")
+    if meta.get("plant") != plant and not (plant == "virtual rig" and "replayed_from" in meta):
+        return Result(answer, False, f"{answer.name} was not recorded on the {plant}. Hint: {_hint(answer)}")
+    if (meta.get("mode") == "closed loop") != closed:
+        return Result(answer, False, f"{answer.name} should be {'closed' if closed else 'open'}-loop. Hint: {_hint(answer)}")
+    stretches = summary["plateaus"]
+    if [p["level"] for p in stretches] != _profile_levels(profile, summary.get("column")):
+        return Result(answer, False, f"{answer.name} does not hold the levels of the {profile} profile (its defaults). "
+                                     f"Hint: {_hint(answer)}")
+    if closed:  # the controller holds each reference speed: the speed ends near it
+        ok = summary.get("column") == "r" and all(abs(p["y_end"] - p["level"]) < 2.0 for p in stretches)
+    else:
+        G, Gz = transfer_functions()
+        gain = float(G.dcgain() if column == "u" else Gz.dcgain())
+        tolerance = 0.05 if plant == "simulator" else 0.2  # the rig's friction costs up to ~15 % at low speed
+        ok = all(abs(p["y_end"] - gain * p["level"]) <= tolerance * abs(gain) * max(abs(q["level"]) for q in stretches)
+                 for p in stretches)
+    if ok:
+        return Result(answer, True, f"{answer.name} is a recording of the {profile} profile on the {plant}, "
+                                    "and its speeds are where they should be.")
+    return Result(answer, False, f"{answer.name} has the right profile, but its speeds are not where they should "
+                                 f"be (was the whole profile run?). Hint: {_hint(answer)}")
 
 
 def _task(task):

@@ -82,4 +82,24 @@ def test_every_answer_has_points_hint_and_kind():
         assert sum(a.points for a in answers) > 0
         for a in answers:
             assert a.task == task and a.hint and a.kind in {"tf", "roots", "int", "design", "companion",
-                                                             "frequency_response"}
+                                                             "frequency_response", "recording"}
+
+
+def test_recordings_are_checked_by_profile_plant_and_speeds():
+    from flexlab import (LinearPlant, closed_loop_disturbance, disturbance_steps, input_steps, record_profile,
+                         run_closed_loop, run_open_loop)
+
+    u, z = input_steps(hold=8.0)
+    steps = run_open_loop(LinearPlant(), u, z, metadata={"profile": "input_steps"})
+    half = run_open_loop(LinearPlant(), u / 2, z, metadata={"profile": "input_steps"})
+    untagged = run_open_loop(LinearPlant(), u, z)
+    assert [r.correct for r in grade_answers(5, {"steps": steps})][:1] == [True]
+    assert not grade_answers(5, {"steps": half})[0].correct  # speeds do not match the profile
+    assert "is not a recording of the input_steps" in grade_answers(5, {"steps": untagged})[0].message
+    rig = record_profile("input_steps", VirtualLab())
+    assert grade_answers(9, {"measured": rig})[0].correct
+    assert "not recorded on the virtual rig" in grade_answers(9, {"measured": steps})[0].message
+    r, z = closed_loop_disturbance()
+    good = design_pi(G, 3.0, 60)
+    closed = run_closed_loop(VirtualLab(), good.discrete(), r, z, metadata={"profile": "closed_loop_disturbance"})
+    assert grade_answers(10, {"rig_disturbance": closed})[1].correct

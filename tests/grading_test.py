@@ -43,8 +43,8 @@ def read_grades(folder):
 def batch(tmp_path_factory):
     """One batch of every kind of submission, graded with two jobs."""
     subs = tmp_path_factory.mktemp("submissions")
-    for name in ("01_transfer_functions", "03_bode_analysis", "04_poles_and_zeros", "06_increased_inertia",
-                 "07_pi_design", "08_frequency_response"):
+    for name in ("01_transfer_functions", "03_bode_analysis", "04_poles_and_zeros", "05_step_responses",
+                 "06_increased_inertia", "07_pi_design", "08_frequency_response"):
         (subs / f"solution_{name}.ipynb").write_bytes((NOTEBOOKS / f"{name}.ipynb").read_bytes())
     for name in ("01_transfer_functions", "07_pi_design"):
         nbformat.write(release_notebook(nbformat.read(NOTEBOOKS / f"{name}.ipynb", as_version=4)),
