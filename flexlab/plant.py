@@ -77,6 +77,8 @@ def _as_input_arrays(u, z):
     z = np.asarray(z, dtype=float).reshape(-1)
     if u.shape != z.shape:
         raise ValueError(f"u and z must have the same length, got {u.size} and {z.size}")
+    if not (np.all(np.isfinite(u)) and np.all(np.isfinite(z))):
+        raise ValueError("u and z must be finite (no NaN or inf)")
     return u, z
 
 
@@ -227,8 +229,6 @@ class LinearPlant(Plant):
 
     def simulate(self, u, z):
         u, z = _as_input_arrays(u, z)
-        if not (np.all(np.isfinite(u)) and np.all(np.isfinite(z))):
-            raise ValueError("u and z must be finite (no NaN or inf)")
         return self._run(np.vstack([u, z]))
 
     def _run(self, w):
@@ -387,8 +387,6 @@ class VirtualLab(Plant):
 
     def simulate(self, u, z):
         u, z = _as_input_arrays(u, z)
-        if not (np.all(np.isfinite(u)) and np.all(np.isfinite(z))):
-            raise ValueError("u and z must be finite (no NaN or inf)")
         return self._run(u, z)
 
     def metadata(self):

@@ -208,9 +208,6 @@ class PITuner(widgets.VBox):
 
     def update(self):
         """Recompute margins, step response and verdict for the sliders' values and redraw."""
-        import control
-
-        from .model import antiresonance_frequency
         from .pi import PI, check_design, simulate_pi_loop
         from .profiles import staircase
 
@@ -223,7 +220,7 @@ class PITuner(widgets.VBox):
         for row in self._bode_axes:
             row[0].clear()
         bode_diagram(L, labels=["L = G Gr"], ax=self._bode_axes, mark=False)
-        w_ar = antiresonance_frequency(G)
+        w_ar = self.report.antiresonance  # computed by the check already
         for ax in (self._bode_axes[0][0], self._bode_axes[1][0]):
             ax.axvline(w_ar, color="0.4", linestyle="--", linewidth=0.8)
             for wc in self.margins.crossovers:
