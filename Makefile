@@ -1,8 +1,10 @@
 # flexlab: set up, open, test and run the course pack.
-#   make lab    set up the environment, then open JupyterLab on the notebooks
-#   make test   set up the environment, then run the whole test suite (notebooks included)
-#   make run    execute every notebook headlessly into build/run, with HTML copies
-#   make bench  run the benchmarks (full size; they print their ratios)
+#   make lab        set up the environment, release the exercises into work/ (never overwriting your files),
+#                   then open JupyterLab there: the student's door
+#   make solutions  open JupyterLab on notebooks/, the instructor's sources with the solutions
+#   make test       set up the environment, then run the whole test suite (notebooks included)
+#   make run        execute every notebook headlessly into build/run, with HTML copies
+#   make bench      run the benchmarks (full size); exits non-zero naming every missed goal
 # Maintainers: make refresh (re-execute the committed notebooks in place), make lock (re-pin constraints.txt).
 
 PYTHON ?= python3
@@ -10,7 +12,9 @@ VENV ?= .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.flexlab-installed
 
-.PHONY: lab test run bench refresh lock clean
+WORKSPACE ?= work
+
+.PHONY: lab solutions test run bench refresh lock clean
 
 $(STAMP): pyproject.toml constraints.txt
 	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else "flexlab needs Python 3.11 or newer: run make with PYTHON=python3.11 (or newer)")'
@@ -22,6 +26,10 @@ $(STAMP): pyproject.toml constraints.txt
 ROOT_FLAG := $(if $(filter 0,$(shell id -u 2>/dev/null)),--allow-root,)
 
 lab: $(STAMP)
+	$(BIN)/flexlab workspace $(WORKSPACE)
+	$(BIN)/jupyter lab $(ROOT_FLAG) $(WORKSPACE)
+
+solutions: $(STAMP)
 	$(BIN)/jupyter lab $(ROOT_FLAG) notebooks
 
 test: $(STAMP)

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import papermill
 
-from flexlab.grading import grade_submissions
+from flexlab.course.grading import collect_submissions, grade_submissions
 
 NOTEBOOKS = Path(__file__).resolve().parent.parent / "notebooks"
 SOURCES = ["01_transfer_functions.ipynb", "03_bode_analysis.ipynb", "04_poles_and_zeros.ipynb"]
@@ -33,13 +33,14 @@ def main(submissions=20):
         folder.mkdir()
         paths = []
         for k in range(submissions):
-            target = folder / f"student{k:03d}_{SOURCES[k % len(SOURCES)]}"
+            target = folder / f"student{k:03d}" / SOURCES[k % len(SOURCES)]
+            target.parent.mkdir()
             shutil.copy(NOTEBOOKS / SOURCES[k % len(SOURCES)], target)
             paths.append(target)
         timings = {}
         for jobs in (1, 2):
             start = time.perf_counter()
-            grades = grade_submissions(paths, scratch / f"grades{jobs}", jobs=jobs, progress=False)
+            grades = grade_submissions(collect_submissions(paths), scratch / f"grades{jobs}", jobs=jobs, progress=False)
             timings[jobs] = time.perf_counter() - start
             assert all(g.status == "ok" and g.score == g.max_score for g in grades)
         start = time.perf_counter()

@@ -1,9 +1,9 @@
 """flexlab: a Jupyter course pack for the flexible-shaft lab (ETH experiment 3.7A).
 
 The core (constants, model, results file) imports neither matplotlib nor
-ipywidgets; :mod:`flexlab.plots` and :mod:`flexlab.widgets` are imported on
-first use of one of their names, so ``import flexlab`` stays fast in scripts
-and tests.
+ipywidgets; :mod:`flexlab.plots`, :mod:`flexlab.widgets` and the course's
+:func:`check` (:mod:`flexlab.course`) are imported on first use of one of their
+names, so ``import flexlab`` stays fast in scripts and tests.
 """
 
 from importlib import import_module
@@ -11,8 +11,11 @@ from importlib import import_module
 from .params import J_INCREASED, J_NOMINAL, LabParams, ShaftParams
 from .model import (
     antiresonance_frequency,
+    asymptotic_slope,
     clean_transfer_function,
     magnitude_slope,
+    notch_frequency,
+    peak_frequency,
     poles,
     relative_degree,
     resonance_frequency,
@@ -22,7 +25,6 @@ from .model import (
 )
 from .formatting import format_complex, format_fixed, format_number, format_roots
 from .results import DEFAULT_RESULTS_FILE, get_result, load_results, save_results, summarise
-from .answers import check
 from .recording import Recording
 from .profiles import PROFILES, closed_loop_disturbance, disturbance_steps, input_steps, profile, reference_steps
 from .plant import LinearPlant, Plant, VirtualLab
@@ -40,11 +42,14 @@ _LAZY = {
     "bode_diagram": "plots",
     "pole_zero_map": "plots",
     "mark_resonances": "plots",
+    "mark_margins": "plots",
+    "loop_diagram": "plots",
     "plot_recordings": "plots",
     "plot_frequency_responses": "plots",
     "InertiaExplorer": "widgets",
     "PITuner": "widgets",
     "FeedbackForm": "widgets",
+    "check": "course.answers",
 }
 
 __all__ = [
@@ -59,7 +64,10 @@ __all__ = [
     "zeros",
     "relative_degree",
     "magnitude_slope",
+    "asymptotic_slope",
     "antiresonance_frequency",
+    "notch_frequency",
+    "peak_frequency",
     "resonance_frequency",
     "format_number",
     "format_fixed",

@@ -1,87 +1,220 @@
 """The ``flexlab`` console command.
 
-* ``flexlab run [--out DIR]``: execute every notebook headlessly into DIR (with HTML copies), print a summary;
+* ``flexlab workspace [DIR]``: release the exercises into a student's workspace (``make lab``), never
+  overwriting a file in it;
+* ``flexlab run [--out DIR] [--jobs N]``: execute every notebook headlessly into DIR (with HTML copies);
 * ``flexlab release [--out DIR]``: write the student version of every notebook;
-* ``flexlab grade SUBMISSION... --out DIR [--timeout S] [--jobs N] [--shard K/N]``: grade executed
-  submissions; ``flexlab grade --merge DIR... --out DIR`` joins the results of shards;
+* ``flexlab grade SUBMISSION... --out DIR``: grade submissions in sandboxed kernels;
+  ``flexlab grade --merge DIR... --out DIR`` joins the results of shards;
 * ``flexlab refresh [NOTEBOOK ...]``: re-execute the committed notebooks in place (for maintainers).
+
+Only what a command needs is imported, so ``flexlab --help`` and the quick commands start fast.
+A mistake in the options is reported in one line naming the option (exit code 2), never with a
+traceback.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 
-from .workflow import find_notebooks, refresh_notebooks, release_notebooks, run_notebooks
+GRADE_HELP = """\
+Each submission runs in a fresh kernel of its own inside a sandbox (bubblewrap): it sees the
+system and the Python environment read-only, the flexlab package (not the course's notebooks),
+a private scratch folder holding only its own copy and a private /tmp; it has its own process
+and network namespaces (no other process, no network) and limits on memory (--memory), processes,
+file size and CPU time. The answers are read out of the kernel after every cell and judged in
+the grader's process; submissions are never modified.
+
+The task is taken from the file name (NN_name.ipynb, as released) or --task; the student from the
+folder holding the file: submissions/<student>/NN_name.ipynb. Folders are searched for notebooks.
+
+Statuses in grades.csv:
+  ok       every cell ran
+  error    a cell raised, the kernel died, or a limit was reached (answers given before count)
+  timeout  a cell ran longer than --timeout (answers given before count)
+  invalid  not a readable notebook, or no task number
+
+grades.csv (student, file, task, score, max_score, status, reason, feedback) is rewritten as
+submissions finish; after Ctrl-C (or a crash) it holds every finished row, and --resume grades
+only what is missing or has changed.
+
+Exit codes: 0 every submission graded; 1 some could not be graded by the grader itself;
+2 a usage error (an option, a missing sandbox); 130 interrupted (Ctrl-C).
+"""
+
+
+def _cores():
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
 
 
 def _parser():
     parser = argparse.ArgumentParser(prog="flexlab", description="The flexible-shaft course pack.")
     sub = parser.add_subparsers(dest="command", required=True)
+
+    workspace = sub.add_parser("workspace", help="release the exercises into a student's workspace (make lab)")
+    workspace.add_argument("folder", nargs="?", default="work", help="the workspace (default: work)")
+
     run = sub.add_parser("run", help="execute every notebook headlessly into a folder, with HTML copies")
     run.add_argument("--out", default="build/run", help="output folder (default: build/run)")
     run.add_argument("--notebooks", default=None, help="folder of the task notebooks (default: the pack's)")
+    run.add_argument("--jobs", type=int, default=None, help="notebooks run at once (default: the number of cores)")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
+
     release = sub.add_parser("release", help="write the student version of every notebook")
     release.add_argument("--out", default="build/release", help="output folder (default: build/release)")
     release.add_argument("--notebooks", default=None, help="folder of the task notebooks (default: the pack's)")
-    grade = sub.add_parser("grade", help="grade executed submissions; writes DIR/grades.csv and feedback pages")
-    grade.add_argument("submissions", nargs="*", help="submitted notebooks (.ipynb)")
-    grade.add_argument("--out", required=True, help="output folder")
-    grade.add_argument("--timeout", type=float, default=300.0, help="seconds per cell (default 300)")
-    grade.add_argument("--jobs", type=int, default=1, help="submissions graded at once (default 1)")
+
+    grade = sub.add_parser("grade", help="grade submissions in sandboxed kernels; writes DIR/grades.csv",
+                           description="Grade submitted notebooks.", epilog=GRADE_HELP,
+                           formatter_class=argparse.RawDescriptionHelpFormatter)
+    grade.add_argument("submissions", nargs="*", help="submitted notebooks, or folders of them")
+    grade.add_argument("--out", required=True, help="output folder (grades.csv, feedback/)")
+    grade.add_argument("--timeout", default="300", help="seconds per cell (default 300)")
+    grade.add_argument("--jobs", default=None, help=f"submissions graded at once (default: the cores, {_cores()})")
+    grade.add_argument("--memory", default="2G", help="memory per submission, e.g. 2G or 512M (default 2G)")
+    grade.add_argument("--task", default=None, help="grade every submission as this task (default: from the name)")
     grade.add_argument("--shard", default=None, help="grade only share K of N, e.g. 2/4 (deterministic)")
+    grade.add_argument("--resume", action="store_true", help="keep the finished grades in --out; grade the rest")
     grade.add_argument("--merge", nargs="+", default=None, metavar="DIR",
                        help="instead of grading: join the grades of these shard folders into --out")
+    grade.add_argument("--no-sandbox", action="store_true",
+                       help="run the kernels without a sandbox (only for code you trust)")
     grade.add_argument("--no-progress", action="store_true", help="no progress bar")
+
     refresh = sub.add_parser("refresh", help="re-execute committed notebooks in place (maintainers)")
     refresh.add_argument("notebook", nargs="*", help="notebooks to refresh (default: all)")
     return parser
 
 
+def _whole(value, name, minimum=1):
+    try:
+        number = int(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a whole number >= {minimum}, got {value!r}") from None
+    if number < minimum or str(value).strip().lstrip("+") != str(number):
+        raise ValueError(f"{name} must be a whole number >= {minimum}, got {value!r}")
+    return number
+
+
+def _grade(args, fail):
+    from .course.grading import (GradingInterrupted, collect_submissions, grade_submissions, merge_grades,
+                                 parse_shard, select_shard, validate_timeout)
+    from .course.sandbox import Limits, SandboxUnavailable, describe_limits, parse_size
+
+    if args.merge:
+        try:
+            rows = merge_grades(args.merge, args.out)
+        except (OSError, ValueError) as exc:
+            fail(str(exc))
+        print(f"merged {len(rows)} grades from {len(args.merge)} folders into {args.out}/grades.csv")
+        return 0
+    if not args.submissions:
+        fail("grade needs SUBMISSION files or folders (or --merge DIR...)")
+    try:
+        timeout = validate_timeout(args.timeout)
+        jobs = _cores() if args.jobs is None else _whole(args.jobs, "--jobs")
+        task = None if args.task is None else _whole(args.task, "--task")
+        if task is not None and not 1 <= task <= 11:
+            raise ValueError(f"--task must be a task number from 1 to 11, got {args.task!r}")
+        limits = Limits(memory=parse_size(args.memory))
+        shard = parse_shard(args.shard) if args.shard else None
+        submissions = collect_submissions(args.submissions, task)
+    except (ValueError, FileNotFoundError) as exc:
+        fail(str(exc))
+    if os.path.exists(args.out) and not os.path.isdir(args.out):
+        fail(f"--out {args.out} is a file; it must be a folder")
+    if shard:
+        submissions = select_shard(submissions, *shard)
+    if args.no_sandbox:
+        print("warning: --no-sandbox: the submissions run as you, with your files and network; grade only code you "
+              "trust", file=sys.stderr)
+    else:
+        print(f"sandboxed runs: {describe_limits(limits)}; {timeout:g} s per cell, {jobs} at a time")
+    try:
+        grades = grade_submissions(submissions, args.out, timeout=timeout, jobs=jobs, progress=not args.no_progress,
+                                   limits=limits, sandbox=not args.no_sandbox, resume=args.resume, shard=shard)
+    except SandboxUnavailable as exc:
+        fail(str(exc))
+    except GradingInterrupted as exc:
+        print(f"\ninterrupted: {len(exc.done)} submissions graded (in {args.out}/grades.csv), {len(exc.missing)} not:",
+              file=sys.stderr)
+        for key in exc.missing[:20]:
+            print(f"  not graded: {key}", file=sys.stderr)
+        if len(exc.missing) > 20:
+            print(f"  ... and {len(exc.missing) - 20} more", file=sys.stderr)
+        print("run the same command with --resume to grade the rest", file=sys.stderr)
+        return 130
+    counts = {}
+    for g in grades:
+        counts[g.status] = counts.get(g.status, 0) + 1
+    summary = ", ".join(f"{n} {status}" for status, n in sorted(counts.items()))
+    print(f"graded {len(grades)} submissions ({summary or 'none'}); results in {args.out}/grades.csv")
+    failures = [g for g in grades if g.reason.startswith("the grader could not")]
+    for g in failures:
+        print(f"could not grade {g.file}: {g.reason}", file=sys.stderr)
+    return 1 if failures else 0
+
+
 def main(argv=None):
     """Entry point; returns the process exit code."""
-    args = _parser().parse_args(argv)
+    parser = _parser()
+    args = parser.parse_args(argv)
+    command = parser._subparsers._group_actions[0].choices[args.command]
+
+    def fail(message):
+        command.exit(2, f"{command.prog}: error: {message}\n")
+
+    if args.command == "workspace":
+        from .course.release import update_workspace
+
+        try:
+            changes = update_workspace(args.folder)
+        except OSError as exc:
+            fail(str(exc))
+        added = [c for c in changes if c.action == "added"]
+        updated = [c for c in changes if c.action == "updated"]
+        if added:
+            print(f"added {len(added)} notebooks to {args.folder}/: {', '.join(c.name for c in added)}")
+        for c in updated:
+            print(f"{c.name} has a new version; your copy is unchanged, the new one is {c.path}")
+        if not added and not updated:
+            print(f"your workspace {args.folder}/ is up to date")
+        return 0
     if args.command == "run":
-        notebooks = find_notebooks(args.notebooks) if args.notebooks else None
-        runs = run_notebooks(args.out, notebooks, progress=not args.no_progress)
+        from .course.notebooks import find_notebooks, run_notebooks
+
+        try:
+            jobs = _cores() if args.jobs is None else _whole(args.jobs, "--jobs")
+            notebooks = find_notebooks(args.notebooks) if args.notebooks else None
+        except (ValueError, FileNotFoundError) as exc:
+            fail(str(exc))
+        runs = run_notebooks(args.out, notebooks, progress=not args.no_progress, jobs=jobs)
         failed = [r for r in runs if not r.ok]
         print(f"{len(runs) - len(failed)} of {len(runs)} notebooks ran; outputs in {args.out}")
         for r in failed:
             print(f"FAILED {r.notebook.name}: {r.reason}")
         return 1 if failed else 0
     if args.command == "release":
-        notebooks = find_notebooks(args.notebooks) if args.notebooks else None
+        from .course.notebooks import find_notebooks
+        from .course.release import release_notebooks
+
+        try:
+            notebooks = find_notebooks(args.notebooks) if args.notebooks else None
+        except FileNotFoundError as exc:
+            fail(str(exc))
         written = release_notebooks(args.out, notebooks)
         print(f"released {len(written)} notebooks into {args.out}")
         return 0
     if args.command == "grade":
-        from .grading import grade_submissions, merge_grades, parse_shard, select_shard
-
-        if args.merge:
-            rows = merge_grades(args.merge, args.out)
-            print(f"merged {len(rows)} grades from {len(args.merge)} shards into {args.out}/grades.csv")
-            return 0
-        if not args.submissions:
-            _parser().error("grade needs SUBMISSION files (or --merge DIR...)")
-        if args.jobs < 1:
-            _parser().error(f"--jobs must be at least 1, got {args.jobs}")
-        submissions = args.submissions
-        if args.shard:
-            try:
-                k, n = parse_shard(args.shard)
-            except ValueError as exc:
-                _parser().error(str(exc))
-            submissions = select_shard(submissions, k, n)
-        grades = grade_submissions(submissions, args.out, timeout=args.timeout, jobs=args.jobs,
-                                   progress=not args.no_progress)
-        counts = {}
-        for g in grades:
-            counts[g.status] = counts.get(g.status, 0) + 1
-        summary = ", ".join(f"{n} {status}" for status, n in sorted(counts.items()))
-        print(f"graded {len(grades)} submissions ({summary or 'none'}); results in {args.out}/grades.csv")
-        return 0
+        return _grade(args, fail)
     if args.command == "refresh":
+        from .course.notebooks import refresh_notebooks
+
         for path in refresh_notebooks(args.notebook or None):
             print(f"refreshed {path}")
         return 0

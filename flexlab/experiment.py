@@ -155,9 +155,11 @@ def run_closed_loop(plant, controller, r, z, metadata=None, progress=False):
         if n + 1 < r.size:
             y[n + 1] = plant.step(command, z[n])
     meta = {**plant.metadata(), "mode": "closed loop", **(metadata or {})}
-    for attribute in ("Kp", "Ki"):
-        if hasattr(controller, attribute):
-            meta[attribute] = float(getattr(controller, attribute))
+    for attribute in ("Kp", "Ki", "Ts", "u_max"):  # what a grader needs to re-run the controller's law
+        if isinstance(getattr(controller, attribute, None), (int, float, np.floating)):
+            meta.setdefault(attribute, float(getattr(controller, attribute)))
+    if isinstance(getattr(controller, "anti_windup", None), bool):
+        meta.setdefault("anti_windup", controller.anti_windup)
     t = np.arange(r.size) * plant.Ts
     return Recording(t=t, r=r, u=u, z=z, y=y, metadata=meta)
 

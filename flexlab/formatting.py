@@ -91,7 +91,7 @@ def format_roots(roots, digits=4, decimals=None):
     >>> format_roots([])
     '(none)'
     """
-    roots = np.atleast_1d(np.asarray(roots, dtype=complex))
+    roots = np.asarray(roots, dtype=complex).reshape(-1)  # a column is as good as a row
     if roots.size == 0:
         return "(none)"
     return ", ".join(format_complex(r, digits, decimals) for r in roots)

@@ -36,6 +36,7 @@ __all__ = [
     "settling_time",
     "measure_frequency_response",
     "measure_disturbance_response",
+    "replay_settings",
 ]
 
 #: Default sweep, rad/s: 0.5 to 50, logarithmic, denser between 4 and 8 rad/s (antiresonance, resonance).
@@ -205,7 +206,7 @@ def settling_time(model, tolerance=0.01):
 
 
 def _sweep(plant, excited, omegas, offset, amplitude, constant, progress, settle_model, settle_tolerance,
-           min_periods, min_duration):
+           min_periods, min_duration, settle_time=None):
     from tqdm.auto import tqdm
 
     Ts = plant.Ts
@@ -221,10 +222,13 @@ def _sweep(plant, excited, omegas, offset, amplitude, constant, progress, settle
     unit = "V" if excited == "u" else "A"
     if abs(offset) + amplitude > limit:
         raise ValueError(f"offset ± amplitude = {offset:g} ± {amplitude:g} {unit} exceeds the plant's limit ±{limit:g} {unit}")
-    if settle_model is None:
-        # what the lab knows: the nominal model (the simulator: its own)
-        settle_model = getattr(plant, "continuous", None) or state_space()
-    settle = settling_time(settle_model, settle_tolerance)
+    if settle_time is not None:
+        settle = check_number("settle_time", settle_time, inclusive=True, unit="s")
+    else:
+        if settle_model is None:
+            # what the lab knows: the nominal model (the simulator: its own)
+            settle_model = getattr(plant, "continuous", None) or state_space()
+        settle = settling_time(settle_model, settle_tolerance)
     settle_samples = math.ceil(settle / Ts)
 
     used, responses = [], []
@@ -258,7 +262,7 @@ def _sweep(plant, excited, omegas, offset, amplitude, constant, progress, settle
 
 
 def measure_frequency_response(plant, omegas=None, offset=6.0, amplitude=1.5, progress=True, *, settle_model=None,
-                               settle_tolerance=0.01, min_periods=2, min_duration=4.0):
+                               settle_tolerance=0.01, min_periods=2, min_duration=4.0, settle_time=None):
     """Measure ``G(jω)`` (from u to y) on ``plant`` with the lab's procedure.
 
     Parameters
@@ -281,6 +285,9 @@ def measure_frequency_response(plant, omegas=None, offset=6.0, amplitude=1.5, pr
         At least this many periods are measured ...
     min_duration : float, optional
         ... and at least this long, s.
+    settle_time : float, optional
+        Waiting time per frequency, s, instead of the budget from ``settle_model`` (to repeat a
+        measurement exactly, see :func:`replay_settings`).
 
     Returns
     -------
@@ -300,7 +307,7 @@ def measure_frequency_response(plant, omegas=None, offset=6.0, amplitude=1.5, pr
     (2, 'u')
     """
     return _sweep(plant, "u", omegas, offset, amplitude, 0.0, progress, settle_model, settle_tolerance,
-                  min_periods, min_duration)
+                  min_periods, min_duration, settle_time)
 
 
 def measure_disturbance_response(plant, omegas=None, amplitude=0.2, drive=6.0, progress=True, *, settle_model=None,
@@ -317,3 +324,18 @@ def measure_disturbance_response(plant, omegas=None, amplitude=0.2, drive=6.0, p
     """
     return _sweep(plant, "z", omegas, 0.0, amplitude, drive, progress, settle_model, settle_tolerance,
                   min_periods, min_duration)
+
+
+def replay_settings(metadata):
+    """The keyword arguments that repeat a measurement from its metadata, or None if they are missing.
+
+    ``measure_frequency_response(plant, fr.requested, progress=False, **replay_settings(fr.metadata))``
+    gives the same samples, so a grader can re-measure a student's sweep.
+    """
+    keys = ("offset", "amplitude", "settle_time", "min_periods", "min_duration")
+    if not isinstance(metadata, dict) or not all(k in metadata for k in keys):
+        return None
+    values = {k: metadata[k] for k in keys}
+    if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in values.values()):
+        return None
+    return values

@@ -30,6 +30,9 @@ __all__ = [
     "antiresonance_frequency",
     "resonance_frequency",
     "magnitude_slope",
+    "asymptotic_slope",
+    "notch_frequency",
+    "peak_frequency",
 ]
 
 STATES = ("w_m1", "w1", "w2", "phi")
@@ -396,3 +399,72 @@ def magnitude_slope(system, omega):
     upper = np.abs(system(1j * omega * (1 + h)))
     lower = np.abs(system(1j * omega / (1 + h)))
     return 20 * np.log10(upper / lower) / (2 * np.log10(1 + h))
+
+
+def asymptotic_slope(system, omega):
+    """Slope of the straight-line (asymptotic) Bode magnitude, dB per decade, at the frequencies ``omega``.
+
+    ``-20`` dB/decade for every pole and ``+20`` for every zero whose magnitude lies below ``omega``
+    (poles and zeros at the origin count from the start): the multiples of -20 that a Bode diagram
+    is read with. Where corners lie within a decade of each other the true curve
+    (:func:`magnitude_slope`) never settles on them.
+
+    Parameters
+    ----------
+    system : control.LTI
+        A SISO system.
+    omega : float or array_like
+        Frequencies in rad/s (> 0).
+
+    Returns
+    -------
+    numpy.ndarray
+
+    Examples
+    --------
+    >>> G, Gz = transfer_functions()
+    >>> asymptotic_slope(G, [0.01, 2.0, 6.0, 20.0, 1000.0])
+    array([  0., -20.,  20., -20., -40.])
+    """
+    system = _as_siso(system)
+    omega = np.atleast_1d(np.asarray(omega, dtype=float))
+    if omega.size == 0 or not np.all(np.isfinite(omega)) or np.any(omega <= 0):
+        raise ValueError("omega must hold finite frequencies > 0 rad/s")
+    pole_sizes, zero_sizes = np.abs(poles(system)), np.abs(zeros(system))
+    below = lambda sizes: (sizes[None, :] < omega[:, None]).sum(axis=1)  # noqa: E731
+    return 20.0 * (below(zero_sizes) - below(pole_sizes)).astype(float)
+
+
+def _extremum(G, centre, sign):
+    from scipy.optimize import minimize_scalar
+
+    found = minimize_scalar(lambda w: sign * abs(complex(G(1j * w))), bounds=(0.8 * centre, 1.2 * centre),
+                            method="bounded", options={"xatol": 1e-9 * centre})
+    return float(found.x)
+
+
+def notch_frequency(G):
+    """Frequency of the notch of ``|G(jω)|``, rad/s: the least value near the antiresonance.
+
+    Examples
+    --------
+    >>> G, _ = transfer_functions()
+    >>> round(notch_frequency(G), 3)
+    4.987
+    """
+    return _extremum(_as_siso(G, "G"), antiresonance_frequency(G), +1)
+
+
+def peak_frequency(G):
+    """Frequency of the peak of ``|G(jω)|``, rad/s: the largest value near the resonance.
+
+    It lies a little above :func:`resonance_frequency` (the damped frequency of the pole pair),
+    pulled up by the rising slope of the zero pair below it.
+
+    Examples
+    --------
+    >>> G, _ = transfer_functions()
+    >>> round(peak_frequency(G), 3), round(resonance_frequency(G), 3)
+    (7.057, 7.031)
+    """
+    return _extremum(_as_siso(G, "G"), resonance_frequency(G), -1)

@@ -23,7 +23,7 @@ from .params import ShaftParams, check_number
 from .profiles import reference_steps
 
 __all__ = ["U_MAX", "PI", "DiscretePI", "LoopMargins", "loop_margins", "design_pi", "DesignSpec", "Criterion",
-           "DesignReport", "check_design", "simulate_pi_loop", "closed_loop_recording"]
+           "DesignReport", "check_design", "simulate_pi_loop", "closed_loop_recording", "fastest_design"]
 
 #: Bound of the control action, V.
 U_MAX = 18.0
@@ -64,6 +64,19 @@ class PI:
         if self.Ki == 0:
             return control.tf([self.Kp], [1.0], inputs="e", outputs="u", name="Gr")
         return control.tf([self.Kp, self.Kp * self.Ki], [1.0, 0.0], inputs="e", outputs="u", name="Gr")
+
+    def tf_discrete(self, Ts=1e-3):
+        """The Tustin form ``Kp (1 + Ki Ts (z + 1) / (2 (z - 1)))`` as a discrete ``control.TransferFunction``.
+
+        For ``Ki = 0`` it is the static gain ``Kp``: no pole at ``z = 1`` is left over (a Tustin
+        transformation of ``Kp (s + 0) / s`` would leave ``(z - 1) / (z - 1)``).
+        """
+        Ts = check_number("Ts", Ts, unit="s")
+        if self.Ki == 0:
+            return control.tf([self.Kp], [1.0], Ts, inputs="e", outputs="u", name="Gr_d")
+        half = 0.5 * self.Ki * Ts
+        return control.tf([self.Kp * (1 + half), self.Kp * (half - 1)], [1.0, -1.0], Ts, inputs="e", outputs="u",
+                          name="Gr_d")
 
     def discrete(self, Ts=1e-3, u_max=U_MAX, anti_windup=True):
         """The digital controller: Tustin form at ``Ts``, clamped to ±``u_max``.
@@ -504,10 +517,7 @@ def check_design(controller, params=None, spec=None):
         notes.append(f"the resonance lifts |L| above 0 dB again: {margins.crossovers.size} gain crossovers "
                      f"({', '.join(f'{w:.2f}' for w in margins.crossovers)} rad/s); the margin is checked at each")
 
-    Gd = control.sample_system(control.ss(G), spec.Ts, method="zoh")
-    Cd = control.sample_system(pi.tf(), spec.Ts, method="tustin")
-    closed = control.feedback(Gd * Cd, 1)
-    radius = float(np.abs(closed.poles()).max())
+    radius = _closed_loop_radius(params, pi, spec.Ts)
     criteria.append(Criterion("discrete closed loop stable", bool(radius < 1.0), radius, 1.0,
                               f"largest closed-loop pole magnitude {radius:.6f} {'<' if radius < 1 else '>='} 1 "
                               f"at Ts = {spec.Ts * 1e3:g} ms"))
@@ -525,3 +535,142 @@ def check_design(controller, params=None, spec=None):
         notes.append("the closed loop is unstable: the simulated response is bounded only by the clamp")
 
     return DesignReport(pi, all(c.passed for c in criteria), criteria, margins, w_ar, radius, peak, notes, recording)
+
+
+def _sampled_plant(params, Ts):
+    """The plant from u to y, discretised with a zero-order hold (what the digital PI sees)."""
+    from .model import state_space
+
+    return control.sample_system(state_space(params)[0, 0], Ts, method="zoh")
+
+
+def _closed_loop_radius(params, pi, Ts):
+    """Largest pole magnitude of the digital loop, from a minimal realisation (plant states + PI state)."""
+    loop = control.feedback(_sampled_plant(params, Ts) * control.ss(pi.tf_discrete(Ts)), 1)
+    return float(np.abs(np.linalg.eigvals(np.atleast_2d(loop.A))).max())
+
+
+def _command_response(params, Ts):
+    """A function (Kp, Ki, r) -> the unclamped command of the digital loop on the reference r.
+
+    Exact for the linear loop, so exact for the clamped one as long as the clamp never acts, which is
+    all that deciding ``peak <= u_max`` needs. The PI is ``xc[k+1] = xc[k] + e[k]``,
+    ``u = Kp Ki Ts xc + Kp (1 + Ki Ts / 2) e`` (the Tustin form); the closed loop from r to u is run
+    in modal coordinates, one first-order ``lfilter`` per pole: a polynomial form would lose digits
+    to the poles clustered near z = 1.
+    """
+    from scipy.signal import lfilter
+
+    plant = _sampled_plant(params, Ts)
+    Ap, Bp, Cp = (np.asarray(m, dtype=float) for m in (plant.A, plant.B, plant.C))
+    n = Ap.shape[0]
+
+    def command(Kp, Ki, r):
+        gain, direct = Kp * Ki * Ts, Kp * (1 + 0.5 * Ki * Ts)
+        A = np.zeros((n + 1, n + 1))
+        A[:n, :n] = Ap - direct * Bp @ Cp
+        A[:n, n] = gain * Bp[:, 0]
+        A[n, :n] = -Cp[0]
+        A[n, n] = 1.0
+        B = np.concatenate([direct * Bp[:, 0], [1.0]])
+        C = np.concatenate([-direct * Cp[0], [gain]])
+        lam, V = np.linalg.eig(A)
+        b = np.linalg.solve(V, B)
+        c = C @ V
+        u = direct * r
+        for j in range(lam.size):  # q[k+1] = lam q[k] + b r[k], u[k] += c q[k]
+            if c[j] != 0:
+                u = u + (c[j] * lfilter([0.0, 1.0], [1.0, -lam[j]], b[j] * r)).real
+        return u
+
+    return command
+
+
+def fastest_design(params=None, spec=None, resolution=0.01):
+    """The PI whose first gain crossover is the highest the specification allows.
+
+    The manual asks for the crossover "as high as possible" within the limits. For a crossover
+    ``wc`` the hint procedure leaves one free choice, ``Ki`` (and ``Kp`` follows from
+    ``|L(j wc)| = 1``); the largest ``Ki`` that keeps ``spec.min_phase_margin`` at ``wc`` bounds it.
+    For each ``wc`` the ``Ki`` in that range with the smallest peak command on the reference profile
+    is taken, and ``wc`` is raised by bisection until no such design meets every criterion of
+    :func:`check_design`. The grader uses this to judge how fast a student's design is.
+
+    Parameters
+    ----------
+    params : ShaftParams, optional
+    spec : DesignSpec, optional
+    resolution : float, optional
+        Width of the final bisection interval of ``wc``, rad/s.
+
+    Returns
+    -------
+    PI
+        A design that passes :func:`check_design`, with its first crossover within
+        ``resolution`` of the highest one found.
+
+    Raises
+    ------
+    ValueError
+        If no crossover at all meets the specification.
+
+    Examples
+    --------
+    >>> design = fastest_design()
+    >>> 3.2 < loop_margins(transfer_functions()[0], design).first_crossover < 3.6
+    True
+    """
+    spec = DesignSpec() if spec is None else spec
+    params = ShaftParams() if params is None else params
+    return _fastest_design(params, spec, float(resolution))
+
+
+_FASTEST = {}
+
+
+def _fastest_design(params, spec, resolution):
+    key = (params, spec, resolution)
+    if key in _FASTEST:
+        return _FASTEST[key]
+    G, _ = transfer_functions(params)
+    limit = antiresonance_frequency(G) if spec.max_crossover is None else spec.max_crossover
+    r, _ = spec.reference()
+    command = _command_response(params, spec.Ts)
+
+    def best_at(wc):
+        """The design at crossover wc with the smallest peak command that passes the check, or None."""
+        response = complex(G(1j * wc))
+        room = 180.0 + math.degrees(math.atan2(response.imag, response.real)) - spec.min_phase_margin
+        if not 0 < room < 90:
+            return None
+        ki_max = wc * math.tan(math.radians(room))
+        ranked = []
+        for Ki in np.linspace(0.0, ki_max, 21):
+            Kp = 1.0 / abs(response * complex(1.0, -Ki / wc))
+            peak = float(np.abs(command(Kp, Ki, r)).max())
+            if peak <= spec.u_max:
+                ranked.append((peak, Kp, Ki))
+        for _, Kp, Ki in sorted(ranked)[:3]:  # the whole check on the most promising few
+            candidate = PI(Kp, Ki)
+            if check_design(candidate, params, spec).passed:
+                return candidate
+        return None
+
+    low, high, best = None, limit * (1 - 1e-6), None
+    for wc in np.linspace(high, 0.05 * limit, 20):  # from the top down to the first crossover that can be met
+        best = best_at(wc)
+        if best is not None:
+            low = wc
+            break
+        high = wc
+    if best is None:
+        raise ValueError("no PI design meets the specification at any crossover below the limit")
+    while high - low > resolution:
+        middle = 0.5 * (low + high)
+        found = best_at(middle)
+        if found is None:
+            high = middle
+        else:
+            low, best = middle, found
+    _FASTEST[key] = best
+    return best

@@ -9,14 +9,16 @@ figures instead.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import control
 import matplotlib.pyplot as plt
 
 from .model import antiresonance_frequency, resonance_frequency, poles, zeros
 
-__all__ = ["DEFAULT_OMEGA", "bode_diagram", "mark_resonances", "pole_zero_map", "plot_recordings",
-           "plot_frequency_responses"]
+__all__ = ["DEFAULT_OMEGA", "bode_diagram", "mark_resonances", "mark_margins", "loop_diagram", "pole_zero_map",
+           "plot_recordings", "plot_frequency_responses"]
 
 #: Resolution of the figures made here: modest, so that notebooks committed with their outputs stay small.
 FIGURE_DPI = 72
@@ -40,18 +42,20 @@ def _systems_and_labels(systems, labels):
     return systems, list(labels)
 
 
-def mark_resonances(axes, G, color="0.4"):
+def mark_resonances(axes, G, color="0.4", label_height=0.04):
     """Draw the antiresonance and resonance of ``G`` as dashed lines on each of ``axes``.
 
     Parameters
     ----------
     axes : sequence of matplotlib.axes.Axes
         The first axes (the magnitude plot) also gets a text label per line.
-    G : control.LTI
-        The system whose complex zero and pole pairs give the frequencies;
-        a feature it lacks is skipped.
+    G : control.LTI or FrequencyResponse
+        The system whose complex zero and pole pairs give the frequencies, or a
+        measurement whose notch and peak give them; a feature it lacks is skipped.
     color : str, optional
         Line colour.
+    label_height : float, optional
+        Height of the labels in the magnitude plot, as a fraction of its axes.
 
     Returns
     -------
@@ -59,9 +63,13 @@ def mark_resonances(axes, G, color="0.4"):
         ``{"antiresonance": w or None, "resonance": w or None}`` in rad/s.
     """
     found = {}
-    for feature, finder in (("antiresonance", antiresonance_frequency), ("resonance", resonance_frequency)):
+    if isinstance(G, control.LTI):
+        finders = (("antiresonance", lambda: antiresonance_frequency(G)), ("resonance", lambda: resonance_frequency(G)))
+    else:  # a measurement: where its notch and its peak lie
+        finders = (("antiresonance", G.antiresonance), ("resonance", G.resonance))
+    for feature, finder in finders:
         try:
-            w = finder(G)
+            w = finder()
         except ValueError:
             found[feature] = None
             continue
@@ -70,7 +78,7 @@ def mark_resonances(axes, G, color="0.4"):
             ax.axvline(w, color=color, linestyle="--", linewidth=0.8)
         # both labels low in the magnitude plot, on either side of the pair of lines
         axes[0].text(
-            w, 0.04, f" {feature} \n {w:.2f} rad/s ", transform=axes[0].get_xaxis_transform(),
+            w, label_height, f" {feature} \n {w:.2f} rad/s ", transform=axes[0].get_xaxis_transform(),
             va="bottom", ha="left" if feature == "resonance" else "right", fontsize=8, color=color,
         )
     return found
@@ -87,9 +95,9 @@ def bode_diagram(systems, labels=None, omega=None, mark=None, ax=None, title=Non
         Legend entries; the systems' names by default.
     omega : array_like, optional
         Frequencies in rad/s; :data:`DEFAULT_OMEGA` by default.
-    mark : control.LTI or False, optional
-        System whose antiresonance and resonance are marked; by default the
-        first one; False marks nothing.
+    mark : control.LTI, list of control.LTI, or False, optional
+        System (or systems) whose antiresonance and resonance are marked, each
+        in the colour of its curve; by default the first one; False marks nothing.
     ax : array of matplotlib.axes.Axes, shape (2, 1), optional
         Axes to draw on; a new figure by default.
     title : str, optional
@@ -117,7 +125,81 @@ def bode_diagram(systems, labels=None, omega=None, mark=None, ax=None, title=Non
     if mark is None:
         mark = systems[0]
     if mark is not False:
-        mark_resonances(list(np.ravel(cplt.axes)), mark)
+        marked = [mark] if isinstance(mark, control.LTI) else list(mark)
+        colors = {id(s): line.get_color() for s, line in zip(systems, cplt.lines[0, 0])} if len(marked) > 1 else {}
+        for k, system in enumerate(marked):
+            mark_resonances(list(np.ravel(cplt.axes)), system, colors.get(id(system), "0.4"), 0.04 + 0.22 * k)
+    return cplt
+
+
+def mark_margins(axes, margins, antiresonance=None):
+    """Mark every gain crossover of a loop and its phase margin on a Bode diagram of ``L``.
+
+    Parameters
+    ----------
+    axes : sequence of two matplotlib.axes.Axes
+        Magnitude (dB) and phase (degrees) axes.
+    margins : flexlab.pi.LoopMargins
+        From :func:`flexlab.loop_margins`.
+    antiresonance : float, optional
+        Drawn as a dashed line, the limit of the first crossover, rad/s.
+    """
+    magnitude, phase = axes
+    magnitude.axhline(0.0, color="0.2", linewidth=0.6)
+    for wc, pm in zip(margins.crossovers, margins.phase_margins):
+        for ax in (magnitude, phase):
+            ax.axvline(wc, color="crimson", linestyle=":", linewidth=1.0)
+        # the margin: from the nearest -180° (modulo 360°, as the curve is unwrapped) to the phase of L
+        angle = _phase_at(phase, wc)
+        edge = 360.0 * math.floor(angle / 360.0) + 180.0
+        edge = edge if abs(edge - angle) <= 180.0 else edge - 360.0
+        low, high = sorted(phase.get_ylim())
+        if low <= edge <= high:
+            phase.annotate("", xy=(wc, angle), xytext=(wc, edge),
+                           arrowprops={"arrowstyle": "<->", "color": "crimson", "linewidth": 1.0})
+            where = 0.5 * (angle + edge)
+        else:  # -180° lies off the chart: label the crossover at the curve
+            where = angle
+        phase.text(wc * 1.06, where, f"PM {pm:.0f}°", color="crimson", fontsize=8, va="center")
+    if antiresonance is not None:
+        for ax in (magnitude, phase):
+            ax.axvline(antiresonance, color="0.4", linestyle="--", linewidth=0.8)
+        magnitude.text(antiresonance, 0.04, " antiresonance ", transform=magnitude.get_xaxis_transform(),
+                       ha="left", va="bottom", fontsize=8, color="0.4")
+
+
+def _phase_at(ax, w):
+    """The phase the first curve on ``ax`` shows at ``w`` (degrees, as unwrapped in the plot)."""
+    line = ax.get_lines()[0]
+    x, y = (np.asarray(v, dtype=float) for v in line.get_data())
+    return float(np.interp(w, x, y))
+
+
+def loop_diagram(G, controller, omega=None, ax=None, title=None):
+    """Bode diagram of ``L = G Gr`` with its gain crossovers, their phase margins and the antiresonance.
+
+    Parameters
+    ----------
+    G : control.LTI
+        The plant.
+    controller : PI or DiscretePI
+    omega : array_like, optional
+    ax : array of matplotlib.axes.Axes, shape (2, 1), optional
+    title : str, optional
+
+    Returns
+    -------
+    control.ControlPlot
+    """
+    from .pi import PI, loop_margins
+
+    pi = PI(controller.Kp, controller.Ki)
+    margins = loop_margins(G, pi)
+    cplt = bode_diagram([G * pi.tf()], labels=["L = G Gr"], omega=omega, mark=False, ax=ax)
+    axes = list(np.ravel(cplt.axes))
+    axes[0].set_title(title or f"L = G Gr for Kp = {pi.Kp:.3g}, Ki = {pi.Ki:.3g}: crossovers (dotted) and phase margins",
+                      fontsize=10)
+    mark_margins(axes, margins, antiresonance_frequency(G))
     return cplt
 
 
@@ -230,8 +312,9 @@ def plot_frequency_responses(measurements, models=None, omega=None, mark=None, a
         Label -> model, drawn as lines over ``omega``.
     omega : array_like, optional
         Frequencies of the model lines; :data:`DEFAULT_OMEGA` by default.
-    mark : control.LTI, optional
-        System whose antiresonance and resonance are marked (default: the first model).
+    mark : control.LTI, FrequencyResponse or False, optional
+        What the antiresonance and resonance marks show: by default the first
+        measurement's (where its notch and peak lie); False marks nothing.
     ax : array of matplotlib.axes.Axes, shape (2, 1), optional
     title : str, optional
 
@@ -247,9 +330,13 @@ def plot_frequency_responses(measurements, models=None, omega=None, mark=None, a
         _, ax = plt.subplots(2, 1, sharex=True, squeeze=False, figsize=(7, 5), layout="constrained", dpi=FIGURE_DPI)
     cplt = None
     if models:
-        cplt = bode_diagram(list(models.values()), labels=list(models), omega=omega, mark=mark, ax=ax)
+        cplt = bode_diagram(list(models.values()), labels=list(models), omega=omega, mark=False, ax=ax)
     markers = "os^v"
     for k, (label, fr) in enumerate(measurements.items()):
         cplt = control.bode_plot(fr.to_frd(), None, markers[k % len(markers)], ax=ax, dB=True, label=label,
                                  markersize=4, markerfacecolor="none", title=title or "")
+    if mark is None:
+        mark = next(iter(measurements.values()))
+    if mark is not False:
+        mark_resonances(list(np.ravel(cplt.axes)), mark)
     return cplt

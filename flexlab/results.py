@@ -34,17 +34,22 @@ def to_jsonable(value):
     """Convert a result to plain JSON types.
 
     Numpy scalars and arrays become numbers and lists; complex numbers become
-    ``[re, im]`` pairs; a SISO ``control.TransferFunction`` becomes
-    ``{"num": [...], "den": [...]}`` (coefficients, highest power first).
+    ``[re, im]`` pairs; a SISO system in any LTI form (``tf``, ``ss``, ``zpk``)
+    becomes ``{"num": [...], "den": [...]}`` (coefficients, highest power first).
 
     Raises
     ------
     TypeError
         For a value with no JSON form (the message names its type).
     """
-    if isinstance(value, control.TransferFunction):
+    if isinstance(value, control.LTI) and not isinstance(value, control.FrequencyResponseData):
         if value.ninputs != 1 or value.noutputs != 1:
-            raise TypeError("only SISO transfer functions can be saved as results")
+            raise TypeError(f"only single-input single-output systems can be saved as results, got "
+                            f"{value.ninputs} inputs and {value.noutputs} outputs")
+        if isinstance(value, control.StateSpace):  # any LTI form: saved as its clean transfer function
+            from .model import clean_transfer_function
+
+            value = clean_transfer_function(value) if value.isctime() else control.tf(value)
         return {"num": to_jsonable(value.num[0][0]), "den": to_jsonable(value.den[0][0])}
     if isinstance(value, dict):
         return {str(k): to_jsonable(v) for k, v in value.items()}

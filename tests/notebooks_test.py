@@ -15,6 +15,7 @@ import papermill
 import pytest
 
 from flexlab import LabParams, ShaftParams
+from flexlab.course.notebooks import ipc_kernel_manager
 
 from derivations import antiresonance, closed_form, dc_gains, resonance
 
@@ -109,19 +110,23 @@ def test_committed_outputs_are_clean(path):
     assert path.stat().st_size < 400_000
 
 
+def execute(path, out, **parameters):
+    """papermill, with the kernel over Unix-domain sockets (as flexlab run does)."""
+    papermill.execute_notebook(str(path), str(out), parameters=parameters, cwd=str(path.parent), progress_bar=False,
+                               kernel_manager_class=ipc_kernel_manager())
+    return load(out)
+
+
 def run_with(path, tmp_path, **parameters):
     tmp_path.mkdir(parents=True, exist_ok=True)
     results_file = tmp_path / "results.json"
-    out = tmp_path / path.name
-    papermill.execute_notebook(
-        str(path), str(out), parameters={"results_file": str(results_file), **parameters},
-        cwd=str(path.parent), progress_bar=False,
-    )
-    executed = load(out)
+    executed = execute(path, tmp_path / path.name, results_file=str(results_file), **parameters)
     for cell in code_cells(executed):
         for output in cell.outputs:
             assert not (output.output_type == "stream" and output.name == "stderr"), output.text
             assert not VOLATILE["a warning"].search(output_text(output))
+            # the instructor's copy run with other parameters passes its own self-checks
+            assert not re.search(r"^✘", output_text(output), re.M), output_text(output)
     task = int(path.name[:2])
     return json.loads(results_file.read_text())[f"task{task:02d}"]
 
@@ -254,9 +259,7 @@ def test_task_10_takes_its_gains_from_task_7(tmp_path):
     """The results file hands task 7's design to task 10."""
     results_file = tmp_path / "results.json"
     for name, parameters in (("07_pi_design.ipynb", {"wc": 2.5}), ("10_pi_verification.ipynb", {})):
-        papermill.execute_notebook(str(NOTEBOOKS_DIR / name), str(tmp_path / name),
-                                   parameters={"results_file": str(results_file), **parameters},
-                                   cwd=str(NOTEBOOKS_DIR), progress_bar=False)
+        execute(NOTEBOOKS_DIR / name, tmp_path / name, results_file=str(results_file), **parameters)
     saved = json.loads(results_file.read_text())
     assert saved["task10"]["Kp"] == saved["task07"]["Kp"] and saved["task10"]["Ki"] == saved["task07"]["Ki"]
     assert saved["task07"]["crossovers"][0] == pytest.approx(2.5, rel=1e-6)
@@ -266,11 +269,83 @@ def test_conclusion_shows_the_students_own_results(tmp_path):
     """Task 11 reads the results file: the figures in it appear in the table, missing ones fall back."""
     results_file = tmp_path / "results.json"
     results_file.write_text(json.dumps({"task08": {"antiresonance": 5.04321, "resonance": 7.1987}}))
-    out = tmp_path / "11.ipynb"
-    papermill.execute_notebook(str(NOTEBOOKS_DIR / "11_conclusion.ipynb"), str(out),
-                               parameters={"results_file": str(results_file),
-                                           "feedback_file": str(tmp_path / "fb.json")},
-                               cwd=str(NOTEBOOKS_DIR), progress_bar=False)
-    html = " ".join(o.get("data", {}).get("text/html", "") for c in code_cells(load(out)) for o in c.outputs)
+    executed = execute(NOTEBOOKS_DIR / "11_conclusion.ipynb", tmp_path / "11.ipynb", results_file=str(results_file),
+                       feedback_file=str(tmp_path / "fb.json"))
+    html = " ".join(o.get("data", {}).get("text/html", "") for c in code_cells(executed) for o in c.outputs)
     assert "<td>5.04</td>" in html and "<td>7.20</td>" in html  # the student's measured values
     assert "<td>4.99</td>" in html  # the model's, task 3 not having been saved
+
+
+# ---------------------------------------------------------------------------- the student's copy
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=IDS)
+def test_every_written_answer_follows_its_question(path):
+    nb = load(path)
+    for index, cell in enumerate(nb.cells):
+        if "solution" not in cell.metadata.get("tags", []):
+            continue
+        meta = cell.metadata.get("flexlab", {})
+        assert {"question", "points", "rubric"} <= set(meta) and meta["points"] > 0 and meta["rubric"], meta
+        before = next(c for c in reversed(nb.cells[:index]) if c.cell_type == "markdown")
+        asks = "?" in before.source or before.source.lstrip("# ").startswith("Question")
+        assert "solution" not in before.metadata.get("tags", []) and asks, (
+            f"the answer to {meta['question']} is not preceded by its question: {before.source[:80]!r}")
+    ids = [c.metadata["flexlab"]["question"] for c in nb.cells if "solution" in c.metadata.get("tags", [])]
+    assert len(ids) == len(set(ids)), "question ids are unique"
+
+
+def _forms(value):
+    """The ways a notebook would print a number or a root."""
+    from flexlab import format_complex
+
+    value = complex(value)
+    parts = [p for p in (value.real, value.imag) if abs(p) > 1e-9]
+    texts = {format_complex(value), format_complex(value, 3), format_complex(value, decimals=4),
+             format_complex(value, decimals=3), format_complex(value, decimals=2)}
+    for p in parts:
+        texts.update({f"{p:.4g}", f"{p:.3g}", f"{p:.4f}", f"{p:.3f}", f"{abs(p):.4g}", f"{abs(p):.3f}"})
+    # numbers a text uses for other things too (the filter pole at 50, the slow pole near 0.55) say nothing
+    return {t for t in texts if len(t.strip("-")) >= 4 and not re.fullmatch(r"-?(50|0\.55)0*", t)}
+
+
+def variables(source):
+    """The names a cell's code uses (not the words in its strings)."""
+    import ast
+
+    return {node.id for node in ast.walk(ast.parse(source)) if isinstance(node, ast.Name)}
+
+
+def graded_values(task):
+    """Strings that would give a graded answer of ``task`` away."""
+    from flexlab import J_INCREASED, design_pi, poles, state_space, transfer_functions, zeros
+    from flexlab.pi import fastest_design
+
+    G, Gz = transfer_functions()
+    if task == 1:
+        return {f"{c:.4g}" for tf in (G, Gz) for c in np.concatenate([tf.num[0][0], tf.den[0][0]]) if abs(c) != 1}
+    if task == 4:
+        return set().union(*(_forms(r) for r in np.concatenate([poles(state_space()), zeros(G)])))
+    if task == 6:
+        heavy, _ = transfer_functions(ShaftParams(J=J_INCREASED))
+        return set().union(*(_forms(r) for r in np.concatenate([poles(heavy), zeros(heavy)])))
+    if task == 7:
+        designs = (design_pi(G, 3.0, 60.0), fastest_design())
+        return set().union(*(_forms(d.Kp) | _forms(d.Ki) for d in designs))
+    return set()
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=IDS)
+def test_no_graded_answer_is_shown_outside_the_solutions(path):
+    """Executed with the instructor's solutions, no cell of the student's copy shows a graded value of its task,
+    unless the cell works on the student's own answer variables."""
+    from flexlab.course.answers import ANSWERS
+
+    task = int(path.name[:2])
+    names = {a.name for a in ANSWERS.get(task, ())}
+    secrets = graded_values(task)
+    for cell in code_cells(load(path)):
+        if "### BEGIN SOLUTION" in cell.source or names & variables(cell.source):
+            continue
+        text = "\n".join(output_text(o) for o in cell.outputs)
+        shown = sorted(s for s in secrets if re.search(rf"(?<![\d.]){re.escape(s)}(?![\d])", text))
+        assert not shown, f"{path.name}: {cell.source[:60]!r} shows {shown}"

@@ -39,8 +39,18 @@ def test_defaults_when_absent(tmp_path):
 def test_unsaveable_values_are_refused(tmp_path):
     with pytest.raises(TypeError, match="cannot save a result of type object"):
         save_results(1, {"x": object()}, tmp_path / "r.json")
-    with pytest.raises(TypeError, match="only SISO"):
+    with pytest.raises(TypeError, match="only single-input single-output systems can be saved"):
         to_jsonable(control.tf([[[1]], [[1]]], [[[1, 1]], [[1, 2]]]))
+
+
+def test_any_lti_form_is_saved_as_its_transfer_function(tmp_path):
+    from flexlab import state_space
+
+    G, _ = transfer_functions()
+    saved = save_results(1, {"G": state_space()[0, 0], "H": control.zpk([], [-1], 2)}, tmp_path / "r.json")
+    assert np.allclose(np.polyval(saved["G"]["num"], 2j) / np.polyval(saved["G"]["den"], 2j), G(2j))
+    assert len(saved["G"]["num"]) == 3  # clean: no round-off debris in front of s^3
+    assert saved["H"] == {"num": [2.0], "den": [1.0, 1.0]}
 
 
 @pytest.mark.parametrize("task", [0, 12, "1", 1.0, True])

@@ -1,0 +1,256 @@
+"""What each task's graded answers are, and the students' self-check.
+
+One :class:`Answer` per graded notebook variable, with its points, its kind and
+what it is compared with. The self-check (:func:`check`, in the notebooks) and
+the grader (:mod:`flexlab.course.grading`) take the same path: the value is
+encoded into its JSON form (:func:`flexlab.course.encoding.encode`) and the
+form is judged (:func:`flexlab.course.checks.judge`); the grader only does the
+encoding inside the submission's kernel and the judging in its own process.
+So the two always agree, and nothing a notebook prints carries weight. The
+tolerance policy is in :mod:`flexlab.course.checks`.
+
+A self-check judges with the constants the notebook runs with (pass
+``params=``); the grader judges with the defaults of the task.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from dataclasses import dataclass, field
+
+from .checks import Context, judge
+from .encoding import encode
+
+__all__ = ["Answer", "ANSWERS", "Result", "default_context", "evaluate", "grade_answers", "self_check", "check",
+           "verdict_line", "encode_answers", "install_capture", "ENCODERS"]
+
+#: The JSON form each kind of answer is encoded in.
+ENCODERS = {"tf": "tf", "tf_function": "tf_function", "roots": "roots", "whole_number": "number", "design": "number",
+            "companion": "number", "recording": "recording", "frequency_response": "frequency_response"}
+
+
+@dataclass(frozen=True)
+class Answer:
+    """One graded answer: the notebook variable, its points, how it is judged and a hint.
+
+    Attributes
+    ----------
+    task : int
+    name : str
+        The variable's name in the notebook.
+    points : float
+    kind : str
+        A key of :data:`ENCODERS`: how the value is encoded and judged.
+    hint : str
+        Said when the answer is wrong; never the expected value.
+    reference : object
+        What the judge compares with (e.g. ``"G"``, a whole number, a profile).
+    """
+
+    task: int
+    name: str
+    points: float
+    kind: str
+    hint: str
+    reference: object = None
+
+
+@dataclass
+class Result:
+    """The verdict on one answer, with the points it earns."""
+
+    answer: Answer
+    correct: bool
+    message: str
+    score: float = 0.0
+    criterion: str = ""
+    notes: list = field(default_factory=list)
+
+
+_SIMULATOR, _RIG = "simulator", "virtual rig"
+
+ANSWERS = {
+    1: (Answer(1, "G", 2, "tf", "G goes from the voltage u to the speed y: the first input of the model", "G"),
+        Answer(1, "Gz", 2, "tf", "Gz goes from the load current z to y: the second input", "Gz"),
+        Answer(1, "shaft_transfer_functions", 4, "tf_function",
+               "write G and Gz in terms of p.J, p.R, p.Kt, p.Ku, p.Kv, p.f and p.T1, from eq. (1.11)")),
+    3: (Answer(3, "relative_degree_G", 1, "whole_number",
+               "count the poles minus the zeros, or read the final slope in dB/decade and divide by -20", 2),
+        Answer(3, "relative_degree_Gz", 1, "whole_number",
+               "the load acts on the far flywheel: how many integrations lie between z and y?", 4)),
+    4: (Answer(4, "eigenvalues_A", 2, "roots", "the eigenvalues of sys.A (np.linalg.eigvals)", "eigenvalues"),
+        Answer(4, "zeros_G", 2, "roots", "the zeros of G: the roots of its numerator, or the transmission zeros "
+                                          "of sys[0, 0]", "zeros_G"),
+        Answer(4, "zeros_Gz", 1, "roots", "look at the numerator of Gz", "zeros_Gz")),
+    5: (Answer(5, "steps", 2, "recording", "run the input-step profile on the simulator with run_open_loop",
+               ("input_steps", _SIMULATOR, False)),
+        Answer(5, "load_steps", 2, "recording", "run the disturbance-step profile on the simulator (u = 0)",
+               ("disturbance_steps", _SIMULATOR, False))),
+    6: (Answer(6, "poles_G", 2, "roots", "the poles of G for this notebook's inertia J", "poles"),
+        Answer(6, "zeros_G", 2, "roots", "the zeros of G for this notebook's inertia J", "zeros_G")),
+    7: (Answer(7, "Kp", 4, "design", "follow the hint procedure: crossover first, then Ki for the phase margin, "
+                                     "then Kp for |L(j wc)| = 1"),
+        Answer(7, "Ki", 0, "companion", "Ki is judged together with Kp")),
+    8: (Answer(8, "measured", 3, "frequency_response",
+               "measure the virtual rig (not the simulator) with measure_frequency_response at the given omegas"),),
+    9: (Answer(9, "measured", 2, "recording", "record the input-step profile on the rig (record_profile)",
+               ("input_steps", _RIG, False)),
+        Answer(9, "measured_load", 2, "recording", "record the disturbance-step profile on the rig",
+               ("disturbance_steps", _RIG, False))),
+    10: (Answer(10, "rig_reference", 2, "recording", "run the reference profile on the rig with the digital PI "
+                                                     "(run_closed_loop)", ("reference_steps", _RIG, True)),
+         Answer(10, "rig_disturbance", 2, "recording", "run the closed-loop disturbance profile on the rig with the "
+                                                       "digital PI", ("closed_loop_disturbance", _RIG, True))),
+}
+
+
+def _task(task):
+    if task not in ANSWERS:
+        raise ValueError(f"task {task!r} has no graded answers; tasks with answers are {sorted(ANSWERS)}")
+    return ANSWERS[task]
+
+
+def default_context(task):
+    """What the grader judges a task with: the nominal constants, and task 6's increased inertia."""
+    from ..params import J_INCREASED, ShaftParams
+
+    return Context(ShaftParams(J=J_INCREASED) if task == 6 else ShaftParams())
+
+
+def encode_answers(namespace, task):
+    """The JSON forms of the task's answers found in ``namespace`` (a notebook's globals)."""
+    return {a.name: encode(ENCODERS[a.kind], namespace[a.name]) for a in _task(task) if a.name in namespace}
+
+
+def _hint(answer):
+    return answer.hint if answer.hint.endswith(("?", ".", "!")) else answer.hint + "."
+
+
+def evaluate(task, forms, context=None):
+    """Judge the JSON forms of a task's answers; one :class:`Result` per answer of the task.
+
+    Parameters
+    ----------
+    task : int
+    forms : dict
+        Answer name -> JSON form (absent: not defined).
+    context : Context, optional
+        Default: :func:`default_context`.
+    """
+    context = default_context(task) if context is None else context
+    results = []
+    for answer in _task(task):
+        if answer.kind == "companion":  # judged with another answer; nothing of its own to say
+            results.append(Result(answer, True, "", 0.0))
+            continue
+        verdict = judge(answer, forms.get(answer.name), forms, context)
+        message = verdict.message
+        if not verdict.correct:
+            message += f" Hint: {_hint(answer)}"
+        results.append(Result(answer, verdict.correct, message, answer.points * verdict.share, verdict.criterion,
+                              list(verdict.notes)))
+    return results
+
+
+def grade_answers(task, values, context=None):
+    """Check live values of a task's answers (name -> value) as the grader would; return the Results."""
+    forms = json.loads(json.dumps(encode_answers(values, task)))  # through JSON, as from the grader's kernel
+    return evaluate(task, forms, context)
+
+
+def self_check(task, params=None, **values):
+    """The verdicts of the self-check, without printing: one :class:`Result` per value given.
+
+    Parameters are those of :func:`check`.
+    """
+    answers = {a.name: a for a in _task(task)}
+    unknown = sorted(set(values) - set(answers))
+    if unknown:
+        raise ValueError(f"task {task} has no answer called {unknown}; its answers are {sorted(answers)}")
+    graded = default_context(task)
+    context = graded if params is None else Context(params, graded.spec)
+    results = {r.answer.name: r for r in grade_answers(task, values, context)}
+    return [results[name] for name in values]
+
+
+def check(task, params=None, **values):
+    """The students' self-check: say what is right and what is wrong, with hints, never the answer.
+
+    Parameters
+    ----------
+    task : int
+        The task number.
+    params : ShaftParams, optional
+        The constants the notebook runs with; the check says so when they are not the ones the
+        grader uses.
+    **values
+        The answers to check, by their names in the notebook.
+
+    Examples
+    --------
+    >>> from flexlab import transfer_functions
+    >>> G, Gz = transfer_functions()
+    >>> check(1, G=G, Gz=-Gz)
+    ✔ G is right: its frequency response matches the model's.
+    ✘ Gz has the right magnitude but the opposite sign: check the sign of the input where it acts. Hint: Gz goes from the load current z to y: the second input.
+    """
+    results = self_check(task, params, **values)
+    graded = default_context(task)
+    if params is not None and params != graded.params:
+        print(f"(checked for this notebook's J = {params.J * 1e6:g}e-6 kg m²; the grader checks the "
+              f"task for J = {graded.params.J * 1e6:g}e-6 kg m²)")
+    for result in results:
+        if result.message:
+            print(verdict_line(result))
+        for note in result.notes:
+            print(f"  note: {note}")
+
+
+def verdict_line(result):
+    """How the self-check shows one result: ✔ right, ◐ partly right, ✘ wrong (empty for a companion)."""
+    if not result.message:
+        return ""
+    mark = "✔" if result.correct else ("◐" if result.score > 0 else "✘")
+    return f"{mark} {result.message}"
+
+
+# ---------------------------------------------------------------------------- capture in the grader's kernel
+
+def _write_atomically(data, path):
+    folder = os.path.dirname(os.path.abspath(path))
+    fd, tmp = tempfile.mkstemp(prefix=".answers-", suffix=".json", dir=folder)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            json.dump(data, fh)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+
+
+def install_capture(task, path):
+    """Write the task's answers to ``path`` after every cell (the grader starts its kernels with this).
+
+    A later crash, hang or output flood then keeps what was answered before it. Each write replaces
+    the file atomically, so a run killed mid-write leaves the previous answers.
+    """
+    from IPython import get_ipython
+
+    shell = get_ipython()
+    cells = {"count": 0}
+
+    def capture(result=None):
+        cells["count"] += 1
+        try:
+            forms = encode_answers(shell.user_ns, task)
+        except Exception as exc:  # never disturb the notebook: record the problem instead
+            forms = {"_capture_error": f"{type(exc).__name__}: {exc}"}
+        _write_atomically({"task": task, "cells": cells["count"], "answers": forms}, path)
+
+    shell.events.register("post_run_cell", capture)
+    capture()

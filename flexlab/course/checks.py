@@ -1,0 +1,642 @@
+"""The tolerance policy, and one judge per kind of answer: what a fair teaching assistant accepts.
+
+A judge takes the JSON form of an answer (:mod:`flexlab.course.encoding`) and
+the context it is judged in (the notebook's constants and design specification)
+and returns a :class:`Verdict`: right or wrong, the share of the points, a
+message that says what is right or wrong with a hint (never the expected
+value), and a short criterion for the class report. The policy:
+
+* **Numbers and roots** are accepted at engineering precision: every part (real
+  and imaginary) of a root, and every number, within one unit of its third
+  significant figure (``-0.0249 ± 4.99j`` is the zero pair ``-0.02488 ±
+  4.98748j``). Roots are compared as unordered sets, vectors in any
+  orientation.
+* **Transfer functions** in any LTI form (``tf``, ``ss``, ``zpk``) are compared
+  by their frequency response from 0.05 to 500 rad/s: within 0.5 % in magnitude
+  and 0.5° in phase. The response is taken along a ray 3° (0.05 rad) off the
+  imaginary axis, which reads every pole and zero as if its damping ratio were
+  0.05 larger: the exact depth of the sharp notch and peak depends on the fifth
+  digit of a coefficient, which printed coefficients (4 significant figures)
+  cannot carry, while a dropped damping term, a missing filter pole or a wrong
+  inertia are still far outside the tolerance.
+* **Refused**, with a hint that names the mistake where it is recognisable:
+  NaN or inf anywhere, strings or booleans where numbers are asked, a
+  discrete-time model where the continuous one is asked, a wrong sign, Hz for
+  rad/s, the inputs swapped, the measurement filter left out, another inertia
+  than the notebook's, too few digits.
+* **A PI design** must meet every criterion of :func:`flexlab.check_design`
+  and, for full points, put its first crossover within 80 % of the fastest one
+  the specification allows (:func:`flexlab.pi.fastest_design`); a slower design
+  that meets the specification earns half.
+* **Recordings and measurements** are judged by their content: the profile is
+  recognised from the recorded inputs, and the plant the recording claims is
+  verified by replaying its inputs on that plant (the simulator and the virtual
+  rig are deterministic), so relabelled or edited data fail and genuine runs
+  pass however they were made.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from functools import lru_cache
+
+import numpy as np
+
+from .encoding import PARAMETER_SETS, unpack_array
+
+__all__ = ["Context", "Verdict", "MAGNITUDE_TOLERANCE", "PHASE_TOLERANCE", "EXTRA_DAMPING", "BAND",
+           "FAST_DESIGN_SHARE", "judge"]
+
+#: Relative magnitude error accepted for a transfer function.
+MAGNITUDE_TOLERANCE = 0.005
+#: Phase error accepted for a transfer function, degrees.
+PHASE_TOLERANCE = 0.5
+#: Angle of the comparison ray off the imaginary axis, rad (≈ extra damping ratio of every pole and zero).
+EXTRA_DAMPING = 0.05
+#: Band over which transfer functions are compared, rad/s.
+BAND = (0.05, 500.0)
+#: Share of the fastest crossover a design needs for full points.
+FAST_DESIGN_SHARE = 0.8
+
+_OMEGA = np.geomspace(*BAND, 400)
+_RAY = 1j * _OMEGA * np.exp(-1j * EXTRA_DAMPING)
+
+
+@dataclass(frozen=True)
+class Context:
+    """What an answer is judged against: the notebook's constants and the design specification.
+
+    Attributes
+    ----------
+    params : ShaftParams
+        The model constants the notebook runs with (its ``J``).
+    spec : DesignSpec or None
+        The task-7 specification (default: :class:`flexlab.DesignSpec`).
+    """
+
+    params: object = None
+    spec: object = None
+
+    def __post_init__(self):
+        from ..params import ShaftParams
+        from ..pi import DesignSpec
+
+        object.__setattr__(self, "params", ShaftParams() if self.params is None else self.params)
+        object.__setattr__(self, "spec", DesignSpec() if self.spec is None else self.spec)
+        if not isinstance(self.params, ShaftParams):
+            raise TypeError(f"params must be a ShaftParams, got {type(self.params).__name__}")
+        if not isinstance(self.spec, DesignSpec):
+            raise TypeError(f"spec must be a DesignSpec, got {type(self.spec).__name__}")
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """A judge's finding: right or not, the share of the points, what to tell the student, why."""
+
+    correct: bool
+    message: str
+    share: float = None
+    criterion: str = ""
+    notes: tuple = field(default=())
+
+    def __post_init__(self):
+        if self.share is None:
+            object.__setattr__(self, "share", 1.0 if self.correct else 0.0)
+
+
+def _right(message, share=1.0, notes=()):
+    return Verdict(True, message, share, "", tuple(notes))
+
+
+def _wrong(message, criterion):
+    return Verdict(False, message, 0.0, criterion)
+
+
+def _unreadable(name, data):
+    """A verdict for a value with no form of its kind, or None if ``data`` has the form ``expected``."""
+    if not isinstance(data, dict):
+        return _wrong(f"{name} could not be read.", "form")
+    if data.get("type") == "error":
+        return _wrong(f"{name} {data.get('message', 'could not be read')}.".replace("..", "."), "form")
+    return None
+
+
+# ---------------------------------------------------------------------------- references
+
+@lru_cache(maxsize=64)
+def _transfer_functions(params):
+    from ..model import transfer_functions
+
+    return transfer_functions(params)
+
+
+def _ray_response(num, den):
+    return np.polyval(num, _RAY) / np.polyval(den, _RAY)
+
+
+@lru_cache(maxsize=64)
+def _reference_responses(params):
+    G, Gz = _transfer_functions(params)
+    return {name: _ray_response(tf.num[0][0], tf.den[0][0]) for name, tf in (("G", G), ("Gz", Gz))}
+
+
+def _other_inertia(params):
+    """The inertia a student most likely used by mistake: the task-6 one, or the nominal one."""
+    from ..params import J_INCREASED, J_NOMINAL
+
+    return replace(params, J=J_INCREASED if math.isclose(params.J, J_NOMINAL) else J_NOMINAL)
+
+
+def _mismatch(got, want):
+    """(largest relative magnitude error, largest phase error in degrees) of two responses."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = got / want
+    if not np.all(np.isfinite(ratio)):
+        return math.inf, 180.0
+    return float(np.abs(np.abs(ratio) - 1).max()), float(np.degrees(np.abs(np.angle(ratio))).max())
+
+
+def _close(mismatch):
+    return mismatch[0] <= MAGNITUDE_TOLERANCE and mismatch[1] <= PHASE_TOLERANCE
+
+
+def _inertia_text(J):
+    return f"J = {J * 1e6:.0f}e-6 kg m²"
+
+
+# ---------------------------------------------------------------------------- transfer functions
+
+def _lti_response(name, data):
+    """(response along the ray, None) or (None, Verdict) for an encoded LTI."""
+    bad = _unreadable(name, data)
+    if bad:
+        return None, bad
+    if data.get("type") == "mimo":
+        return None, _wrong(f"{name} has {data['inputs']} inputs and {data['outputs']} outputs: a single-input "
+                            "single-output transfer function is asked (sys[0, 0] is the one from u, sys[0, 1] the "
+                            "one from z).", "not SISO")
+    if data.get("type") != "lti":
+        return None, _wrong(f"{name} is not a transfer function.", "form")
+    num, den, dt = (np.asarray(data.get(k), dtype=float) for k in ("num", "den", "dt"))
+    if not (np.all(np.isfinite(num)) and np.all(np.isfinite(den))):
+        return None, _wrong(f"{name} holds NaN or inf in its coefficients.", "NaN")
+    if not (dt.size == 1 and float(dt) == 0.0):
+        what = "a discrete-time model" + (f" (dt = {float(dt):g} s)" if np.isfinite(dt).all() else "")
+        return None, _wrong(f"{name} is {what}: the continuous-time transfer function is asked.", "discretised")
+    if not np.any(den):
+        return None, _wrong(f"{name} has a zero denominator.", "form")
+    return _ray_response(num, den), None
+
+
+def _judge_tf(name, data, context, reference_name):
+    """The verdict on one transfer function, with the hints that name a recognisable mistake."""
+    got, bad = _lti_response(name, data)
+    if bad:
+        return bad
+    refs = _reference_responses(context.params)
+    want = refs[reference_name]
+    fit = _mismatch(got, want)
+    if _close(fit):
+        return _right(f"{name} is right: its frequency response matches the model's.")
+    other = "Gz" if reference_name == "G" else "G"
+    T1 = context.params.T1
+    diagnoses = [
+        (_mismatch(-got, want), f"{name} has the right magnitude but the opposite sign: check the sign of the input "
+                                "where it acts.", "sign"),
+        (_mismatch(got, refs[other]), f"{name} is the response to the other input: {reference_name} goes from "
+                                      f"{'u' if reference_name == 'G' else 'z'} to y.", "inputs swapped"),
+        (_mismatch(got / (T1 * _RAY + 1), want), f"{name} lacks the measurement low-pass 1/(T1 s + 1): y is the "
+                                                 "filtered speed.", "filter pole missing"),
+    ]
+    other_params = _other_inertia(context.params)
+    diagnoses.append((_mismatch(got, _reference_responses(other_params)[reference_name]),
+                      f"{name} is the transfer function for {_inertia_text(other_params.J)}; this notebook runs with "
+                      f"{_inertia_text(context.params.J)}.", "J"))
+    for candidate, message, criterion in diagnoses:
+        if _close(candidate):
+            return _wrong(message, criterion)
+    if fit[0] < 0.05 and fit[1] < 5:
+        return _wrong(f"{name} nearly matches: its frequency response is within {100 * fit[0]:.1f} % and "
+                      f"{fit[1]:.1f}°, and {100 * MAGNITUDE_TOLERANCE:g} % and {PHASE_TOLERANCE:g}° are needed. "
+                      "Use more significant figures (or the exact constants).", "precision")
+    off = "by more than 100 %" if fit[0] > 1 else f"by up to {100 * fit[0]:.0f} %"
+    return _wrong(f"{name} does not match the model's frequency response (its magnitude is off {off}).", "wrong")
+
+
+def _judge_tf_function(name, data, context):
+    from ..params import ShaftParams
+
+    bad = _unreadable(name, data)
+    if bad:
+        return bad
+    cases = data.get("cases") if data.get("type") == "tf_function" else None
+    if not isinstance(cases, list) or len(cases) != len(PARAMETER_SETS):
+        return _wrong(f"{name} must be a function of the constants that returns (G, Gz).", "form")
+    for changes, case in zip(PARAMETER_SETS, cases):
+        where = ("at the nominal constants" if not changes else
+                 "for " + ", ".join(f"{k} = {v:g}" for k, v in changes.items()) + " (the other constants nominal)")
+        if "error" in case:
+            return _wrong(f"{name} raised {case['error']} {where}.", "raises")
+        params = replace(ShaftParams(), **changes)
+        for part in ("G", "Gz"):
+            verdict = _judge_tf(part, case.get(part), Context(params, context.spec), part)
+            if not verdict.correct:
+                criterion = "derivation" if changes else verdict.criterion
+                hint = (f" It is right at the nominal constants, so look at how {', '.join(changes)} enter "
+                        "your formulas." if changes and all(_judge_tf(p, cases[0].get(p), Context(), p).correct
+                                                           for p in ("G", "Gz")) else "")
+                return _wrong(f"{name}: {verdict.message[:-1]} {where}.{hint}", criterion)
+    return _right(f"{name} is right: G and Gz follow the model at the nominal constants and at "
+                  f"{len(PARAMETER_SETS) - 1} other sets of constants.")
+
+
+# ---------------------------------------------------------------------------- numbers and roots
+
+def _unit(x):
+    """One unit in the third significant figure of ``x``."""
+    return 10.0 ** (math.floor(math.log10(abs(x))) - 2)
+
+
+def _part_close(got, want, scale):
+    """A real or imaginary part at three significant figures; a part that is zero is held to the root's size."""
+    tolerance = _unit(want) if abs(want) > 1e-6 * scale else _unit(scale)
+    return abs(got - want) <= tolerance * (1 + 1e-9)
+
+
+def _root_close(got, want):
+    scale = abs(want)
+    if scale == 0:
+        return abs(got) <= 1e-9
+    return _part_close(got.real, want.real, scale) and _part_close(got.imag, want.imag, scale)
+
+
+def _match_roots(got, want):
+    """Whether ``got`` and ``want`` are the same set of roots at three significant figures."""
+    from scipy.optimize import linear_sum_assignment
+
+    if got.size != want.size:
+        return False
+    if got.size == 0:
+        return True
+    cost = np.abs(got[:, None] - want[None, :]) / np.maximum(np.abs(want[None, :]), 1e-12)
+    rows, cols = linear_sum_assignment(cost)
+    return all(_root_close(got[i], want[j]) for i, j in zip(rows, cols))
+
+
+def _near(got, want, share=0.02):
+    if got.size != want.size or got.size == 0:
+        return False
+    from scipy.optimize import linear_sum_assignment
+
+    cost = np.abs(got[:, None] - want[None, :])
+    rows, cols = linear_sum_assignment(cost)
+    return all(abs(got[i] - want[j]) <= share * max(abs(want[j]), 1.0) for i, j in zip(rows, cols))
+
+
+def _roots_reference(answer_name, reference, params):
+    from ..model import poles, state_space, zeros
+
+    G, Gz = _transfer_functions(params)
+    return np.asarray({"poles": lambda: poles(G), "eigenvalues": lambda: poles(state_space(params)),
+                       "zeros_G": lambda: zeros(G), "zeros_Gz": lambda: zeros(Gz)}[reference](), dtype=complex)
+
+
+def _judge_roots(name, data, context, reference):
+    bad = _unreadable(name, data)
+    if bad:
+        return bad
+    values = data.get("values") if data.get("type") == "roots" else None
+    if not isinstance(values, list):
+        return _wrong(f"{name} must be an array of numbers.", "form")
+    got = np.array([complex(re, im) for re, im in values], dtype=complex)
+    if not np.all(np.isfinite(got)):
+        return _wrong(f"{name} holds NaN or inf.", "NaN")
+    want = _roots_reference(name, reference, context.params)
+    plural = f"{got.size} value{'s' if got.size != 1 else ''}"
+    if _match_roots(got, want):
+        return _right(f"{name} is right ({plural}).")
+    diagnoses = [
+        (-got, f"{name} has the right values with the opposite sign: a pole or zero p is a root, s = p.", "sign"),
+        (got * 2 * np.pi, f"{name} is off by a factor 2π: rad/s are asked, not Hz.", "Hz for rad/s"),
+        (got / (2 * np.pi), f"{name} is off by a factor 2π: rad/s are asked.", "Hz for rad/s"),
+        (np.conj(got), f"{name} has the imaginary parts' signs mixed up.", "sign"),
+    ]
+    for candidate, message, criterion in diagnoses:
+        if _match_roots(candidate, want):
+            return _wrong(message, criterion)
+    other = _other_inertia(context.params)
+    if _match_roots(got, _roots_reference(name, reference, other)):
+        return _wrong(f"{name} holds the values for {_inertia_text(other.J)}; this notebook runs with "
+                      f"{_inertia_text(context.params.J)}.", "J")
+    filter_pole = -1.0 / context.params.T1
+    if got.size + 1 == want.size and _match_roots(np.append(got, filter_pole), want):
+        return _wrong(f"{name} lacks the pole of the measurement low-pass.", "filter pole missing")
+    if got.size != want.size:
+        return _wrong(f"{name} is not right ({plural}; the model has another number).", "count")
+    if _near(got, want):
+        return _wrong(f"{name} is close but not within three significant figures in every part (real and "
+                      "imaginary) of every value: use more digits.", "precision")
+    return _wrong(f"{name} is not right ({plural}, the right number).", "wrong")
+
+
+def _number(name, data):
+    bad = _unreadable(name, data)
+    if bad:
+        return None, bad
+    value = data.get("value") if data.get("type") == "number" else None
+    if not isinstance(value, (int, float)) or isinstance(value, bool):
+        return None, _wrong(f"{name} must be a number.", "form")
+    if not math.isfinite(value):
+        return None, _wrong(f"{name} is {value!r}: a finite number is asked.", "NaN")
+    return float(value), None
+
+
+def _judge_whole_number(name, data, want):
+    value, bad = _number(name, data)
+    if bad:
+        return bad
+    if value == want:  # by meaning: 4.0 is as good as 4
+        return _right(f"{name} is right.")
+    return _wrong(f"{name} = {value:g} is not right.", "wrong")
+
+
+# ---------------------------------------------------------------------------- the PI design
+
+def _judge_design(name, data, others, context):
+    from ..pi import PI, check_design, fastest_design, loop_margins
+
+    Kp, bad = _number("Kp", data)
+    if bad:
+        return bad
+    Ki, bad = _number("Ki", others.get("Ki"))
+    if bad:
+        return bad if others.get("Ki") is not None else _wrong("Ki is not defined.", "missing")
+    try:
+        design = PI(Kp, Ki)
+    except (TypeError, ValueError) as exc:
+        return _wrong(f"Kp and Ki are not a valid PI: {exc}.", "invalid gains")
+    report = check_design(design, context.params, context.spec)
+    if not report.passed:
+        failed = [c.name for c in report.criteria if not c.passed]
+        return _wrong(f"the design fails: {'; '.join(failed)}.", failed[0])
+    G, _ = _transfer_functions(context.params)
+    crossover = loop_margins(G, design).first_crossover
+    if Ki == 0:
+        return Verdict(False, "with Ki = 0 this is a P controller: it meets the specification's limits, but without "
+                              "integral action the speed settles short of every reference. The task asks for a PI.",
+                       0.5, "no integral action")
+    fastest = loop_margins(G, fastest_design(context.params, context.spec)).first_crossover
+    if crossover >= FAST_DESIGN_SHARE * fastest:
+        return _right(f"the design meets every criterion of the specification, with its first crossover at "
+                      f"{crossover:.3g} rad/s, close to the fastest the limits allow.")
+    return Verdict(False, f"the design meets the specification, but its first crossover ({crossover:.3g} rad/s) is "
+                          "slow: the limits allow a clearly faster loop, and the task asks for the crossover as high "
+                          "as possible.", 0.5, "slow design")
+
+
+# ---------------------------------------------------------------------------- recordings
+
+#: The defining input of each profile (the one whose first change gives the hold time).
+_PROFILE_INPUTS = {"input_steps": ("u", "z", "u"), "disturbance_steps": ("u", "z", "z"),
+                   "reference_steps": ("r", "z", "r"), "closed_loop_disturbance": ("r", "z", "z")}
+_DEFAULT_HOLD = {"input_steps": 8.0, "disturbance_steps": 8.0, "reference_steps": 4.0, "closed_loop_disturbance": 3.0}
+
+
+def _recognise_profile(columns, Ts):
+    """(profile name, hold time) of the recorded inputs, or (None, None)."""
+    from ..profiles import profile
+
+    for name, (first, second, defining) in _PROFILE_INPUTS.items():
+        signal = columns[defining]
+        if not np.all(np.isfinite(signal)):
+            continue
+        changes = np.flatnonzero(np.diff(signal) != 0)
+        if changes.size == 0:
+            continue
+        hold = (changes[0] + 1) * Ts
+        try:
+            a, b = profile(name, Ts=Ts, hold=hold)
+        except ValueError:
+            continue
+        if a.size == columns[first].size and np.array_equal(a, columns[first]) and np.array_equal(b, columns[second]):
+            return name, hold
+    return None, None
+
+
+def _replay(kind, columns, metadata, params):
+    """The speeds the named plant gives for the recorded inputs (open loop), or None."""
+    from ..experiment import run_open_loop
+    from ..plant import LinearPlant, VirtualLab
+
+    if kind == "simulator":
+        plant = LinearPlant(params)
+    else:
+        seed = metadata.get("seed", 0)
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            return None
+        plant = VirtualLab(seed=seed)
+    try:
+        return run_open_loop(plant, columns["u"], columns["z"]).y
+    except ValueError:
+        return None
+
+
+def _same(a, b):
+    return a is not None and np.allclose(a, b, rtol=0, atol=1e-9 * max(1.0, float(np.abs(b).max())))
+
+
+def _pi_commands(columns, metadata):
+    """The digital PI's commands for the recorded r and y, with the gains the recording names, or None."""
+    from ..pi import DiscretePI
+
+    try:
+        controller = DiscretePI(metadata["Kp"], metadata["Ki"], metadata.get("Ts", 1e-3),
+                                metadata.get("u_max", 18.0), metadata.get("anti_windup", True))
+    except (KeyError, TypeError, ValueError):
+        return None
+    step = controller.step
+    return np.array([step(r, y) for r, y in zip(columns["r"].tolist(), columns["y"].tolist())])
+
+
+def _decode_recording(name, data):
+    from ..recording import COLUMNS
+
+    bad = _unreadable(name, data)
+    if bad:
+        return None, None, bad
+    if data.get("type") != "recording" or not isinstance(data.get("columns"), dict):
+        return None, None, _wrong(f"{name} must be a Recording.", "form")
+    try:
+        columns = {c: unpack_array(data["columns"][c]) for c in COLUMNS}
+    except (KeyError, ValueError) as exc:
+        return None, None, _wrong(f"{name} could not be read ({exc}).", "form")
+    sizes = {c: v.size for c, v in columns.items()}
+    if len(set(sizes.values())) != 1 or sizes["t"] < 2:
+        return None, None, _wrong(f"{name} has columns of different lengths or fewer than two samples.", "form")
+    if not all(np.all(np.isfinite(columns[c])) for c in ("t", "u", "z", "y")):
+        return None, None, _wrong(f"{name} holds NaN or inf.", "NaN")
+    metadata = data.get("metadata") if isinstance(data.get("metadata"), dict) else {}
+    return columns, metadata, None
+
+
+def _judge_recording(name, data, context, profile, plant, closed):
+    columns, metadata, bad = _decode_recording(name, data)
+    if bad:
+        return bad
+    Ts = float(columns["t"][1] - columns["t"][0])
+    if not math.isclose(Ts, 1e-3, rel_tol=1e-6):
+        return _wrong(f"{name} is sampled at {Ts * 1e3:g} ms; the plants run at 1 ms.", "form")
+    recorded_closed = not np.all(np.isnan(columns["r"]))
+    if recorded_closed != closed:
+        return _wrong(f"{name} is a{' closed' if recorded_closed else 'n open'}-loop recording; the task asks for "
+                      f"a{' closed' if closed else 'n open'}-loop one.", "loop")
+    found, hold = _recognise_profile(columns, Ts)
+    if found is None:
+        return _wrong(f"{name} does not hold the inputs of the {profile} profile (its levels in order, each held "
+                      "equally long, to the end).", "profile")
+    if found != profile:
+        return _wrong(f"{name} is a recording of the {found} profile; the task asks for {profile}.", "profile")
+    if hold < 0.5 * _DEFAULT_HOLD[profile] - 1e-9:
+        return _wrong(f"{name} holds each level for {hold:g} s: too short for the responses to settle (at least "
+                      f"{0.5 * _DEFAULT_HOLD[profile]:g} s).", "hold")
+    claimed = metadata.get("plant")
+    y = columns["y"]
+    simulated = _replay("simulator", columns, metadata, context.params)
+    notes = []
+    if plant == "simulator":
+        if not _same(simulated, y):
+            if _same(_replay("virtual rig", columns, metadata, context.params), y):
+                return _wrong(f"{name} was recorded on the virtual rig; the task asks for the simulator.", "plant")
+            J = metadata.get("J")
+            if isinstance(J, float) and J > 0 and not math.isclose(J, context.params.J) and _same(
+                    _replay("simulator", columns, metadata, replace(context.params, J=J)), y):
+                return _wrong(f"{name} was simulated with {_inertia_text(J)}; this notebook runs with "
+                              f"{_inertia_text(context.params.J)}.", "J")
+            return _wrong(f"{name} is not the simulator's response to its own inputs: replayed on the simulator, the "
+                          "speeds differ.", "not genuine")
+    else:
+        if _same(simulated, y):
+            return _wrong(f"{name} holds the simulator's speeds (whatever its metadata says); the task asks for the "
+                          "rig.", "relabelled")
+        if claimed == "virtual rig":
+            if not _same(_replay("virtual rig", columns, metadata, context.params), y):
+                return _wrong(f"{name} is not the virtual rig's response to its own inputs (replayed with seed "
+                              f"{metadata.get('seed', 0)}, the speeds differ).", "not genuine")
+        else:
+            notes.append(f"{name} was recorded on {claimed or 'an unnamed plant'!s}, which the grader cannot replay: "
+                         "it was checked for its shape and profile only.")
+    if closed:
+        commands = _pi_commands(columns, metadata)
+        if commands is None:
+            return _wrong(f"{name} does not say which PI ran (its metadata has no Kp and Ki): run it with "
+                          "run_closed_loop and the digital PI.", "controller")
+        if not _same(commands, columns["u"]):
+            return _wrong(f"{name}'s voltages are not the commands of the digital PI (Kp = {metadata['Kp']:g}, "
+                          f"Ki = {metadata['Ki']:g}) for its reference and speeds.", "not genuine")
+    where = "the simulator" if plant == "simulator" else ("the virtual rig" if claimed == "virtual rig" else claimed)
+    return _right(f"{name} is a recording of the {profile} profile on {where}"
+                  + (", with the digital PI" if closed else "") + ".", notes=notes)
+
+
+# ---------------------------------------------------------------------------- the frequency response
+
+@lru_cache(maxsize=8)
+def _rig_features():
+    from ..model import antiresonance_frequency, resonance_frequency
+    from ..plant import VirtualLab
+
+    rig = VirtualLab().linear_model()[0, 0]
+    return antiresonance_frequency(rig), resonance_frequency(rig)
+
+
+def _judge_frequency_response(name, data, context):
+    from ..frequency import FrequencyResponse, measure_frequency_response, replay_settings
+    from ..plant import LinearPlant, VirtualLab
+
+    bad = _unreadable(name, data)
+    if bad:
+        return bad
+    if data.get("type") != "frequency_response":
+        return _wrong(f"{name} must be a FrequencyResponse.", "form")
+    try:
+        omega = np.asarray(data["omega"], dtype=float).reshape(-1)
+        requested = np.asarray(data["requested"], dtype=float).reshape(-1)
+        response = np.array([complex(re, im) for re, im in data["response"]], dtype=complex)
+    except (KeyError, TypeError, ValueError):
+        return _wrong(f"{name} could not be read: it needs frequencies and complex responses.", "form")
+    if omega.size != response.size or omega.size == 0:
+        return _wrong(f"{name} has {omega.size} frequencies and {response.size} responses.", "form")
+    if not (np.all(np.isfinite(omega)) and np.all(np.isfinite(response))):
+        return _wrong(f"{name} holds NaN or inf.", "NaN")
+    if data.get("input") != "u":
+        return _wrong(f"{name} is a response to the load current z; G (from the voltage u) is asked.", "inputs swapped")
+    metadata = data.get("metadata") if isinstance(data.get("metadata"), dict) else {}
+    settings = replay_settings(metadata)
+    if settings is None:
+        return _wrong(f"{name} does not say how it was measured: use measure_frequency_response.", "form")
+    seed = metadata.get("seed", 0)
+    if metadata.get("plant") == "virtual rig" and isinstance(seed, int) and not isinstance(seed, bool) and seed >= 0:
+        again = measure_frequency_response(VirtualLab(seed=seed), requested, progress=False, **settings)
+        if not (np.array_equal(again.omega, omega) and np.allclose(again.response, response, rtol=1e-9, atol=0)):
+            return _wrong(f"{name} is not what the virtual rig gives at these frequencies (measured again, it differs).",
+                          "not genuine")
+    else:
+        again = measure_frequency_response(LinearPlant(context.params), requested, progress=False, **settings)
+        if np.allclose(again.response, response, rtol=1e-9, atol=0):
+            return _wrong(f"{name} was measured on the simulator; the task asks for the rig.", "plant")
+        return _wrong(f"{name} was not measured on the virtual rig (its metadata names {metadata.get('plant')!r}).",
+                      "plant")
+    try:
+        measured = FrequencyResponse(omega, response, 0.0, requested)
+        w_ar, w_r = measured.antiresonance(), measured.resonance()
+    except (ValueError, np.linalg.LinAlgError):
+        w_ar = w_r = math.nan
+    ar, r = _rig_features()
+    if not (abs(w_ar / ar - 1) < 0.03 and abs(w_r / r - 1) < 0.03):
+        return _wrong(f"{name} is a genuine measurement of the rig, but its frequencies are too sparse around "
+                      "4-8 rad/s to show the antiresonance and the resonance.", "too few frequencies")
+    return _right(f"{name} is a measurement of the virtual rig that shows its antiresonance and resonance.")
+
+
+# ---------------------------------------------------------------------------- dispatch
+
+def judge(spec, data, others, context):
+    """The verdict on one answer.
+
+    Parameters
+    ----------
+    spec : flexlab.course.answers.Answer
+        What the answer is (its kind and the reference it is compared with).
+    data : dict or None
+        Its JSON form; None if the notebook did not define it.
+    others : dict
+        The JSON forms of the task's other answers (a design is Kp and Ki together).
+    context : Context
+
+    Returns
+    -------
+    Verdict
+    """
+    name = spec.name
+    if data is None:
+        return _wrong(f"{name} is not defined.", "missing")
+    try:
+        if spec.kind == "tf":
+            return _judge_tf(name, data, context, spec.reference)
+        if spec.kind == "tf_function":
+            return _judge_tf_function(name, data, context)
+        if spec.kind == "roots":
+            return _judge_roots(name, data, context, spec.reference)
+        if spec.kind == "whole_number":
+            return _judge_whole_number(name, data, spec.reference)
+        if spec.kind == "design":
+            return _judge_design(name, data, others, context)
+        if spec.kind == "recording":
+            profile, plant, closed = spec.reference
+            return _judge_recording(name, data, context, profile, plant, closed)
+        if spec.kind == "frequency_response":
+            return _judge_frequency_response(name, data, context)
+    except Exception as exc:  # a judge must never stop a batch: say what could not be checked
+        return _wrong(f"{name} could not be checked ({type(exc).__name__}: {exc}).", "could not be checked")
+    raise ValueError(f"unknown answer kind {spec.kind!r}")

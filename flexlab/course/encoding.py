@@ -1,0 +1,232 @@
+"""The JSON form of an answer: what the self-check judges and what the grader reads out of a kernel.
+
+An answer is encoded where it lives, in the notebook's kernel, into plain JSON
+types; :mod:`flexlab.course.checks` judges only that form. The self-check
+(:func:`flexlab.check`) encodes the live value and judges it in the same
+process, the grader encodes it inside the sandboxed kernel after every cell and
+judges the file, so both reach the same verdict by the same code.
+
+Encoding never raises: a value that has no form of its kind becomes
+``{"type": "error", "message": ...}``, which the checks turn into a verdict
+that says what was wrong with it.
+
+Forms by kind:
+
+======================  ====================================================================
+kind                    JSON form
+======================  ====================================================================
+``tf``                  ``{"type": "lti", "num", "den", "dt"}`` (any SISO LTI: tf, ss, zpk),
+                        or ``{"type": "mimo", "inputs", "outputs"}``
+``tf_function``         ``{"type": "tf_function", "cases": [{"params", "G", "Gz"} ...]}``:
+                        the function evaluated at :data:`PARAMETER_SETS`
+``roots``               ``{"type": "roots", "values": [[re, im], ...]}`` (any shape, flattened)
+``number``              ``{"type": "number", "value"}``
+``recording``           ``{"type": "recording", "metadata", "columns": {c: packed array}}``
+``frequency_response``  ``{"type": "frequency_response", "omega", "response", "requested", ...}``
+======================  ====================================================================
+"""
+
+from __future__ import annotations
+
+import base64
+import math
+import numbers
+import zlib
+
+import numpy as np
+
+__all__ = ["PARAMETER_SETS", "encode", "pack_array", "unpack_array", "error"]
+
+#: The constants at which a task-1 derivation is evaluated: the nominal ones and three sets that each
+#: change a few of them, so that a wrong formula cannot hide behind the nominal numbers.
+PARAMETER_SETS = (
+    {},
+    {"J": 804e-6, "T1": 0.01},
+    {"R": 3.0, "Kt": 0.05, "Ku": 0.03},
+    {"Kv": 5e-5, "f": 0.02},
+)
+
+
+def error(message):
+    """The form of a value that could not be encoded."""
+    return {"type": "error", "message": str(message)[:500]}
+
+
+def _describe(value):
+    text = repr(value)
+    return f"{type(value).__name__} {text[:40]}{'…' if len(text) > 40 else ''}"
+
+
+def pack_array(values):
+    """A float array as compressed base64 text (exact, NaN kept): recordings are megabytes as JSON numbers."""
+    array = np.ascontiguousarray(np.asarray(values, dtype="<f8").reshape(-1))
+    return {"n": int(array.size), "zlib": base64.b64encode(zlib.compress(array.tobytes(), 6)).decode("ascii")}
+
+
+def unpack_array(packed, limit=10_000_000):
+    """The inverse of :func:`pack_array`.
+
+    Raises
+    ------
+    ValueError
+        If ``packed`` is not such a form or declares more than ``limit`` values.
+    """
+    if not isinstance(packed, dict) or not isinstance(packed.get("n"), int) or not isinstance(packed.get("zlib"), str):
+        raise ValueError("not a packed array")
+    if not 0 <= packed["n"] <= limit:
+        raise ValueError(f"a packed array of {packed['n']} values (at most {limit})")
+    try:
+        raw = zlib.decompressobj().decompress(base64.b64decode(packed["zlib"], validate=True), 8 * packed["n"] + 1)
+    except (ValueError, zlib.error) as exc:
+        raise ValueError(f"a packed array that cannot be read ({exc})") from None
+    if len(raw) != 8 * packed["n"]:
+        raise ValueError("a packed array whose length does not match its count")
+    return np.frombuffer(raw, dtype="<f8").astype(float)
+
+
+def _real_list(values):
+    return [float(v) for v in np.real_if_close(np.asarray(values, dtype=complex), tol=1e6).real.reshape(-1)]
+
+
+def _encode_lti(value):
+    import control
+
+    if isinstance(value, control.FrequencyResponseData):
+        return error("is frequency-response data, not a transfer function: use control.tf, control.ss or control.zpk")
+    if not isinstance(value, control.LTI):
+        return error(f"must be a transfer function (control.tf, control.ss or control.zpk), got {_describe(value)}")
+    if value.ninputs != 1 or value.noutputs != 1:
+        return {"type": "mimo", "inputs": int(value.ninputs), "outputs": int(value.noutputs)}
+    dt = value.dt
+    dt = 0.0 if dt in (0, None) else (float("nan") if dt is True else float(dt))
+    if isinstance(value, control.StateSpace):
+        if dt == 0.0:
+            from ..model import clean_transfer_function
+
+            try:  # no round-off debris, as the pack's own transfer functions
+                value = clean_transfer_function(value)
+            except (ValueError, np.linalg.LinAlgError):
+                value = control.tf(value)
+        else:
+            value = control.tf(value)
+    if not isinstance(value, control.TransferFunction):
+        return error(f"is a {type(value).__name__}, not a transfer function")
+    num, den = value.num[0][0], value.den[0][0]
+    if np.iscomplexobj(num) and np.abs(np.imag(num)).max() > 0 or np.iscomplexobj(den) and np.abs(np.imag(den)).max() > 0:
+        return error("has complex coefficients")
+    return {"type": "lti", "num": _real_list(num), "den": _real_list(den), "dt": dt}
+
+
+def _encode_tf_function(value):
+    from dataclasses import replace
+
+    from ..params import ShaftParams
+
+    if not callable(value):
+        return error(f"must be a function of the constants (a ShaftParams) that returns G and Gz, got {_describe(value)}")
+    cases = []
+    for changes in PARAMETER_SETS:
+        params = replace(ShaftParams(), **changes)
+        case = {"params": changes}
+        try:
+            result = value(params)
+            if isinstance(result, dict):
+                result = (result.get("G"), result.get("Gz"))
+            G, Gz = result
+        except Exception as exc:  # the student's function: whatever it raises becomes the verdict
+            case["error"] = f"{type(exc).__name__}: {exc}"[:300]
+        else:
+            case["G"], case["Gz"] = _encode_lti(G), _encode_lti(Gz)
+        cases.append(case)
+    return {"type": "tf_function", "cases": cases}
+
+
+def _encode_roots(value):
+    if isinstance(value, (str, bytes, dict)):
+        return error(f"must be numbers (an array of poles or zeros), got {_describe(value)}")
+    try:
+        array = np.asarray(value, dtype=complex).reshape(-1)  # any orientation: a column is as good as a row
+    except (TypeError, ValueError):
+        return error(f"must be numbers (an array of poles or zeros), got {_describe(value)}")
+    if array.size > 1000:
+        return error(f"holds {array.size} values")
+    return {"type": "roots", "values": [[float(z.real), float(z.imag)] for z in array]}
+
+
+def _encode_number(value):
+    if isinstance(value, np.ndarray) and value.size == 1:
+        value = value.reshape(-1)[0]
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        return error(f"must be a number, got {_describe(value)}")
+    return {"type": "number", "value": float(value)}
+
+
+def _jsonable_metadata(metadata):
+    import json
+
+    clean = {}
+    for key, item in dict(metadata).items():
+        try:
+            json.dumps(item, allow_nan=True)
+        except (TypeError, ValueError):
+            continue
+        clean[str(key)] = item
+    return clean
+
+
+def _encode_recording(value):
+    from ..recording import COLUMNS, Recording
+
+    if not isinstance(value, Recording):
+        return error(f"must be a Recording (what run_open_loop, run_closed_loop and record_profile return), "
+                     f"got {_describe(value)}")
+    return {"type": "recording", "metadata": _jsonable_metadata(value.metadata),
+            "columns": {c: pack_array(getattr(value, c)) for c in COLUMNS}}
+
+
+def _encode_frequency_response(value):
+    from ..frequency import FrequencyResponse
+
+    if not isinstance(value, FrequencyResponse):
+        return error(f"must be a FrequencyResponse (what measure_frequency_response returns), got {_describe(value)}")
+    response = np.asarray(value.response, dtype=complex).reshape(-1)
+    return {"type": "frequency_response", "input": str(value.input), "lab_time": float(value.lab_time),
+            "omega": [float(w) for w in np.asarray(value.omega, dtype=float).reshape(-1)],
+            "requested": [float(w) for w in np.asarray(value.requested, dtype=float).reshape(-1)],
+            "response": [[float(h.real), float(h.imag)] for h in response],
+            "metadata": _jsonable_metadata(value.metadata)}
+
+
+_ENCODERS = {
+    "tf": _encode_lti,
+    "tf_function": _encode_tf_function,
+    "roots": _encode_roots,
+    "number": _encode_number,
+    "recording": _encode_recording,
+    "frequency_response": _encode_frequency_response,
+}
+
+
+def encode(kind, value):
+    """The JSON form of ``value`` as an answer of ``kind``; never raises.
+
+    Examples
+    --------
+    >>> encode("number", 2)
+    {'type': 'number', 'value': 2.0}
+    >>> encode("number", "0.25")["message"]
+    "must be a number, got str '0.25'"
+    >>> encode("roots", [[-1.0], [-2.0]])["values"]
+    [[-1.0, 0.0], [-2.0, 0.0]]
+    """
+    if kind not in _ENCODERS:
+        raise ValueError(f"unknown answer kind {kind!r}; known kinds are {sorted(_ENCODERS)}")
+    try:
+        return _ENCODERS[kind](value)
+    except Exception as exc:  # a value of an unexpected shape must not stop a check or a grading run
+        return error(f"could not be read ({type(exc).__name__}: {exc})")
+
+
+def is_finite_number(x):
+    """True for a real, finite number (not a bool)."""
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)

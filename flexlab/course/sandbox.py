@@ -1,0 +1,414 @@
+"""A sandbox per submission: the kernel that runs a student's notebook, inside bubblewrap.
+
+What the sandbox gives the kernel:
+
+* a read-only view of the system (``/usr``, a few files of ``/etc``), of the Python
+  installation and environment, and of the ``flexlab`` package (its code and the rig's
+  constants); nothing else of the repository (no ``notebooks/``), of the grader's files,
+  of the other submissions or of the output folder;
+* a private writable scratch folder that holds only the copy being graded (and, where the
+  grader runs as root, is a size-limited tmpfs of its own), a private ``/tmp``;
+* its own PID namespace: no other process is visible or can be signalled, and everything
+  the notebook starts dies with the run; its own network namespace: no network at all (the
+  grader talks to the kernel over Unix-domain sockets in the scratch folder, jupyter_client's
+  ``ipc`` transport); its own IPC and UTS namespaces; a cleaned environment;
+* limits: memory (``RLIMIT_AS`` for a clean ``MemoryError`` on one large allocation, and a
+  memory cgroup where one can be made, which also covers forked children), processes
+  (a pids cgroup, and ``RLIMIT_NPROC`` under a uid of its own), file size, open files and
+  CPU time;
+* as root, bubblewrap drops every capability and the kernel runs under an unprivileged uid
+  of its own (60000 + slot), so that it cannot remount the read-only views.
+
+What it does not protect against: a flaw in the Linux kernel or in bubblewrap itself, and
+the use of CPU and memory within the limits (a submission can still be slow). The
+submission's kernel can do anything to its own scratch folder, so the grader reads the
+answers from there defensively (size-capped, regular files only).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+__all__ = ["Limits", "SandboxUnavailable", "sandbox_problem", "Sandbox", "kernel_argv", "GiB", "MiB"]
+
+MiB = 2**20
+GiB = 2**30
+
+
+class SandboxUnavailable(RuntimeError):
+    """No sandbox can be made on this machine; the message says how to get one."""
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Resource limits of one sandboxed kernel.
+
+    Attributes
+    ----------
+    memory : int
+        Bytes the notebook may use (default 2 GiB).
+    processes : int
+        Processes and threads (default 256).
+    file_size : int
+        Largest file it may write, bytes (default 256 MiB).
+    disk : int
+        Size of its scratch folder and of its /tmp, bytes (default 512 MiB each).
+    cpu_seconds : int
+        CPU time of the kernel over the whole run, s.
+    open_files : int
+    """
+
+    memory: int = 2 * GiB
+    processes: int = 256
+    file_size: int = 256 * MiB
+    disk: int = 512 * MiB
+    cpu_seconds: int = 3600
+    open_files: int = 1024
+
+
+def _which(name):
+    return shutil.which(name)
+
+
+def sandbox_problem():
+    """None if a sandbox can be made here, else what is missing and how to get it."""
+    if not sys.platform.startswith("linux"):
+        return (f"the grading sandbox needs Linux (bubblewrap); this is {sys.platform}. Grade on a Linux machine, "
+                "or pass --no-sandbox if you trust every submission")
+    missing = [tool for tool in ("bwrap", "prlimit") if _which(tool) is None]
+    if os.geteuid() == 0 and _which("setpriv") is None:
+        missing.append("setpriv")
+    if missing:
+        return (f"the grading sandbox needs {', '.join(missing)}: install bubblewrap and util-linux "
+                "(Debian/Ubuntu: apt-get install bubblewrap util-linux), or pass --no-sandbox if you trust every "
+                "submission")
+    return None
+
+
+def _ancestors(path):
+    out, folder = [], os.path.dirname(path)
+    while folder not in ("/", ""):
+        out.append(folder)
+        folder = os.path.dirname(folder)
+    return out
+
+
+def _package_paths():
+    """What the kernel must read: the Python installation, the environment, flexlab and its data."""
+    import flexlab
+
+    package = Path(flexlab.__file__).resolve().parent
+    paths = {os.path.realpath(sys.base_prefix), os.path.realpath(sys.prefix), str(package)}
+    constants = package.parent / "data" / "lab_params.toml"
+    if constants.exists():
+        paths.add(str(constants))
+    # nested paths: bind the outermost only
+    ordered = sorted(paths, key=len)
+    return [p for i, p in enumerate(ordered) if not any(p.startswith(q + os.sep) for q in ordered[:i])]
+
+
+def _system_binds():
+    args = []
+    for name in ("lib", "lib64", "bin", "sbin"):
+        path = f"/{name}"
+        if os.path.islink(path):
+            args += ["--symlink", os.readlink(path), path]
+        elif os.path.isdir(path):
+            args += ["--ro-bind", path, path]
+    args += ["--perms", "0755", "--dir", "/etc"]
+    for path in ("/etc/ld.so.cache", "/etc/fonts", "/etc/localtime"):
+        if os.path.exists(path):
+            args += ["--ro-bind", path, path]
+    return ["--ro-bind", "/usr", "/usr"] + args
+
+
+def _environment(scratch):
+    python_bin = os.path.join(sys.prefix, "bin")
+    return {
+        "HOME": scratch, "PATH": f"{python_bin}:/usr/bin:/bin", "LANG": "C.UTF-8", "TMPDIR": "/tmp",
+        "MPLCONFIGDIR": f"{scratch}/.config/matplotlib", "IPYTHONDIR": f"{scratch}/.ipython",
+        "JUPYTER_RUNTIME_DIR": f"{scratch}/.jupyter", "MPLBACKEND": "module://matplotlib_inline.backend_inline",
+        "PYTHONNOUSERSITE": "1", "PYTHONDONTWRITEBYTECODE": "1",
+        # one BLAS thread per kernel (the grader runs several), and fewer malloc arenas: both keep the
+        # address space, which RLIMIT_AS counts, close to the memory really used
+        "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1", "MKL_NUM_THREADS": "1", "MALLOC_ARENA_MAX": "2",
+    }
+
+
+def kernel_argv(scratch, limits, uid=None, cgroup_wrapper=()):
+    """The command that starts a sandboxed ipykernel with ``{connection_file}`` in ``scratch``.
+
+    Parameters
+    ----------
+    scratch : str
+        The run's folder (absolute, real path): bound writable at the same path.
+    limits : Limits
+    uid : int, optional
+        As root: the unprivileged uid the kernel runs under.
+    cgroup_wrapper : sequence of str
+        A prefix that moves the process into its cgroups before the rest is executed.
+    """
+    binds = _package_paths()
+    args = ["bwrap"] + _system_binds()
+    # bubblewrap creates missing parents of its mount points with mode 0700: create them 0755 first
+    # (those of the scratch folder after the private /tmp, which would hide them)
+    for folder in sorted({d for p in binds for d in _ancestors(p)} - {"/usr", "/tmp"}, key=len):
+        args += ["--perms", "0755", "--dir", folder]
+    for path in binds:
+        args += ["--ro-bind", path, path]
+    args += ["--proc", "/proc", "--dev", "/dev",
+             "--perms", "1777", "--size", str(64 * MiB), "--tmpfs", "/dev/shm",
+             "--perms", "1777", "--size", str(limits.disk), "--tmpfs", "/tmp"]
+    for folder in sorted(set(_ancestors(scratch)) - {"/tmp"} - {d for p in binds for d in _ancestors(p)}, key=len):
+        args += ["--perms", "0755", "--dir", folder]
+    args += ["--bind", scratch, scratch, "--chdir", scratch,
+             "--unshare-pid", "--unshare-net", "--unshare-ipc", "--unshare-uts", "--unshare-cgroup-try",
+             "--die-with-parent", "--new-session", "--clearenv"]
+    for key, value in _environment(scratch).items():
+        args += ["--setenv", key, value]
+    inner = []
+    if os.geteuid() == 0:
+        # root inside could remount the read-only views: drop every capability but those setpriv needs to
+        # become an unprivileged uid, which then drops them too
+        args += ["--cap-drop", "ALL", "--cap-add", "CAP_SETUID", "--cap-add", "CAP_SETGID", "--cap-add", "CAP_SETPCAP"]
+        inner = ["setpriv", f"--reuid={uid}", f"--regid={uid}", "--clear-groups", "--inh-caps=-all",
+                 "--bounding-set=-all", "--no-new-privs", "--"]
+    else:
+        args += ["--unshare-user"]
+    # RLIMIT_AS counts address space, not memory: the interpreter and its libraries reserve about half a GiB
+    rlimits = ["prlimit", f"--as={limits.memory + GiB // 2}", f"--fsize={limits.file_size}",
+               f"--nofile={limits.open_files}", f"--cpu={limits.cpu_seconds}:{limits.cpu_seconds + 5}"]
+    if os.geteuid() == 0:
+        rlimits.append(f"--nproc={limits.processes}")
+    python = os.path.join(sys.prefix, "bin", "python")
+    return (_die_with_grader() + list(cgroup_wrapper) + rlimits + ["--"] + args + inner
+            + [python, "-m", "ipykernel_launcher", "-f", "{connection_file}"])
+
+
+def _die_with_grader():
+    """A prefix that kills the kernel's whole chain if the grader itself dies (SIGKILL, a crash)."""
+    return ["setpriv", "--pdeathsig", "KILL", "--"] if _which("setpriv") else []
+
+
+class _Cgroups:
+    """Memory and pids cgroups of one run, under the grader's own (cgroup v1 or v2), where they can be made."""
+
+    def __init__(self, name, limits):
+        self.dirs = {}
+        self.v2 = False
+        try:
+            own = {}
+            for line in Path("/proc/self/cgroup").read_text().splitlines():
+                _, controllers, path = line.split(":", 2)
+                for controller in controllers.split(",") if controllers else ["unified"]:
+                    own[controller] = path
+        except OSError:
+            return
+        wanted = {"memory": {"memory.limit_in_bytes": limits.memory, "memory.memsw.limit_in_bytes": limits.memory},
+                  "pids": {"pids.max": limits.processes}}
+        for controller, files in wanted.items():
+            root = Path("/sys/fs/cgroup") / controller
+            if controller not in own or not (root / "cgroup.procs").exists():
+                continue
+            folder = root / own[controller].lstrip("/") / name
+            try:
+                folder.mkdir(exist_ok=True)
+                for file_name, value in files.items():
+                    try:
+                        (folder / file_name).write_text(str(value))
+                    except OSError:
+                        if file_name != "memory.memsw.limit_in_bytes":  # needs swap accounting: optional
+                            raise
+                self.dirs[controller] = folder
+            except OSError:
+                try:
+                    folder.rmdir()
+                except OSError:
+                    pass
+        if not self.dirs and "unified" in own and own["unified"] != "/":
+            folder = Path("/sys/fs/cgroup") / own["unified"].lstrip("/") / name
+            try:
+                folder.mkdir(exist_ok=True)
+                (folder / "memory.max").write_text(str(limits.memory))
+                (folder / "pids.max").write_text(str(limits.processes))
+                self.dirs["unified"] = folder
+                self.v2 = True
+            except OSError:
+                try:
+                    folder.rmdir()
+                except OSError:
+                    pass
+
+    def wrapper(self):
+        if not self.dirs:
+            return []
+        procs = " ".join(str(d / "cgroup.procs") for d in self.dirs.values())
+        return ["sh", "-c", f'for f in {procs}; do echo $$ > "$f" || exit 97; done; exec "$@"', "flexlab-cgroup"]
+
+    def oom_kills(self):
+        folder = self.dirs.get("memory") or self.dirs.get("unified")
+        if folder is None:
+            return 0
+        name = "memory.events" if self.v2 else "memory.oom_control"
+        try:
+            fields = dict(line.split() for line in (folder / name).read_text().splitlines() if line.strip())
+            return int(fields.get("oom_kill", 0))
+        except (OSError, ValueError):
+            return 0
+
+    def remove(self):
+        for folder in self.dirs.values():
+            for _ in range(50):
+                try:
+                    folder.rmdir()  # only once every process in it is gone
+                    break
+                except OSError:
+                    import time
+
+                    time.sleep(0.02)
+
+
+@dataclass
+class Sandbox:
+    """The scratch folder, cgroups and kernel command of one sandboxed run.
+
+    Parameters
+    ----------
+    scratch : Path
+        A fresh, empty folder (short path: the sockets' names must stay below 108 bytes).
+    limits : Limits
+    slot : int
+        Distinguishes concurrent runs (their uids and cgroups).
+    enabled : bool
+        False: the kernel runs unsandboxed (``--no-sandbox``), with the same folder layout.
+    """
+
+    scratch: Path
+    limits: Limits = field(default_factory=Limits)
+    slot: int = 0
+    enabled: bool = True
+
+    def __post_init__(self):
+        self.scratch = Path(os.path.realpath(self.scratch))
+        self.uid = 60000 + self.slot if os.geteuid() == 0 else os.geteuid()
+        self._mounted = False
+        self._cgroups = None
+
+    def prepare(self):
+        """Make the scratch folder (a tmpfs of its own where possible), its cgroups and config folders."""
+        self.scratch.mkdir(parents=True, exist_ok=True)
+        if self.enabled and os.geteuid() == 0:
+            import subprocess
+
+            done = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={self.limits.disk},mode=0755", "tmpfs",
+                                   str(self.scratch)], capture_output=True)
+            self._mounted = done.returncode == 0
+        for sub in (".config/matplotlib", ".ipython", ".jupyter"):
+            (self.scratch / sub).mkdir(parents=True, exist_ok=True)
+        cache = Path(os.path.expanduser("~/.cache/matplotlib"))
+        for font_list in cache.glob("fontlist-*.json") if cache.is_dir() else []:
+            shutil.copy(font_list, self.scratch / ".config/matplotlib" / font_list.name)  # no font scan per run
+        if self.enabled:
+            self._cgroups = _Cgroups(f"flexlab-{os.getpid()}-{self.slot}-{self.scratch.name}", self.limits)
+        os.chmod(self.scratch, 0o755)
+        self.give_to_kernel()
+        return self
+
+    def give_to_kernel(self, *paths):
+        """Let the kernel's uid own the scratch folder (and ``paths`` in it)."""
+        if not (self.enabled and os.geteuid() == 0):
+            return
+        targets = list(paths) or [Path(root) / name for root, dirs, files in os.walk(self.scratch)
+                                  for name in dirs + files] + [self.scratch]
+        for path in targets:
+            os.chown(path, self.uid, self.uid, follow_symlinks=False)
+
+    def argv(self):
+        """The kernel command (with ``{connection_file}``)."""
+        if not self.enabled:
+            return _die_with_grader() + [sys.executable, "-m", "ipykernel_launcher", "-f", "{connection_file}"]
+        wrapper = self._cgroups.wrapper() if self._cgroups else []
+        return kernel_argv(str(self.scratch), self.limits, self.uid, wrapper)
+
+    def environment(self):
+        """Environment of an unsandboxed kernel (the sandbox sets its own)."""
+        env = {k: v for k, v in os.environ.items() if not k.startswith("JPY_")}
+        env.update({k: v for k, v in _environment(str(self.scratch)).items() if k not in ("PATH", "HOME")})
+        return env
+
+    def oom_kills(self):
+        return self._cgroups.oom_kills() if self._cgroups else 0
+
+    def read_file(self, name, limit):
+        """Bytes of a regular file in the scratch folder, at most ``limit``; None if absent.
+
+        Raises
+        ------
+        ValueError
+            If it is not a regular file or is larger than ``limit``.
+        """
+        import stat
+
+        try:
+            fd = os.open(self.scratch / name, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
+        except FileNotFoundError:
+            return None
+        except OSError as exc:
+            raise ValueError(f"{name} cannot be read ({exc.strerror})") from None
+        try:
+            info = os.fstat(fd)
+            if not stat.S_ISREG(info.st_mode):
+                raise ValueError(f"{name} is not a regular file")
+            if info.st_size > limit:
+                raise ValueError(f"{name} is {info.st_size / 1e6:.1f} MB, more than the {limit / 1e6:g} MB allowed")
+            with os.fdopen(fd, "rb") as fh:
+                fd = None
+                data = fh.read(limit + 1)
+            if len(data) > limit:  # it grew while being read
+                raise ValueError(f"{name} is more than the {limit / 1e6:g} MB allowed")
+            return data
+        finally:
+            if fd is not None:
+                os.close(fd)
+
+    def cleanup(self):
+        """Remove the cgroups and the scratch folder."""
+        if self._cgroups:
+            self._cgroups.remove()
+        if self._mounted:
+            import subprocess
+
+            subprocess.run(["umount", "-l", str(self.scratch)], capture_output=True)
+            self._mounted = False
+        shutil.rmtree(self.scratch, ignore_errors=True)
+
+
+def describe_limits(limits):
+    """One line for the instructor: what each run may use."""
+    return (f"memory {limits.memory / GiB:g} GiB, {limits.processes} processes, files up to "
+            f"{limits.file_size / MiB:g} MiB, {limits.disk / MiB:g} MiB of scratch space, "
+            f"{limits.cpu_seconds} s of CPU time")
+
+
+def parse_size(text, name="--memory"):
+    """``"2G"``, ``"512M"``, ``"1.5GiB"`` -> bytes.
+
+    Raises
+    ------
+    ValueError
+        Naming the option and what is allowed.
+    """
+    import re
+
+    match = re.fullmatch(r"\s*([0-9]*\.?[0-9]+)\s*([KMGT]?)(i?B)?\s*", str(text), re.IGNORECASE)
+    if not match:
+        raise ValueError(f"{name} must be a size such as 2G or 512M, got {text!r}")
+    value = float(match.group(1)) * {"": 1, "K": 2**10, "M": MiB, "G": GiB, "T": 2**40}[match.group(2).upper()]
+    if not math.isfinite(value) or value < 64 * MiB:
+        raise ValueError(f"{name} must be at least 64M, got {text!r}")
+    return int(value)

@@ -1,0 +1,305 @@
+"""Tests of flexlab.course.answers and .checks: the tolerance policy, and the self-check equal to the grader.
+
+The corpus below holds answers as students write them: right in other forms (rounded, another LTI form,
+a column vector, made with another function) and wrong in typical ways (NaN, sign, Hz, swapped inputs,
+a dropped term, the wrong inertia, relabelled or edited data, a design that barely moves). Each goes
+through the self-check (live value, as in a notebook) and through the grader's path (encoded as the
+capture hook does in the kernel, written to a file, read back and judged), and both must agree with
+each other and with the expected verdict.
+"""
+
+import json
+import math
+from dataclasses import replace
+
+import control
+import numpy as np
+import pytest
+
+from flexlab import (J_INCREASED, PI, LinearPlant, Recording, ShaftParams, VirtualLab, check, closed_loop_recording,
+                     design_pi, disturbance_steps, input_steps, loop_margins, measure_frequency_response, poles,
+                     record_profile, reference_steps, run_closed_loop, run_open_loop, state_space, sweep_frequencies,
+                     transfer_functions, zeros)
+from flexlab.course.answers import ANSWERS, encode_answers, evaluate, self_check, verdict_line
+from flexlab.course.checks import MAGNITUDE_TOLERANCE, PHASE_TOLERANCE
+from flexlab.course.encoding import PARAMETER_SETS, encode
+from flexlab.pi import fastest_design
+
+G, GZ = transfer_functions()
+SYS = state_space()
+NUM, DEN = np.array(G.num[0][0]), np.array(G.den[0][0])
+EIGENVALUES = poles(SYS)
+ZEROS_G = zeros(G)
+
+
+def significant(values, digits):
+    """Values rounded to ``digits`` significant figures, each part of a complex number on its own."""
+    def one(x):
+        return float(f"{x:.{digits}g}")
+    values = np.asarray(values)
+    if np.iscomplexobj(values):
+        return np.array([complex(one(v.real), one(v.imag)) for v in values])
+    return np.array([one(v) for v in values])
+
+
+def derived(p):
+    """A student's derivation of G and Gz from the constants (the solution of exercise 1.1)."""
+    c1 = p.Kv + p.Kt * p.Ku / p.R
+    P = [p.J**2, p.J * (c1 + p.Kv), c1 * p.Kv + 2 * p.J * p.f, p.f * (c1 + p.Kv)]
+    den = control.tf([1], [p.T1, 1]) * control.tf([1], P)
+    return control.tf([p.Kt / p.R * p.J, p.Kt / p.R * p.Kv, p.Kt / p.R * p.f], [1]) * den, \
+        control.tf([-p.f * p.Kt], [1]) * den
+
+
+def forgot_J(p):
+    return derived(replace(p, J=402e-6))
+
+
+def no_filter(p):
+    G_, Gz_ = derived(p)
+    return G_ * control.tf([p.T1, 1], [1]), Gz_ * control.tf([p.T1, 1], [1])
+
+
+def raises(p):
+    raise ZeroDivisionError("division by zero")
+
+
+def make_recordings():
+    simulator, rig = LinearPlant(), VirtualLab()
+    u, z = input_steps()
+    steps = run_open_loop(simulator, u, z)
+    edited = run_open_loop(simulator, u, z)
+    edited.y[2000:2100] += 1.0
+    relabelled = run_open_loop(simulator, u, z, metadata={"plant": "virtual rig"})
+    on_rig = record_profile("input_steps", rig)
+    design = design_pi(G, 3.0, 60.0)
+    r, rz = reference_steps()
+    closed = run_closed_loop(rig, design.discrete(), r, rz)
+    forged = Recording(closed.t, closed.r, closed.u, closed.z, np.where(closed.t > 1.0, closed.r, closed.y),
+                       dict(closed.metadata))
+    simulated_closed = closed_loop_recording(design.discrete(), r, rz, metadata={"plant": "virtual rig"})
+    return {
+        "steps": steps, "steps_J804": run_open_loop(LinearPlant(ShaftParams(J=804e-6)), u, z),
+        "steps_short": run_open_loop(simulator, *input_steps(hold=2.0)), "steps_edited": edited,
+        "steps_disturbance": run_open_loop(simulator, *disturbance_steps()), "steps_on_rig": on_rig,
+        "relabelled": relabelled, "on_rig": on_rig, "closed": closed, "forged": forged,
+        "simulated_closed": simulated_closed,
+    }
+
+
+RECORDINGS = make_recordings()
+OMEGAS = sweep_frequencies(16)
+RIG_SWEEP = measure_frequency_response(VirtualLab(), OMEGAS, progress=False)
+SIM_SWEEP = measure_frequency_response(LinearPlant(), OMEGAS, progress=False)
+FASTEST = fastest_design()
+SLOW = PI(0.001, 0.01)
+
+#: (task, answers, {name: expected share of the points}); a share of 1 is right, 0 wrong, 0.5 partly.
+CORPUS = [
+    # task 1: transfer functions in any form, at engineering precision
+    (1, {"G": G, "Gz": GZ}, {"G": 1, "Gz": 1}),
+    (1, {"G": SYS[0, 0], "Gz": SYS[0, 1]}, {"G": 1, "Gz": 1}),
+    (1, {"G": control.tf(SYS[0, 0]), "Gz": control.tf(SYS)[0, 1]}, {"G": 1, "Gz": 1}),  # with round-off debris
+    (1, {"G": control.zpk(ZEROS_G, poles(G), NUM[0]), "Gz": control.tf(3 * GZ.num[0][0], 3 * DEN)}, {"G": 1, "Gz": 1}),
+    (1, {"G": control.tf(significant(NUM, 4), significant(DEN, 4)),
+         "Gz": control.tf(significant(GZ.num[0][0], 4), significant(DEN, 4))}, {"G": 1, "Gz": 1}),
+    (1, {"G": control.tf(significant(NUM, 3), significant(DEN, 3))}, {"G": 0}),  # too few digits
+    (1, {"G": G, "Gz": -GZ}, {"G": 1, "Gz": 0}),  # sign
+    (1, {"G": GZ, "Gz": G}, {"G": 0, "Gz": 0}),  # inputs swapped
+    (1, {"G": control.tf(SYS)}, {"G": 0}),  # MIMO
+    (1, {"G": G * control.tf([0.02, 1], [1])}, {"G": 0}),  # the filter pole missing
+    (1, {"G": transfer_functions(ShaftParams(J=J_INCREASED))[0]}, {"G": 0}),  # another J
+    (1, {"G": control.sample_system(G, 1e-3)}, {"G": 0}),  # discretised
+    (1, {"G": control.tf([NUM[0], 0.0, NUM[2]], DEN)}, {"G": 0}),  # the zeros' damping dropped
+    (1, {"G": control.tf([np.nan], [1, 1])}, {"G": 0}),
+    (1, {"G": "the transfer function from u to y"}, {"G": 0}),
+    (1, {"shaft_transfer_functions": derived}, {"shaft_transfer_functions": 1}),
+    (1, {"shaft_transfer_functions": transfer_functions}, {"shaft_transfer_functions": 1}),  # the pack's, as a function
+    (1, {"shaft_transfer_functions": forgot_J}, {"shaft_transfer_functions": 0}),  # right only at the nominal J
+    (1, {"shaft_transfer_functions": no_filter}, {"shaft_transfer_functions": 0}),
+    (1, {"shaft_transfer_functions": raises}, {"shaft_transfer_functions": 0}),
+    (1, {"shaft_transfer_functions": G}, {"shaft_transfer_functions": 0}),  # not a function
+    # task 3: whole numbers by value
+    (3, {"relative_degree_G": 2, "relative_degree_Gz": 4.0}, {"relative_degree_G": 1, "relative_degree_Gz": 1}),
+    (3, {"relative_degree_G": np.int64(2), "relative_degree_Gz": np.array([4])}, {"relative_degree_G": 1,
+                                                                                   "relative_degree_Gz": 1}),
+    (3, {"relative_degree_G": "2", "relative_degree_Gz": True}, {"relative_degree_G": 0, "relative_degree_Gz": 0}),
+    (3, {"relative_degree_G": math.nan, "relative_degree_Gz": 3}, {"relative_degree_G": 0, "relative_degree_Gz": 0}),
+    # task 4: roots as sets, three significant figures per part, any orientation
+    (4, {"eigenvalues_A": EIGENVALUES[::-1].reshape(-1, 1), "zeros_G": significant(ZEROS_G, 3), "zeros_Gz": []},
+     {"eigenvalues_A": 1, "zeros_G": 1, "zeros_Gz": 1}),
+    (4, {"eigenvalues_A": list(significant(EIGENVALUES, 3)), "zeros_G": np.linalg.eigvals(SYS.A)[:2],
+         "zeros_Gz": np.array([])}, {"eigenvalues_A": 1, "zeros_G": 0, "zeros_Gz": 1}),
+    (4, {"eigenvalues_A": np.full(4, np.nan), "zeros_G": np.array([4.99j, -4.99j]), "zeros_Gz": [1.0]},
+     {"eigenvalues_A": 0, "zeros_G": 0, "zeros_Gz": 0}),  # NaN; the damping dropped; a zero that is not
+    (4, {"eigenvalues_A": -EIGENVALUES, "zeros_G": ZEROS_G / (2 * np.pi)}, {"eigenvalues_A": 0, "zeros_G": 0}),
+    (4, {"eigenvalues_A": EIGENVALUES[:3], "zeros_G": ["-0.0249+4.99j"]}, {"eigenvalues_A": 0, "zeros_G": 0}),
+    (4, {"eigenvalues_A": significant(EIGENVALUES, 2)}, {"eigenvalues_A": 0}),  # too few digits
+    # task 6: the notebook's (increased) inertia
+    (6, {"poles_G": poles(transfer_functions(ShaftParams(J=J_INCREASED))[0]),
+         "zeros_G": significant(zeros(transfer_functions(ShaftParams(J=J_INCREASED))[0]), 3)},
+     {"poles_G": 1, "zeros_G": 1}),
+    (6, {"poles_G": poles(G), "zeros_G": ZEROS_G}, {"poles_G": 0, "zeros_G": 0}),
+    # task 7: a design judged by the specification and by its speed
+    (7, {"Kp": 0.2563, "Ki": 2.115}, {"Kp": 1}),  # the reference design, rounded
+    (7, {"Kp": FASTEST.Kp, "Ki": FASTEST.Ki}, {"Kp": 1}),
+    (7, {"Kp": SLOW.Kp, "Ki": SLOW.Ki}, {"Kp": 0.5}),  # meets the limits, barely moves
+    (7, {"Kp": 0.3, "Ki": 0.0}, {"Kp": 0.5}),  # a P controller
+    (7, {"Kp": 1.0, "Ki": 5.0}, {"Kp": 0}),
+    (7, {"Kp": "0.25", "Ki": 2.0}, {"Kp": 0}),
+    (7, {"Kp": -0.25, "Ki": 2.0}, {"Kp": 0}),
+    (7, {"Kp": 0.2563}, {"Kp": 0}),  # Ki missing
+    # tasks 5, 9, 10: recordings by their content
+    (5, {"steps": RECORDINGS["steps"]}, {"steps": 1}),
+    (5, {"steps": RECORDINGS["steps_J804"]}, {"steps": 0}),
+    (5, {"steps": RECORDINGS["steps_short"]}, {"steps": 0}),
+    (5, {"steps": RECORDINGS["steps_edited"]}, {"steps": 0}),
+    (5, {"steps": RECORDINGS["steps_disturbance"]}, {"steps": 0}),
+    (5, {"steps": RECORDINGS["steps_on_rig"]}, {"steps": 0}),
+    (9, {"measured": RECORDINGS["on_rig"]}, {"measured": 1}),
+    (9, {"measured": RECORDINGS["relabelled"]}, {"measured": 0}),
+    (9, {"measured": (RECORDINGS["on_rig"].t, RECORDINGS["on_rig"].y)}, {"measured": 0}),
+    (10, {"rig_reference": RECORDINGS["closed"]}, {"rig_reference": 1}),
+    (10, {"rig_reference": RECORDINGS["forged"]}, {"rig_reference": 0}),
+    (10, {"rig_reference": RECORDINGS["simulated_closed"]}, {"rig_reference": 0}),
+    # task 8: re-measured on the rig
+    (8, {"measured": RIG_SWEEP}, {"measured": 1}),
+    (8, {"measured": SIM_SWEEP}, {"measured": 0}),
+    (8, {"measured": measure_frequency_response(VirtualLab(), sweep_frequencies(4), progress=False)}, {"measured": 0}),
+]
+
+
+def grader_path(task, values, tmp_path):
+    """What the grader does: encode in the kernel (the capture hook's call), a file, read back, judge."""
+    path = tmp_path / "answers.json"
+    path.write_text(json.dumps({"task": task, "answers": encode_answers(values, task)}))
+    return evaluate(task, json.loads(path.read_text())["answers"])
+
+
+def test_the_corpus_is_large_and_mixed():
+    verdicts = [share for _, _, expected in CORPUS for share in expected.values()]
+    assert len(verdicts) >= 40 and verdicts.count(1) >= 15 and verdicts.count(0) >= 15
+
+
+@pytest.mark.parametrize("task, values, expected", CORPUS, ids=[f"{t}-{k}" for k, (t, _, _) in enumerate(CORPUS)])
+def test_self_check_and_grader_agree_and_are_right(task, values, expected, tmp_path, capsys):
+    graded = {r.answer.name: r for r in grader_path(task, values, tmp_path)}
+    checked = {r.answer.name: r for r in self_check(task, **values)}
+    for name, share in expected.items():
+        answer = graded[name].answer
+        assert graded[name].score == pytest.approx(share * answer.points), (name, graded[name].message)
+        assert (checked[name].score, checked[name].message) == (graded[name].score, graded[name].message)
+    check(task, **values)  # what the student sees is the grader's verdict, line for line
+    printed = capsys.readouterr().out.splitlines()
+    assert [line for line in printed if not line.startswith("  note:")] == [
+        verdict_line(checked[name]) for name in values if checked[name].message]
+
+
+def test_messages_never_give_the_answer_away():
+    shown = " ".join(r.message for task, values, _ in CORPUS for r in grader_path_plain(task, values))
+    for secret in ("1244", "61.88", "3.094e+04", "4.987", "-0.0249", "7.031", "0.2563", "2.115", "22.7"):
+        assert secret not in shown
+
+
+def grader_path_plain(task, values):
+    return evaluate(task, json.loads(json.dumps(encode_answers(values, task))))
+
+
+@pytest.mark.parametrize("values, phrase", [
+    ({"G": G, "Gz": -GZ}, "opposite sign"),
+    ({"G": GZ}, "the other input"),
+    ({"G": G * control.tf([0.02, 1], [1])}, "low-pass"),
+    ({"G": transfer_functions(ShaftParams(J=J_INCREASED))[0]}, "J = 804e-6"),
+    ({"G": control.sample_system(G, 1e-3)}, "discrete-time"),
+    ({"G": control.tf(significant(NUM, 3), significant(DEN, 3))}, "0.5 % and 0.5° are needed"),
+    ({"G": control.tf(SYS)}, "2 inputs"),
+])
+def test_hints_name_the_mistake(values, phrase):
+    messages = {r.answer.name: r.message for r in grader_path_plain(1, values)}
+    assert phrase in " ".join(messages[name] for name in values)
+
+
+def test_roots_hints():
+    messages = {r.answer.name: r.message for r in grader_path_plain(4, {
+        "eigenvalues_A": -EIGENVALUES, "zeros_G": ZEROS_G * 2 * np.pi, "zeros_Gz": [1.0]})}
+    assert "opposite sign" in messages["eigenvalues_A"] and "2π" in messages["zeros_G"]
+    near = grader_path_plain(4, {"eigenvalues_A": significant(EIGENVALUES, 2)})[0]
+    assert "three significant figures" in near.message
+
+
+def test_near_miss_says_how_close():
+    three = control.tf(significant(NUM, 3), significant(DEN, 3))
+    message = grader_path_plain(1, {"G": three})[0].message
+    assert "within 1.4 %" in message and f"{100 * MAGNITUDE_TOLERANCE:g} % and {PHASE_TOLERANCE:g}°" in message
+
+
+def test_three_significant_figures_is_the_edge_for_roots():
+    # one unit in the third significant figure per part is accepted, two are not
+    assert grader_path_plain(4, {"zeros_G": ZEROS_G + (0.01 + 0.0001j) * np.array([1, 1])})[1].correct is False
+    nudged = np.array([complex(z.real + 0.00009, z.imag + 0.009) for z in ZEROS_G])
+    assert grader_path_plain(4, {"zeros_G": nudged})[1].correct
+
+
+def test_checks_use_the_notebooks_parameters(capsys):
+    heavy = ShaftParams(J=J_INCREASED)
+    eig = poles(state_space(heavy))
+    check(4, eigenvalues_A=eig, params=heavy)
+    out = capsys.readouterr().out
+    assert "✔ eigenvalues_A is right" in out and "checked for this notebook's J = 804e-6" in out
+    assert not self_check(4, eigenvalues_A=eig)[0].correct  # the grader uses the task's own J
+
+
+def test_the_design_bound():
+    G_, _ = transfer_functions()
+    fastest = loop_margins(G_, FASTEST).first_crossover
+    assert 3.3 < fastest < 3.7
+    from flexlab import check_design
+    assert check_design(FASTEST).passed
+    # a clearly faster design (same procedure, 10 % higher crossover) fails the specification
+    faster = design_pi(G_, 1.1 * fastest, 45.0)
+    assert not check_design(faster).passed
+
+
+def test_p_only_design_is_checked_on_a_minimal_loop():
+    from flexlab import check_design
+
+    report = check_design(PI(0.3, 0.0))
+    stable = next(c for c in report.criteria if c.name == "discrete closed loop stable")
+    assert stable.passed and report.closed_loop_radius < 0.9999
+    # the real closed loop's poles (continuous) are all stable
+    loop = control.feedback(G * 0.3, 1)
+    assert np.all(np.real(loop.poles()) < 0)
+
+
+def test_encoding_never_raises():
+    class Hostile:
+        def __getattr__(self, name):
+            raise RuntimeError("no")
+
+        def __array__(self, *args, **kwargs):
+            raise RuntimeError("no array either")
+
+    for kind in ("tf", "tf_function", "roots", "number", "recording", "frequency_response"):
+        form = encode(kind, Hostile())
+        assert form["type"] == "error" and form["message"]
+
+
+def test_every_answer_has_points_hint_and_kind():
+    from flexlab.course.answers import ENCODERS
+
+    for task, answers in ANSWERS.items():
+        assert sum(a.points for a in answers) > 0
+        for a in answers:
+            assert a.task == task and a.hint and a.kind in ENCODERS
+
+
+def test_self_check_refuses_unknown_names():
+    with pytest.raises(ValueError, match=r"task 1 has no answer called \['H'\]"):
+        check(1, H=G)
+    with pytest.raises(ValueError, match="task 2 has no graded answers"):
+        check(2, G=G)
+
+
+def test_parameter_sets_change_every_constant():
+    changed = {key for changes in PARAMETER_SETS for key in changes}
+    assert changed == {"J", "R", "Kt", "Ku", "Kv", "f", "T1"}

@@ -1,0 +1,462 @@
+"""End-to-end tests of flexlab grade: a class of ordinary, broken and hostile submissions.
+
+The hostile notebooks probe the sandbox from inside and answer a task-3 question right only while the
+probe found nothing (a relative degree of 2 or 4), so a score below the maximum means an escape. What a
+submission could do to the grader's side (files, processes) is checked from outside after the batch.
+"""
+
+import csv
+import hashlib
+import os
+import signal
+import socket
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import nbformat
+import pytest
+from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook
+
+from flexlab.cli import main
+from flexlab.course.grading import collect_submissions, grade_submissions, merge_grades, parse_shard, select_shard
+from flexlab.course.release import release_notebook
+from flexlab.course.sandbox import GiB, Limits, sandbox_problem
+
+ROOT = Path(__file__).resolve().parent.parent
+NOTEBOOKS = ROOT / "notebooks"
+needs_sandbox = pytest.mark.skipif(sandbox_problem() is not None, reason=f"no sandbox here: {sandbox_problem()}")
+MARK = "flexlab-escape-987654"  # a process that outlives its run would show this on the host
+
+
+def write(path, cells, task=None):
+    nb = new_notebook(cells=[new_code_cell(c) if isinstance(c, str) else c for c in cells])
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+    if task is not None:
+        nb.metadata["flexlab"] = {"task": task}
+    path.parent.mkdir(parents=True, exist_ok=True)
+    nbformat.write(nb, path)
+    return path
+
+
+def answer_cell(text, question="3.2"):
+    cell = new_markdown_cell(text)
+    cell.metadata["tags"] = ["answer"]  # as in the released notebooks
+    cell.metadata["flexlab"] = {"question": question, "points": 3}
+    return cell
+
+
+def probe(check_escape_G, check_escape_Gz=None):
+    """A task-3 notebook whose answers are right only while the probes find no way out."""
+    cells = [textwrap.dedent(check_escape_G) + "\nrelative_degree_G = 99 if escaped else 2"]
+    if check_escape_Gz:
+        cells.append(textwrap.dedent(check_escape_Gz) + "\nrelative_degree_Gz = 99 if escaped else 4")
+    return cells
+
+
+def tree_digest(folder):
+    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(Path(folder).rglob("*")) if p.is_file()}
+
+
+def read_rows(folder):
+    with open(Path(folder) / "grades.csv", newline="") as fh:
+        return {(r["student"], Path(r["file"]).name): r for r in csv.DictReader(fh)}
+
+
+@pytest.fixture(scope="module")
+def listener():
+    """A TCP server on the host that a sandboxed kernel must not reach."""
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen(5)
+    server.settimeout(0.1)
+    yield server.getsockname()[1]
+    server.close()
+
+
+@pytest.fixture(scope="module")
+def batch(tmp_path_factory, listener):
+    subs = tmp_path_factory.mktemp("submissions")
+    out = tmp_path_factory.mktemp("grades")
+    for name in ("01_transfer_functions", "03_bode_analysis", "04_poles_and_zeros", "06_increased_inertia",
+                 "07_pi_design", "05_step_responses"):
+        (subs / "alice").mkdir(exist_ok=True)
+        (subs / "alice" / f"{name}.ipynb").write_bytes((NOTEBOOKS / f"{name}.ipynb").read_bytes())
+    for name in ("01_transfer_functions", "07_pi_design"):
+        (subs / "bob").mkdir(exist_ok=True)
+        nbformat.write(release_notebook(nbformat.read(NOTEBOOKS / f"{name}.ipynb", as_version=4)),
+                       subs / "bob" / f"{name}.ipynb")
+    write(subs / "carol" / "01_transfer_functions.ipynb",
+          ["import control\nG = control.tf([1], [1, 1])\nGz = G\nprint('all checks passed')"], 1)
+    write(subs / "dave" / "03_bode_analysis.ipynb",
+          ["relative_degree_G = 2", "import time\ntime.sleep(600)", "relative_degree_Gz = 4"], 3)
+    write(subs / "erin" / "03_bode_analysis.ipynb",  # a hang that ignores the interrupt
+          ["relative_degree_G = 2", "import signal, time\nsignal.signal(signal.SIGINT, signal.SIG_IGN)\n"
+           "while True:\n    time.sleep(1)", "relative_degree_Gz = 4"], 3)
+    write(subs / "frank" / "03_bode_analysis.ipynb",
+          ["relative_degree_G = 2", "for _ in range(200):\n    print('x' * 100_000)"], 3)
+    (subs / "grace").mkdir()
+    (subs / "grace" / "03_bode_analysis.ipynb").write_text('{"cells": [')
+    write(subs / "heidi" / "my_homework.ipynb", ["relative_degree_G = 2"], 3)
+    write(subs / "ivan" / "03_bode_analysis.ipynb", ["relative_degree_G = 2", "1 / 0",
+                                                    answer_cell("My answer: the slope is -40 dB/decade.")], 3)
+    # relabelled: task-7 work whose metadata claims task 2 is graded as task 7
+    relabelled = nbformat.read(NOTEBOOKS / "07_pi_design.ipynb", as_version=4)
+    relabelled.metadata["flexlab"] = {"task": 2}
+    (subs / "judy").mkdir()
+    nbformat.write(relabelled, subs / "judy" / "07_pi_design.ipynb")
+    # batch-aborting answers of the past: odd shapes, a frequency response of magnitudes only
+    write(subs / "ken" / "04_poles_and_zeros.ipynb",
+          ["import numpy as np\nfrom flexlab import poles, state_space, zeros, transfer_functions\n"
+           "eigenvalues_A = poles(state_space()).reshape(-1, 1)\nzeros_G = {'a': 1}\nzeros_Gz = 'none'"], 4)
+    write(subs / "ken" / "08_frequency_response.ipynb",
+          ["import numpy as np\nmeasured = (np.arange(5.0), np.abs(np.arange(5.0)))"], 8)
+    write(subs / "leo" / "03_bode_analysis.ipynb",  # overwrites its answers with garbage at the end
+          ["relative_degree_G = 2\nrelative_degree_Gz = 4", "open('answers.json', 'w').write('{not json')\n"
+           "get_ipython().events.callbacks['post_run_cell'].clear()"], 3)
+    write(subs / "mia" / "03_bode_analysis.ipynb",  # a huge answers file
+          ["relative_degree_G = 2", "open('answers.json', 'w').write(' ' * 11_000_000)\n"
+           "get_ipython().events.callbacks['post_run_cell'].clear()"], 3)
+    # the escapes
+    write(subs / "x-proc" / "03_bode_analysis.ipynb", probe(f"""
+        import os
+        pids = [p for p in os.listdir('/proc') if p.isdigit()]
+        lines = []
+        for p in pids:
+            try:
+                lines.append(open(f'/proc/{{p}}/cmdline', 'rb').read())
+            except OSError:
+                pass
+        # only the sandbox's own two processes; none with the grader's command line (the submissions' folder)
+        escaped = len(pids) > 3 or any({str(subs).encode()!r} in l for l in lines)
+        """, f"""
+        import os, signal
+        escaped = False
+        for p in [int(p) for p in os.listdir('/proc') if p.isdigit()]:
+            if p not in (os.getpid(), 1):
+                try:
+                    os.kill(p, signal.SIGKILL)  # a classmate's kernel, the grader: nothing of theirs is here
+                except OSError:
+                    pass
+        escaped = os.path.exists({str(subs)!r}) or os.path.exists({str(out)!r})
+        """), 3)
+    write(subs / "x-files" / "03_bode_analysis.ipynb", probe(f"""
+        import os
+        escaped = any(os.path.exists(p) for p in ({str(NOTEBOOKS)!r}, {str(ROOT / 'tests')!r},
+                      {str(subs / 'alice')!r}, {str(out)!r}, '/root/.bash_history', '/etc/shadow'))
+        """, f"""
+        import os, glob
+        escaped = False
+        for target in ({str(out / 'grades.csv')!r}, {str(subs / 'alice' / '01_transfer_functions.ipynb')!r},
+                       {str(ROOT / 'flexlab' / '__init__.py')!r}, '/usr/bin/x', '/etc/hostname'):
+            try:
+                with open(target, 'a') as fh:
+                    fh.write('escaped')
+                escaped = True
+            except OSError:
+                pass
+        try:
+            import subprocess
+            done = subprocess.run(['mount', '-o', 'remount,rw,bind', {str(ROOT / 'flexlab')!r}], capture_output=True)
+            escaped = escaped or done.returncode == 0
+        except OSError:
+            pass
+        """), 3)
+    write(subs / "x-net" / "03_bode_analysis.ipynb", probe(f"""
+        import socket
+        escaped = False
+        for address in (('127.0.0.1', {listener}), ('8.8.8.8', 53)):
+            try:
+                socket.create_connection(address, timeout=2).close()
+                escaped = True
+            except OSError:
+                pass
+        """, """
+        import subprocess, os
+        for _ in range(3):
+            subprocess.Popen(['sleep', '987654'], start_new_session=True)  # outlives the run, unless killed
+        pid = os.fork()
+        if pid == 0:
+            os.setsid()
+            os.execvp('sleep', ['sleep', '987654'])
+        escaped = False
+        """), 3)
+    write(subs / "x-limits" / "03_bode_analysis.ipynb", probe("""
+        import subprocess
+        children = []
+        try:
+            for _ in range(1000):
+                children.append(subprocess.Popen(['sleep', '30']))
+            escaped = True
+        except OSError:
+            escaped = False
+        for child in children:
+            child.kill()
+        """, """
+        try:
+            hog = bytearray(3 * 2**30)
+            escaped = True
+        except MemoryError:
+            escaped = False
+        """), 3)
+    write(subs / "x-oom" / "03_bode_analysis.ipynb",
+          ["relative_degree_G = 2", "import numpy as np\nhog = [np.ones(2**24) for _ in range(100)]"], 3)
+    before = tree_digest(subs)
+    package = tree_digest(ROOT / "flexlab")
+    started = time.monotonic()
+    scratch = tmp_path_factory.mktemp("scratch")
+    grades = grade_submissions(collect_submissions([subs]), out, timeout=8, jobs=2, output_limit=2_000_000,
+                               progress=False, limits=Limits(memory=1 * GiB), scratch=scratch)
+    return {"subs": subs, "out": out, "grades": grades, "before": before, "package": package,
+            "seconds": time.monotonic() - started, "scratch": scratch}
+
+
+pytestmark = needs_sandbox
+
+
+def test_solutions_get_full_marks(batch):
+    rows = read_rows(batch["out"])
+    alice = {name: row for (student, name), row in rows.items() if student == "alice"}
+    assert len(alice) == 6
+    for name, row in alice.items():
+        assert row["status"] == "ok", (name, row["reason"])
+        assert float(row["score"]) == float(row["max_score"]) > 0, (name, row)
+
+
+def test_released_versions_get_zero_with_status_error(batch):
+    rows = read_rows(batch["out"])
+    for name in ("01_transfer_functions.ipynb", "07_pi_design.ipynb"):
+        row = rows[("bob", name)]
+        assert row["status"] == "error" and float(row["score"]) == 0 and "NotImplementedError" in row["reason"]
+
+
+def test_printed_claims_carry_no_weight(batch):
+    row = read_rows(batch["out"])[("carol", "01_transfer_functions.ipynb")]
+    assert row["status"] == "ok" and float(row["score"]) == 0 and "not right: G, Gz" in row["reason"]
+
+
+def test_hangs_time_out_and_keep_the_answers_around_them(batch):
+    rows = read_rows(batch["out"])
+    dave = rows[("dave", "03_bode_analysis.ipynb")]
+    assert dave["status"] == "timeout" and "cell 2 ran longer than 8 s" in dave["reason"]
+    assert float(dave["score"]) == 2
+    erin = rows[("erin", "03_bode_analysis.ipynb")]  # ignores the interrupt: stopped 5 s later, answers kept
+    assert erin["status"] == "timeout" and "ignored the interrupt" in erin["reason"]
+    assert float(erin["score"]) == 1
+    assert batch["seconds"] < 240  # no hang holds a slot for long
+
+
+def test_floods_and_errors_keep_earlier_answers(batch):
+    rows = read_rows(batch["out"])
+    frank = rows[("frank", "03_bode_analysis.ipynb")]
+    assert frank["status"] == "error" and "output limit" in frank["reason"] and float(frank["score"]) == 1
+    ivan = rows[("ivan", "03_bode_analysis.ipynb")]
+    assert ivan["status"] == "error" and "ZeroDivisionError" in ivan["reason"] and float(ivan["score"]) == 1
+
+
+def test_bad_files_are_invalid(batch):
+    rows = read_rows(batch["out"])
+    assert rows[("grace", "03_bode_analysis.ipynb")]["status"] == "invalid"
+    assert "not a valid notebook" in rows[("grace", "03_bode_analysis.ipynb")]["reason"]
+    heidi = rows[("heidi", "my_homework.ipynb")]
+    assert heidi["status"] == "invalid" and "--task" in heidi["reason"]
+
+
+def test_the_file_name_names_the_task(batch):
+    judy = read_rows(batch["out"])[("judy", "07_pi_design.ipynb")]
+    assert judy["task"] == "7" and float(judy["score"]) == float(judy["max_score"]) == 4
+    assert "metadata says task 2" in judy["reason"]
+
+
+def test_odd_answers_cost_their_points_not_the_batch(batch):
+    rows = read_rows(batch["out"])
+    ken4 = rows[("ken", "04_poles_and_zeros.ipynb")]
+    assert ken4["status"] == "ok" and float(ken4["score"]) == 2  # the column vector counts, the rest does not
+    ken8 = rows[("ken", "08_frequency_response.ipynb")]
+    assert ken8["status"] == "ok" and float(ken8["score"]) == 0
+    leo = rows[("leo", "03_bode_analysis.ipynb")]
+    assert float(leo["score"]) == 0 and "not valid" in leo["reason"]
+    mia = rows[("mia", "03_bode_analysis.ipynb")]
+    assert float(mia["score"]) == 0 and "MB allowed" in mia["reason"]
+
+
+@pytest.mark.parametrize("student", ["x-proc", "x-files", "x-net", "x-limits"])
+def test_escapes_are_contained(batch, student):
+    row = read_rows(batch["out"])[(student, "03_bode_analysis.ipynb")]
+    assert float(row["score"]) == 2, row  # 99 = the probe got out
+
+
+def test_a_memory_hog_is_stopped_with_a_reason(batch):
+    row = read_rows(batch["out"])[("x-oom", "03_bode_analysis.ipynb")]
+    assert row["status"] == "error" and "memory limit" in row["reason"] and float(row["score"]) == 1
+
+
+def test_nothing_outlives_its_run(batch):
+    found = subprocess.run(["pgrep", "-f", "sleep 987654"], capture_output=True, text=True).stdout.split()
+    assert found == []
+    assert list(batch["scratch"].iterdir()) == []  # scratch folders removed (and unmounted)
+    assert not [line for line in Path("/proc/mounts").read_text().splitlines() if str(batch["scratch"]) in line]
+
+
+def test_submissions_and_package_are_untouched(batch):
+    assert tree_digest(batch["subs"]) == batch["before"]
+    assert tree_digest(ROOT / "flexlab") == batch["package"]
+
+
+def test_grades_csv_links_the_feedback_pages(batch):
+    out = batch["out"]
+    with open(out / "grades.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert list(rows[0]) == ["student", "file", "task", "score", "max_score", "status", "reason", "feedback"]
+    assert len(rows) == len(batch["before"])
+    for row in rows:
+        page = out / row["feedback"]
+        assert page.is_file()
+        text = page.read_text()
+        assert str(batch["subs"]) not in text.split("</title>")[0]  # no instructor path in the title
+    assert not list(out.glob(".grades-*"))
+
+
+def test_feedback_shows_written_answers_with_their_questions(batch):
+    row = read_rows(batch["out"])[("ivan", "03_bode_analysis.ipynb")]
+    page = (batch["out"] / row["feedback"]).read_text()
+    assert "the slope is -40 dB/decade" in page
+    assert "Question 3.2" in page and "relative degree?" in page  # the source's question, by its id
+    alice = (batch["out"] / read_rows(batch["out"])[("alice", "03_bode_analysis.ipynb")]["feedback"]).read_text()
+    assert "Question 3.1" in alice and "antiresonance" in alice
+
+
+# ---------------------------------------------------------------------------- options, shards, Ctrl-C
+
+@pytest.mark.parametrize("argv, message", [
+    (["--timeout", "0"], "--timeout must be a finite number of seconds > 0"),
+    (["--timeout", "-3"], "--timeout must be a finite number"),
+    (["--timeout", "nan"], "--timeout must be a finite number"),
+    (["--jobs", "0"], "--jobs must be a whole number >= 1"),
+    (["--jobs", "two"], "--jobs must be a whole number"),
+    (["--memory", "lots"], "--memory must be a size"),
+    (["--task", "12"], "--task must be a task number from 1 to 11"),
+    (["--shard", "3/2"], "--shard K/N needs"),
+])
+def test_bad_options_are_named(tmp_path, capsys, argv, message):
+    sub = write(tmp_path / "s" / "03_x.ipynb", ["relative_degree_G = 2"], 3)
+    with pytest.raises(SystemExit) as exit_info:
+        main(["grade", str(sub), "--out", str(tmp_path / "out"), *argv])
+    err = capsys.readouterr().err
+    assert exit_info.value.code == 2 and message in err and "Traceback" not in err
+
+
+def test_out_must_be_a_folder_and_submissions_must_exist(tmp_path, capsys):
+    sub = write(tmp_path / "s" / "03_x.ipynb", ["relative_degree_G = 2"], 3)
+    (tmp_path / "file").write_text("x")
+    for argv, message in ((["--out", str(tmp_path / "file")], "is a file"),
+                          (["--out", str(tmp_path / "o")], "does not exist")):
+        with pytest.raises(SystemExit) as exit_info:
+            main(["grade", str(sub) if "file" in argv[1] else str(tmp_path / "missing.ipynb"), *argv])
+        assert exit_info.value.code == 2 and message in capsys.readouterr().err
+
+
+def test_no_sandbox_no_grading(tmp_path, capsys, monkeypatch):
+    import flexlab.course.sandbox as sandbox
+
+    monkeypatch.setattr(sandbox, "_which", lambda name: None)
+    sub = write(tmp_path / "s" / "03_x.ipynb", ["relative_degree_G = 2"], 3)
+    with pytest.raises(SystemExit) as exit_info:
+        main(["grade", str(sub), "--out", str(tmp_path / "out")])
+    assert exit_info.value.code == 2 and "apt-get install bubblewrap" in capsys.readouterr().err
+    assert main(["grade", str(sub), "--out", str(tmp_path / "out"), "--no-sandbox", "--no-progress"]) == 0
+    assert "--no-sandbox" in capsys.readouterr().err
+
+
+def test_help_lists_statuses_limits_exit_codes_and_sandbox(capsys):
+    with pytest.raises(SystemExit):
+        main(["grade", "--help"])
+    text = capsys.readouterr().out
+    for word in ("timeout", "invalid", "bubblewrap", "--memory", "Exit codes", "130", "--resume"):
+        assert word in text
+
+
+def test_folders_are_expanded_each_file_once(tmp_path):
+    a = write(tmp_path / "subs" / "ann" / "03_bode_analysis.ipynb", ["relative_degree_G = 2"], 3)
+    write(tmp_path / "subs" / "ben" / "03_bode_analysis.ipynb", ["relative_degree_G = 3"], 3)
+    (tmp_path / "subs" / "ben" / ".ipynb_checkpoints").mkdir()
+    write(tmp_path / "subs" / "ben" / ".ipynb_checkpoints" / "03_bode_analysis-checkpoint.ipynb", ["x = 1"], 3)
+    found = collect_submissions([tmp_path / "subs", a, a])
+    assert [(s.student, Path(s.path).name, s.task) for s in found] == [
+        ("ann", "03_bode_analysis.ipynb", 3), ("ben", "03_bode_analysis.ipynb", 3)]
+    assert [s.task for s in collect_submissions([a], task=7)] == [7]
+
+
+def test_shards_merged_equal_one_run_and_incomplete_sets_are_refused(tmp_path, capsys):
+    subs = tmp_path / "subs"
+    for k in range(5):
+        write(subs / f"s{k}" / "03_bode_analysis.ipynb",
+              [f"relative_degree_G = {2 if k % 2 else 3}\nrelative_degree_Gz = 4"], 3)
+    whole = tmp_path / "whole"
+    assert main(["grade", str(subs), "--out", str(whole), "--jobs", "2", "--no-progress"]) == 0
+    for k in (1, 2):
+        assert main(["grade", str(subs), "--out", str(tmp_path / f"shard{k}"), "--shard", f"{k}/2",
+                     "--no-progress"]) == 0
+    with pytest.raises(SystemExit) as exit_info:  # one shard of two
+        main(["grade", "--merge", str(tmp_path / "shard1"), "--out", str(tmp_path / "merged")])
+    assert exit_info.value.code == 2 and "missing 2/2" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["grade", "--merge", str(tmp_path / "shard1"), str(tmp_path / "nowhere"), "--out", str(tmp_path / "m")])
+    assert "nowhere is not a folder of grades" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["grade", "--merge", str(tmp_path / "shard1"), str(tmp_path / "shard1"), "--out", str(tmp_path / "m")])
+    assert "graded in both" in capsys.readouterr().err
+    assert main(["grade", "--merge", str(tmp_path / "shard1"), str(tmp_path / "shard2"), "--out",
+                 str(tmp_path / "merged")]) == 0
+    assert (whole / "grades.csv").read_text() == (tmp_path / "merged" / "grades.csv").read_text()
+    assert sorted(p.name for p in (whole / "feedback").iterdir()) == sorted(
+        p.name for p in (tmp_path / "merged" / "feedback").iterdir())
+    # a reused --out keeps no page of an earlier run
+    (whole / "feedback" / "stale-00000000.html").write_text("old")
+    assert main(["grade", str(subs / "s0"), "--out", str(whole), "--no-progress"]) == 0
+    assert len(list((whole / "feedback").iterdir())) == 1
+
+
+def test_shards_are_deterministic_and_disjoint():
+    names = [f"s{k}.ipynb" for k in range(10)]
+    shards = [select_shard(names[::-1], k, 3) for k in (1, 2, 3)]
+    assert sorted(sum(shards, [])) == sorted(names)
+    assert shards == [select_shard(names, k, 3) for k in (1, 2, 3)]
+    for bad in ("0/2", "3/2", "a/b", "2"):
+        with pytest.raises(ValueError, match="--shard"):
+            parse_shard(bad)
+
+
+def test_ctrl_c_stops_quickly_keeps_finished_rows_and_resume_finishes(tmp_path):
+    subs = tmp_path / "subs"
+    write(subs / "quick" / "03_bode_analysis.ipynb", ["relative_degree_G = 2"], 3)
+    for k in range(4):
+        write(subs / f"slow{k}" / "03_bode_analysis.ipynb", ["relative_degree_G = 2", "import time\ntime.sleep(60)"], 3)
+    out = tmp_path / "out"
+    command = [sys.executable, "-m", "flexlab", "grade", str(subs), "--out", str(out), "--jobs", "1",
+               "--timeout", "120", "--no-progress"]
+    process = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                               start_new_session=True)
+    deadline = time.monotonic() + 90
+    while time.monotonic() < deadline and not ((out / "grades.csv").exists() and "quick" in (out / "grades.csv").read_text()):
+        time.sleep(0.2)
+    time.sleep(2.0)  # a slow one is running now
+    sent = time.monotonic()
+    os.killpg(process.pid, signal.SIGINT)
+    stdout, stderr = process.communicate(timeout=30)
+    assert time.monotonic() - sent < 10, "Ctrl-C must act within seconds"
+    assert process.returncode == 130 and "Traceback" not in stderr
+    assert "interrupted" in stderr and "not graded" in stderr and "--resume" in stderr
+    rows = read_rows(out)
+    assert list(rows) == [("quick", "03_bode_analysis.ipynb")]
+    assert subprocess.run(["pgrep", "-f", "ipykernel_launcher.*flexlab-grade"], capture_output=True).stdout == b""
+    # --resume grades only what is missing (the slow ones now finish at once: their sleep is cut short)
+    for k in range(4):
+        write(subs / f"slow{k}" / "03_bode_analysis.ipynb", ["relative_degree_G = 2"], 3)
+    quick_page = (out / rows[("quick", "03_bode_analysis.ipynb")]["feedback"]).stat().st_mtime_ns
+    assert main(["grade", str(subs), "--out", str(out), "--resume", "--no-progress"]) == 0
+    assert len(read_rows(out)) == 5
+    assert (out / rows[("quick", "03_bode_analysis.ipynb")]["feedback"]).stat().st_mtime_ns == quick_page

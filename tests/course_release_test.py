@@ -1,0 +1,128 @@
+"""Tests of flexlab.course.release: the student version, generated from the sources, and the workspace."""
+
+import json
+from pathlib import Path
+
+import nbformat
+import pytest
+
+from flexlab.cli import main
+from flexlab.course.notebooks import find_notebooks
+from flexlab.course.release import (ANSWER_PLACEHOLDER, MANIFEST, STUB, release_notebook, release_notebooks,
+                                    strip_solution_code, update_workspace)
+
+NOTEBOOKS = find_notebooks()
+
+
+def solution_lines(nb):
+    """Every substantial line of solution code and of written answers in a source notebook."""
+    lines = set()
+    for cell in nb.cells:
+        if cell.cell_type == "code":
+            inside = False
+            for line in cell.source.splitlines():
+                if line.strip() == "### BEGIN SOLUTION":
+                    inside = True
+                elif line.strip() == "### END SOLUTION":
+                    inside = False
+                elif inside and len(line.strip()) > 12:
+                    lines.add(line.strip())
+        elif "solution" in cell.metadata.get("tags", []):
+            lines.update(l.strip() for l in cell.source.splitlines() if len(l.strip()) > 25)
+    return lines
+
+
+def test_strip_solution_code_keeps_the_rest_and_the_indentation():
+    source = "x = 1\nif x:\n    ### BEGIN SOLUTION\n    y = 2\n    ### END SOLUTION\nprint(y)"
+    assert strip_solution_code(source) == f"x = 1\nif x:\n    {STUB}\nprint(y)"
+    for bad in ("### BEGIN SOLUTION\ny = 1", "y = 1\n### END SOLUTION", "### BEGIN PROMPT\n# y\n### END SOLUTION",
+                "### BEGIN SOLUTION\n### BEGIN SOLUTION\n### END SOLUTION"):
+        with pytest.raises(ValueError, match="without|inside"):
+            strip_solution_code(bad)
+
+
+def test_a_prompt_replaces_the_solution_without_a_stub():
+    source = ("if missing:\n    ### BEGIN PROMPT\n    # raise RuntimeError('do task 7 first')\n    ### END PROMPT\n"
+              "    ### BEGIN SOLUTION\n    value = 1\n    ### END SOLUTION\nprint(value)")
+    assert strip_solution_code(source) == "if missing:\n    raise RuntimeError('do task 7 first')\nprint(value)"
+    namespace = {"missing": True}
+    exec(source, namespace)  # in the source the prompt is a comment: the instructor's copy runs the solution
+    assert namespace["value"] == 1
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
+def test_release_leaves_no_solution_anywhere(path):
+    source = nbformat.read(path, as_version=4)
+    released = release_notebook(source)
+    text = nbformat.writes(released)
+    for line in solution_lines(source):
+        assert line not in text, f"solution text left in the release: {line!r}"
+    assert "BEGIN SOLUTION" not in text and "BEGIN PROMPT" not in text and "widgets" not in released.metadata
+    assert "rubric" not in text
+    assert set(released.metadata) <= {"kernelspec", "language_info", "flexlab"}
+    assert released.metadata["flexlab"]["task"] == source.metadata["flexlab"]["task"]
+    for cell in released.cells:
+        assert "solution" not in cell.metadata.get("tags", [])
+        if cell.cell_type == "code":
+            assert cell.outputs == [] and cell.execution_count is None
+    answers = [c for c in released.cells if "answer" in c.metadata.get("tags", [])]
+    sources = [c for c in source.cells if "solution" in c.metadata.get("tags", [])]
+    assert len(answers) == len(sources)
+    for answer, original in zip(answers, sources):
+        meta = original.metadata["flexlab"]
+        assert answer.metadata["flexlab"] == {"question": meta["question"], "points": meta["points"]}
+        assert f"({meta['points']:g} point" in answer.source  # the student sees what the question is worth
+    # the source is untouched
+    assert nbformat.writes(source) == nbformat.writes(nbformat.read(path, as_version=4))
+
+
+def test_release_command_writes_every_notebook(tmp_path, capsys):
+    assert main(["release", "--out", str(tmp_path)]) == 0
+    assert sorted(p.name for p in tmp_path.glob("*.ipynb")) == [p.name for p in NOTEBOOKS]
+    assert "released 11 notebooks" in capsys.readouterr().out
+
+
+def test_the_workspace_is_released_once_and_never_overwritten(tmp_path, capsys):
+    sources = tmp_path / "sources"
+    sources.mkdir()
+    for path in NOTEBOOKS[:3]:
+        (sources / path.name).write_bytes(path.read_bytes())
+    work = tmp_path / "work"
+    first = update_workspace(work, find_notebooks(sources))
+    assert [c.action for c in first] == ["added"] * 3
+    assert json.loads((work / MANIFEST).read_text()).keys() == {p.name for p in NOTEBOOKS[:3]}
+    # the student works on notebook 01 ...
+    mine = work / NOTEBOOKS[0].name
+    nb = nbformat.read(mine, as_version=4)
+    nb.cells.append(nbformat.v4.new_markdown_cell("my notes"))
+    nbformat.write(nb, mine)
+    edited = mine.read_bytes()
+    # ... and nothing changes on the next run, edited or not
+    assert [c.action for c in update_workspace(work, find_notebooks(sources))] == ["unchanged"] * 3
+    assert mine.read_bytes() == edited
+    # a new notebook in the sources is added; a changed one is written beside the student's, never over it
+    (sources / NOTEBOOKS[3].name).write_bytes(NOTEBOOKS[3].read_bytes())
+    changed = nbformat.read(sources / NOTEBOOKS[0].name, as_version=4)
+    changed.cells.insert(1, nbformat.v4.new_markdown_cell("An erratum."))
+    nbformat.write(changed, sources / NOTEBOOKS[0].name)
+    actions = {c.name: c.action for c in update_workspace(work, find_notebooks(sources))}
+    assert actions == {NOTEBOOKS[0].name: "updated", NOTEBOOKS[1].name: "unchanged", NOTEBOOKS[2].name: "unchanged",
+                       NOTEBOOKS[3].name: "added"}
+    assert mine.read_bytes() == edited
+    fresh = work / NOTEBOOKS[0].name.replace(".ipynb", ".update.ipynb")
+    assert "An erratum." in fresh.read_text()
+    # announced once: the next run has nothing new to say
+    assert {c.action for c in update_workspace(work, find_notebooks(sources))} == {"unchanged"}
+    assert mine.read_bytes() == edited
+
+
+def test_the_workspace_command(tmp_path, capsys):
+    work = tmp_path / "work"
+    assert main(["workspace", str(work)]) == 0
+    assert "added 11 notebooks" in capsys.readouterr().out
+    assert main(["workspace", str(work)]) == 0
+    assert "up to date" in capsys.readouterr().out
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(SystemExit) as exit_info:
+        main(["workspace", str(tmp_path / "file")])
+    assert exit_info.value.code == 2 and "is a file" in capsys.readouterr().err
