@@ -143,17 +143,17 @@ def run_closed_loop(plant, controller, r, z, metadata=None, progress=False):
             raise TypeError(f"controller must have a {method}() method")
     from tqdm.auto import tqdm
 
-    u = np.empty(r.size)
-    y = np.empty(r.size)
-    y[0] = plant.reset()
+    y0 = plant.reset()
     controller.reset()
-    for n in tqdm(range(r.size), desc="closed loop", unit="sample", disable=not progress, miniters=1000):
-        command = float(controller.step(r[n], y[n]))
-        if not np.isfinite(command):
-            raise ValueError(f"the controller commanded u = {command!r} at sample {n} (t = {n * plant.Ts:g} s)")
-        u[n] = command
-        if n + 1 < r.size:
-            y[n + 1] = plant.step(command, z[n])
+    stepper = plant.stepper(r.size - 1)  # the plant's fast path, if it has one: the same samples as step
+    bar = tqdm(total=r.size, desc="closed loop", unit="sample", disable=not progress, miniters=1000)
+    try:
+        u, y = _closed_loop(stepper.step if stepper is not None else plant.step, controller, r.tolist(),
+                            z.tolist(), float(y0), plant.Ts, bar)
+    finally:
+        if stepper is not None:
+            stepper.close()
+        bar.close()
     meta = {**plant.metadata(), "mode": "closed loop", **(metadata or {})}
     for attribute in ("Kp", "Ki", "Ts", "u_max"):  # what a grader needs to re-run the controller's law
         if isinstance(getattr(controller, attribute, None), (int, float, np.floating)):
@@ -161,7 +161,61 @@ def run_closed_loop(plant, controller, r, z, metadata=None, progress=False):
     if isinstance(getattr(controller, "anti_windup", None), bool):
         meta.setdefault("anti_windup", controller.anti_windup)
     t = np.arange(r.size) * plant.Ts
-    return Recording(t=t, r=r, u=u, z=z, y=y, metadata=meta)
+    return Recording(t=t, r=r, u=np.array(u), z=z, y=np.array(y), metadata=meta)
+
+
+def _bad_command(command, n, Ts):
+    return ValueError(f"the controller commanded u = {command!r} at sample {n} (t = {n * Ts:g} s)")
+
+
+def _closed_loop(step, controller, r, z, y0, Ts, bar):
+    """The sample loop: ``u[n] = controller.step(r[n], y[n])``, ``y[n+1] = step(u[n], z[n])``; lists out."""
+    from .pi import DiscretePI
+
+    N = len(r)
+    u, y = [0.0] * N, [0.0] * N
+    y[0] = y0
+    if type(controller) is DiscretePI:
+        # DiscretePI.step written out, the same operations in the same order: a method call per sample would
+        # cost as much as the plant
+        c = controller
+        Kp, u_max, anti_windup = c.Kp, c.u_max, c.anti_windup
+        half = 0.5 * c.Ki * c.Ts
+        integral, e_previous, saturated, unclamped = c.integral, c._e_previous, c.saturated, c.unclamped
+        copysign, isfinite = math.copysign, math.isfinite
+        try:
+            for n in range(N):
+                e = r[n] - y[n]
+                held = integral + half * (e + e_previous)
+                command = Kp * (e + held)
+                unclamped = command
+                if abs(command) > u_max:
+                    saturated += 1
+                    if anti_windup and e * command > 0:
+                        held = integral
+                    command = copysign(u_max, command)
+                integral, e_previous = held, e
+                if not isfinite(command):
+                    raise _bad_command(command, n, Ts)
+                u[n] = command
+                if n + 1 < N:
+                    y[n + 1] = step(command, z[n])
+                if n % 1000 == 999:
+                    bar.update(1000)
+        finally:
+            c.integral, c._e_previous, c.saturated, c.unclamped = integral, e_previous, saturated, unclamped
+    else:
+        for n in range(N):
+            command = float(controller.step(r[n], y[n]))
+            if not math.isfinite(command):
+                raise _bad_command(command, n, Ts)
+            u[n] = command
+            if n + 1 < N:
+                y[n + 1] = step(command, z[n])
+            if n % 1000 == 999:
+                bar.update(1000)
+    bar.update(N % 1000)
+    return u, y
 
 
 def plateaus(recording, column="u"):

@@ -71,6 +71,15 @@ class Plant(abc.ABC):
         """What a recording should note about this plant."""
         return {"plant": self.name, "Ts": self.Ts}
 
+    def stepper(self, count):
+        """A fast ``step(u, z) -> y`` for the next ``count`` samples, or None (a real rig: use :meth:`step`).
+
+        A plant that offers one guarantees the same samples as :meth:`step`, bit for bit; a
+        closed-loop runner calls it once per sample and then ``stepper.close()``, which leaves the
+        plant in the state that stepping would have left it in.
+        """
+        return None
+
 
 def _as_input_arrays(u, z):
     u = np.asarray(u, dtype=float).reshape(-1)
@@ -240,6 +249,9 @@ class LinearPlant(Plant):
     def metadata(self):
         return {"plant": self.name, "Ts": self.Ts, "J": self.params.J}
 
+    def stepper(self, count):
+        return _LinearStepper(self)
+
 
 # rig state layout: [i1, w1, w2, phi]
 _I1, _W1, _W2, _PHI = range(4)
@@ -393,8 +405,11 @@ class VirtualLab(Plant):
         return {"plant": self.name, "Ts": self.Ts, "seed": self.seed, "clipped_u": self.clipped["u"],
                 "clipped_z": self.clipped["z"]}
 
+    def stepper(self, count):
+        return _RigStepper(self, count)
+
     # ------------------------------------------------------------------ engine
-    def _run(self, u, z):
+    def _run(self, u, z, noise=None):
         p = self.lab
         n = u.size
         self.clipped["u"] += int(np.count_nonzero(np.abs(u) > p.u_max))
@@ -402,7 +417,7 @@ class VirtualLab(Plant):
         w_all = np.vstack([
             np.clip(u, -p.u_max, p.u_max),
             np.clip(z, -p.z_max, p.z_max),
-            self._rng.standard_normal(n) * p.torque_noise,
+            (self._rng.standard_normal(n) if noise is None else noise) * p.torque_noise,
             np.ones(n),
         ])
         theta_inc = np.zeros(n)
@@ -473,3 +488,264 @@ class VirtualLab(Plant):
         y, self._lp_zi = lfilter([1.0 - self._alpha], [1.0, -self._alpha], speed, zi=self._lp_zi)
         self._y = float(y[-1])
         return y
+
+
+# ---------------------------------------------------------------------------- scalar stepping
+#
+# The same arithmetic as one sample of the batch engine, on Python floats and complex numbers: every
+# product and sum is the one numpy and lfilter form, in the same order (lfilter's first-order section is
+# q = zi + g, zi' = lam q), so the samples equal those of stepping, bit for bit, at a fraction of numpy's
+# per-call cost. Two exact shortcuts: a real mode (real eigenvalue, real eigenvector) keeps only its real
+# part, whose arithmetic never involves the imaginary one; the second mode of a pair that is the exact
+# conjugate of the first is its conjugate (IEEE arithmetic is symmetric under conjugation), and its terms
+# in every sum equal the first's. Events that change the rig's friction regime go to the batch engine.
+
+class _Plan:
+    """The modes of a ModalRecursion, sorted into real modes, conjugate pairs and general complex modes."""
+
+    def __init__(self, modes, zi, q, rows, integral_row=None):
+        lam, Bq, Vr, Vi = modes.lam, modes.Bq, modes._Vr, modes._Vi
+        n = lam.size
+        cr = modes._Cr[integral_row] if integral_row is not None else np.zeros(n)
+        ci = modes._Ci[integral_row] if integral_row is not None else np.zeros(n)
+        self.kinds = []
+        j = 0
+        while j < n:
+            real = lam[j].imag == 0 and not np.any(Vi[:, j]) and ci[j] == 0
+            pair = (j + 1 < n and lam[j + 1] == np.conj(lam[j]) and np.array_equal(Bq[j + 1], np.conj(Bq[j]))
+                    and np.array_equal(Vr[:, j + 1], Vr[:, j]) and np.array_equal(Vi[:, j + 1], -Vi[:, j])
+                    and cr[j + 1] == cr[j] and ci[j + 1] == -ci[j] and zi[j + 1] == np.conj(zi[j])
+                    and q[j + 1] == np.conj(q[j]))
+            if real:
+                self.kinds.append(("real", j))
+                j += 1
+            elif pair:
+                self.kinds.append(("pair", j))
+                j += 2
+            else:
+                self.kinds.append(("complex", j))
+                j += 1
+        self.lam = [complex(v) if kind != "real" else float(v.real) for (kind, _), v in
+                    zip(self.kinds, [lam[j] for _, j in self.kinds])]
+        self.b = [[complex(v) if kind != "real" else float(v.real) for v in Bq[j]] for kind, j in self.kinds]
+        # per output row: its coefficients for each entry (real modes only need Vr)
+        self.rows = [[(float(Vr[i, j]), float(Vi[i, j])) for _, j in self.kinds] for i in rows]
+        self.integral = [(float(cr[j]), float(ci[j])) for _, j in self.kinds]
+        self.e = modes._E[integral_row].tolist() if integral_row is not None else None
+        self.zi = [complex(zi[j]) if kind != "real" else float(zi[j].real) for kind, j in self.kinds]
+        self.q = [complex(q[j]) if kind != "real" else float(q[j].real) for kind, j in self.kinds]
+        self.double = [kind == "pair" for kind, _ in self.kinds]
+        self.complex = [kind != "real" for kind, _ in self.kinds]
+        self.n = n
+
+    def full(self, values, previous):
+        """The full modal vector (numpy) of the entries in ``values`` (real modes keep ``previous``'s imaginary part)."""
+        out = np.array(previous, dtype=complex)
+        for (kind, j), v in zip(self.kinds, values):
+            if kind == "real":
+                out[j] = complex(v, out[j].imag)
+            else:
+                out[j] = v
+                if kind == "pair":
+                    out[j + 1] = v.conjugate()
+        return out
+
+
+def _compile(plan, inputs, integral=False, layout=None):
+    """Straight-line code for one sample of ``plan``: ``core(*inputs, zi, start) -> (q, zi, outputs, increment)``.
+
+    The same products and sums as the batch engine, in its order (see the comment above); written
+    out per mode so that one sample costs a few microseconds. ``start`` are the modal states at the
+    sample's start (for the integral of the speed over it). ``layout``: where each output row goes in a
+    list of ``len(layout)`` values (``None`` for those that stay 0.0).
+    """
+    names = {}
+
+    def const(value):
+        key = f"c{len(names)}"
+        names[key] = value
+        return key
+
+    lines = [f"def core({', '.join(inputs)}, zi, start):"]
+    for j, kind in enumerate(plan.complex):
+        zero = "0j" if kind else "0.0"
+        g = zero
+        for k, w in enumerate(inputs):
+            g = f"({g} + {const(plan.b[j][k])} * {w})"
+        lines.append(f"    q{j} = zi[{j}] + {g}")
+    outputs = []
+    for i, row in enumerate(plan.rows):
+        if layout is not None and i not in layout:
+            continue  # a state no sample needs (it is formed from q when it is)
+        value = None
+        for j, ((vr, vi), kind, twice) in enumerate(zip(row, plan.complex, plan.double)):
+            term = f"({const(vr)} * q{j}.real - {const(vi)} * q{j}.imag)" if kind else f"{const(vr)} * q{j}"
+            lines.append(f"    t = {term}")
+            lines.append("    o = t" if value is None else "    o = o + t")
+            value = "o"
+            if twice:
+                lines.append("    o = o + t")
+        lines.append(f"    out{i} = o")
+        outputs.append(f"out{i}")
+    if integral:
+        first = True
+        for j, ((cr, ci), kind, twice) in enumerate(zip(plan.integral, plan.complex, plan.double)):
+            term = (f"({const(cr)} * start[{j}].real - {const(ci)} * start[{j}].imag)" if kind
+                    else f"{const(cr)} * start[{j}]")
+            lines.append(f"    t = {term}")
+            lines.append("    a = t" if first else "    a = a + t")
+            first = False
+            if twice:
+                lines.append("    a = a + t")
+        for k, w in enumerate(inputs):
+            lines.append(f"    a = a + {const(plan.e[k])} * {w}")
+    else:
+        lines.append("    a = 0.0")
+    modes = range(len(plan.complex))
+    if layout is not None:
+        outputs = [f"out{layout[i]}" if layout[i] is not None else "0.0" for i in range(len(layout))]
+    lines.append(f"    return [{', '.join(f'q{j}' for j in modes)}], "
+                 f"[{', '.join(f'{const(plan.lam[j])} * q{j}' for j in modes)}], [{', '.join(outputs)}], a")
+    namespace = dict(names)
+    exec("\n".join(lines), namespace)  # noqa: S102 - code made here from numbers, not from input
+    return namespace["core"]
+
+
+def _rows_from_modes(plan, q):
+    """Every output row of ``plan`` from the entries ``q``, in the batch engine's order of sums."""
+    values = []
+    for row in plan.rows:
+        value = None
+        for qj, (vr, vi), is_complex, twice in zip(q, row, plan.complex, plan.double):
+            term = vr * qj.real - vi * qj.imag if is_complex else vr * qj
+            value = term if value is None else value + term
+            if twice:
+                value = value + term
+        values.append(value)
+    return values
+
+
+class _LinearStepper:
+    """``step(u, z) -> y`` of a :class:`LinearPlant`, one sample at a time in scalar arithmetic."""
+
+    def __init__(self, plant):
+        plan = _Plan(plant._modes, plant._zi, plant._q, rows=[0])
+        core = _compile(plan, ("u", "z"))
+        last = [list(plan.q)]
+
+        state = [list(plan.zi)]
+
+        def step(u, z):
+            q, state[0], (y,), _ = core(float(u), float(z), state[0], None)
+            last[0] = q
+            return y
+
+        def close():
+            plant._zi = plan.full(state[0], plant._zi)
+            plant._q = plan.full(last[0], plant._q)
+
+        self.step, self.close = step, close
+
+
+class _RigStepper:
+    """``step(u, z) -> y`` of a :class:`VirtualLab`, in scalar arithmetic while the friction regime holds.
+
+    The torque ripple of the next ``count`` samples is drawn at once (the same numbers, in the same
+    order, as ``count`` calls of ``step`` draw); a sample at which a flywheel sticks or breaks away goes
+    to the batch engine with its ripple value.
+    """
+
+    def __init__(self, rig, count):
+        p = rig.lab
+        noise = rig._rng.standard_normal(max(int(count), 0)).tolist()
+        u_max, z_max, torque_noise, Ms = p.u_max, p.z_max, p.torque_noise, p.Ms
+        f, d, Kt, Kv1, Kv2 = p.f, p.d, p.Kt, p.Kv1, p.Kv2
+        quantum, per_count, alpha = rig._quantum, rig._quantum / rig.Ts, rig._alpha
+        gain = 1.0 - alpha
+        clipped = rig.clipped
+        floor = math.floor
+        compiled = {}
+        k = 0
+        regime = plan = core = free = zi = q = x = None
+        theta = count_ = lp = y_last = 0.0
+
+        def load():
+            nonlocal regime, plan, core, free, zi, q, x, theta, count_, lp, y_last
+            regime = rig.regime
+            modes, free = rig._regime(regime)
+            row = free.index(_W1) if _W1 in free else None
+            plan = _Plan(modes, rig._zi, rig._q, rows=range(len(free)), integral_row=row)
+            key = (regime, tuple(plan.complex), tuple(plan.double))
+            if key not in compiled:
+                # turning flywheels need only their speeds each sample (to see them stop); a stuck one needs the
+                # whole state (for its breakaway torque)
+                speeds = [free.index(i) if i in free and (i in (_W1, _W2) or 0 in regime) else None for i in range(4)]
+                compiled[key] = _compile(plan, ("uc", "zc", "ripple", "one"), integral=row is not None, layout=speeds)
+            core = compiled[key]
+            zi, q, x = list(plan.zi), list(plan.q), rig._state.tolist()  # x: the full state, when it is known
+            theta, count_, lp, y_last = rig._theta, rig._count, float(rig._lp_zi[0]), rig._y
+
+        def store():
+            rig._zi = plan.full(zi, rig._zi)
+            rig._q = plan.full(q, rig._q)
+            if x is not None:
+                rig._state = np.array(x, dtype=float)
+            rig._theta, rig._count, rig._y = theta, count_, y_last
+            rig._lp_zi = np.array([lp])
+
+        def full_state():
+            """The physical state after the last sample, from its modal state (the same rows as the engine's)."""
+            nonlocal x
+            if x is None:
+                x = [0.0, 0.0, 0.0, 0.0]
+                for target, value in zip(free, _rows_from_modes(plan, q)):
+                    x[target] = value
+            return x
+
+        def batch(u, z, standard):
+            full_state()
+            store()
+            y = float(rig._run(np.array([u]), np.array([z]), noise=np.array([standard]))[0])
+            load()
+            return y
+
+        def step(u, z):
+            nonlocal k, q, zi, x, theta, count_, lp, y_last
+            u, z = float(u), float(z)
+            try:
+                standard = noise[k]
+            except IndexError:
+                raise RuntimeError(f"the stepper was made for {len(noise)} samples") from None
+            k += 1
+            s1, s2 = regime
+            # np.clip's result, without its call
+            uc = u if -u_max <= u <= u_max else (u_max if u > u_max else -u_max)
+            zc = z if -z_max <= z <= z_max else (z_max if z > z_max else -z_max)
+            ripple = standard * torque_noise
+            if s1 == 0 or s2 == 0:  # a stuck flywheel breaks away if the torque on it exceeds Ms
+                i1, w1, w2, phi = full_state()
+                spring = f * phi + d * (w1 - w2)
+                if (s1 == 0 and abs(Kt * i1 - spring - Kv1 * w1 + ripple) > Ms) or (
+                        s2 == 0 and abs(spring - Kv2 * w2 - Kt * zc) > Ms):
+                    return batch(u, z, standard)
+            new_q, new_zi, new_x, increment = core(uc, zc, ripple, 1.0, zi, q)
+            if (s1 and s1 * new_x[1] <= 0.0) or (s2 and s2 * new_x[2] <= 0.0):  # w1, w2
+                return batch(u, z, standard)  # a flywheel comes to rest within this sample
+            if uc != u:
+                clipped["u"] += 1
+            if zc != z:
+                clipped["z"] += 1
+            q, zi = new_q, new_zi
+            x = new_x if 0 in regime else None  # complete only where every row was formed
+            theta = theta + increment
+            counts = float(floor(theta / quantum))
+            y = lp + gain * ((counts - count_) * per_count)
+            count_, lp, y_last = counts, alpha * y, y
+            return y
+
+        def close():
+            full_state()
+            store()
+
+        load()
+        self.step, self.close = step, close

@@ -205,3 +205,72 @@ def test_inputs_beyond_the_limits_are_clipped_and_counted():
 def test_rig_refuses_bad_construction(kwargs, error, message):
     with pytest.raises(error, match=message):
         VirtualLab(**kwargs)
+
+
+class _StepOnly:
+    """A plant offering only the interface (as a real rig would): no fast path."""
+
+    def __init__(self, plant):
+        self.plant, self.Ts, self.u_max, self.z_max, self.name = plant, plant.Ts, plant.u_max, plant.z_max, plant.name
+
+    def reset(self):
+        return self.plant.reset()
+
+    def step(self, u, z):
+        return self.plant.step(u, z)
+
+    def metadata(self):
+        return self.plant.metadata()
+
+    def stepper(self, count):
+        return None
+
+
+class _AnyController:
+    """The digital PI behind a plain interface, so that the runner cannot take its inline path."""
+
+    def __init__(self, pi):
+        self.pi = pi
+
+    def reset(self):
+        self.pi.reset()
+
+    def step(self, r, y):
+        return self.pi.step(r, y)
+
+
+@pytest.mark.parametrize("make", [LinearPlant, VirtualLab], ids=["simulator", "rig"])
+def test_the_fast_stepper_gives_the_samples_of_step_bit_for_bit(make):
+    rng = np.random.default_rng(11)
+    n = 12_000
+    # drive levels through zero speed, stiction (small voltages), and beyond the limits (clipping)
+    u = np.concatenate([np.repeat(rng.uniform(-12, 12, 20), 400), np.repeat([0.0, 0.1, 0.5, 0.0, -0.3], 400),
+                        np.repeat(rng.uniform(-30, 30, 8), 250)])[:n] + rng.normal(0, 0.2, n)
+    z = np.concatenate([np.repeat(rng.uniform(-1.5, 1.5, 12), 1000)])[:n]
+    stepped, fast = make(), make()
+    expected = np.array([stepped.step(a, b) for a, b in zip(u, z)])
+    stepper = fast.stepper(n)
+    got = np.array([stepper.step(a, b) for a, b in zip(u, z)])
+    stepper.close()
+    assert np.array_equal(got, expected)
+    # the plant is left as stepping would leave it: both continue identically
+    assert np.array_equal(fast.simulate(u[:2000], z[:2000]), stepped.simulate(u[:2000], z[:2000]))
+    if make is VirtualLab:
+        assert fast.clipped == stepped.clipped and fast.clipped["u"] > 0
+        assert fast.regime == stepped.regime
+
+
+@pytest.mark.parametrize("make", [LinearPlant, VirtualLab], ids=["simulator", "rig"])
+def test_the_closed_loop_fast_path_equals_the_generic_one(make):
+    from flexlab import closed_loop_disturbance, design_pi, reference_steps, run_closed_loop, transfer_functions
+
+    pi = design_pi(transfer_functions()[0], 3.0, 60.0)
+    r, z = reference_steps(hold=2.0)
+    r2, z2 = closed_loop_disturbance(hold=1.0)
+    r, z = np.concatenate([r, r2, np.full(2000, 500.0)]), np.concatenate([z, z2, np.zeros(2000)])  # and saturation
+    generic_pi, fast_pi = pi.discrete(), pi.discrete()
+    generic = run_closed_loop(_StepOnly(make()), _AnyController(generic_pi), r, z)
+    fast = run_closed_loop(make(), fast_pi, r, z)
+    assert np.array_equal(fast.y, generic.y) and np.array_equal(fast.u, generic.u)
+    assert (fast_pi.integral, fast_pi.saturated, fast_pi.unclamped) == (
+        generic_pi.integral, generic_pi.saturated, generic_pi.unclamped) and fast_pi.saturated > 0
