@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 import control
@@ -347,7 +348,15 @@ class DesignReport:
     closed_loop_radius: float
     peak_command: float
     notes: list = field(default_factory=list)
-    recording: object = None
+    _recording: object = field(default=None, repr=False)
+    _simulate: object = field(default=None, repr=False)
+
+    @property
+    def recording(self):
+        """The simulated reference profile (clamped digital PI), made on first use."""
+        if self._recording is None and self._simulate is not None:
+            self._recording = self._simulate()
+        return self._recording
 
     def __repr__(self):
         return str(self)
@@ -523,18 +532,30 @@ def check_design(controller, params=None, spec=None):
                               f"at Ts = {spec.Ts * 1e3:g} ms"))
 
     r, z = spec.reference()
-    clamped = pi.discrete(spec.Ts, u_max=spec.u_max, anti_windup=True)
-    recording = closed_loop_recording(clamped, r, z, params, metadata={"profile": "reference_steps"})
-    peak = recording.metadata["peak_unclamped"]
+
+    def simulate():
+        clamped = pi.discrete(spec.Ts, u_max=spec.u_max, anti_windup=True)
+        return closed_loop_recording(clamped, r, z, params, metadata={"profile": "reference_steps"})
+
+    # while the clamp never acts, the clamped loop is the linear one, whose exact solution is fast: the
+    # scalar simulation (which knows the clamp) is needed only for a design that reaches the bound
+    peak = float(np.abs(_command_response(params, spec.Ts)(pi.Kp, pi.Ki, r)).max())
+    recording = None
+    if not peak <= spec.u_max:  # (also for inf or NaN, from an unstable loop)
+        recording = simulate()
+        peak = recording.metadata["peak_unclamped"]
     criteria.append(Criterion(f"command within ±{spec.u_max:g} V before the clamp", bool(peak <= spec.u_max), peak,
                               spec.u_max, f"peak |u| = {peak:.2f} V on the reference profile "
                               f"({'within' if peak <= spec.u_max else 'beyond'} ±{spec.u_max:g} V)"))
-    if clamped.saturated:
-        notes.append(f"the clamp was active on {clamped.saturated} samples ({clamped.saturated * spec.Ts:.2f} s)")
+    saturated = recording.metadata["saturated"] if recording is not None else 0
+    if saturated:
+        notes.append(f"the clamp was active on {saturated} samples ({saturated * spec.Ts:.2f} s)")
     if radius >= 1.0:
         notes.append("the closed loop is unstable: the simulated response is bounded only by the clamp")
 
-    return DesignReport(pi, all(c.passed for c in criteria), criteria, margins, w_ar, radius, peak, notes, recording)
+    report = DesignReport(pi, all(c.passed for c in criteria), criteria, margins, w_ar, radius, peak, notes)
+    report._simulate, report._recording = simulate, recording
+    return report
 
 
 def _sampled_plant(params, Ts):
@@ -550,6 +571,7 @@ def _closed_loop_radius(params, pi, Ts):
     return float(np.abs(np.linalg.eigvals(np.atleast_2d(loop.A))).max())
 
 
+@lru_cache(maxsize=32)
 def _command_response(params, Ts):
     """A function (Kp, Ki, r) -> the unclamped command of the digital loop on the reference r.
 
@@ -578,9 +600,10 @@ def _command_response(params, Ts):
         b = np.linalg.solve(V, B)
         c = C @ V
         u = direct * r
-        for j in range(lam.size):  # q[k+1] = lam q[k] + b r[k], u[k] += c q[k]
-            if c[j] != 0:
-                u = u + (c[j] * lfilter([0.0, 1.0], [1.0, -lam[j]], b[j] * r)).real
+        with np.errstate(over="ignore", invalid="ignore"):  # an unstable loop grows without bound: inf, not a warning
+            for j in range(lam.size):  # q[k+1] = lam q[k] + b r[k], u[k] += c q[k]
+                if c[j] != 0:
+                    u = u + (c[j] * lfilter([0.0, 1.0], [1.0, -lam[j]], b[j] * r)).real
         return u
 
     return command

@@ -7,6 +7,12 @@ the figure in the saved widget state and lets tests drive the callbacks
 without a browser or a kernel: set ``explorer.slider.value`` (or call
 ``explorer.update(...)``) and read ``explorer.readout.value``,
 ``explorer.image.value`` and the figure's lines.
+
+The figures are built and laid out once; a slider update only changes the
+data of the lines and marks that move (:class:`LiveFigure`): they are drawn
+over a saved picture of everything else, and the whole figure is drawn again
+only when an axis has to change its limits. An update costs a fraction of a
+plain redraw of the same figure (``benchmarks/tuner_benchmark.py``).
 """
 
 from __future__ import annotations
@@ -16,14 +22,15 @@ from dataclasses import replace
 
 import ipywidgets as widgets
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from .formatting import format_roots
 from .model import antiresonance_frequency, poles, resonance_frequency, transfer_functions, zeros
 from .params import ShaftParams
-from .plots import bode_diagram, pole_zero_map
+from .plots import DEFAULT_OMEGA
 
-__all__ = ["InertiaExplorer", "PITuner", "FeedbackForm", "render_png"]
+__all__ = ["InertiaExplorer", "PITuner", "FeedbackForm", "LiveFigure", "render_png"]
 
 
 def render_png(figure, dpi=72):
@@ -41,6 +48,120 @@ def render_png(figure, dpi=72):
     buffer = io.BytesIO()
     figure.savefig(buffer, format="png", dpi=dpi)
     return buffer.getvalue()
+
+
+class LiveFigure:
+    """A figure laid out once and redrawn in place.
+
+    The artists registered with :meth:`animate` are the ones an update changes; everything else is
+    drawn once into a background that each :meth:`render` restores before drawing them over it. A
+    change of any axis' limits (or of the artists' visibility pattern) draws the whole figure again.
+
+    Parameters
+    ----------
+    figure : matplotlib.figure.Figure
+        With its final size and dpi, and a layout engine for the first draw (it is then frozen).
+
+    Examples
+    --------
+    >>> figure = Figure(figsize=(3, 2), dpi=50, layout="constrained")
+    >>> ax = figure.add_subplot()
+    >>> live = LiveFigure(figure)
+    >>> line, = ax.plot([0, 1], [0, 1])
+    >>> live.animate(line)
+    >>> live.render()[:8] == b"\\x89PNG\\r\\n\\x1a\\n"
+    True
+    """
+
+    def __init__(self, figure):
+        self.figure = figure
+        self.canvas = FigureCanvasAgg(figure)
+        self.artists = []
+        self._background = None
+        self._state = None
+        self.full_draws = 0
+
+    def animate(self, *artists):
+        """Register artists that updates change (drawn over the background, not into it)."""
+        for artist in artists:
+            artist.set_animated(True)
+            self.artists.append(artist)
+
+    def _layout_state(self):
+        return tuple((ax.get_xlim(), ax.get_ylim()) for ax in self.figure.axes)
+
+    def render(self):
+        """Draw what changed; return the figure as PNG bytes (fast zlib level: the image is shown, not stored)."""
+        from PIL import Image
+
+        state = self._layout_state()
+        if self._background is None or state != self._state:
+            self.canvas.draw()  # the first time also runs the layout engine, which is then frozen
+            if self.figure.get_layout_engine() is not None:
+                self.figure.set_layout_engine(None)
+            self._background = self.canvas.copy_from_bbox(self.figure.bbox)
+            self._state = state
+            self.full_draws += 1
+        else:
+            self.canvas.restore_region(self._background)
+        for artist in self.artists:
+            if artist.get_visible():
+                artist.axes.draw_artist(artist)
+        width, height = self.canvas.get_width_height()
+        image = Image.frombuffer("RGBA", (width, height), self.canvas.buffer_rgba(), "raw", "RGBA", 0, 1)
+        buffer = io.BytesIO()
+        image.convert("RGB").save(buffer, format="png", compress_level=1)
+        return buffer.getvalue()
+
+
+def _limits(low, high, step, floor=None, current=None):
+    """Limits that cover [low, high], rounded outwards to multiples of ``step``.
+
+    The ``current`` limits are kept while they cover the data and the data fill at least half of them,
+    so that most slider moves redraw only the lines (new limits redraw the whole figure).
+    """
+    if floor is not None:
+        low = max(low, floor)
+    if current is not None:
+        lo, hi = current
+        if lo <= low and high <= hi and (high - low) >= 0.5 * (hi - lo):
+            return current
+    low, high = np.floor(low / step) * step, np.ceil(high / step) * step
+    return (float(low), float(high)) if high > low else (float(low) - step, float(high) + step)
+
+
+def _phase_degrees(response, reference=None):
+    """Unwrapped phase in degrees, shifted by whole turns to start within 180° of ``reference`` (continuity)."""
+    phase = np.degrees(np.unwrap(np.angle(response)))
+    if reference is not None:
+        phase -= 360.0 * np.round((phase[0] - reference) / 360.0)
+    return phase
+
+
+def _response(system, omega):
+    num, den = np.asarray(system.num[0][0], float), np.asarray(system.den[0][0], float)
+    s = 1j * omega
+    return np.polyval(num, s) / np.polyval(den, s)
+
+
+class _MarkPool:
+    """Vertical marks that come and go (crossovers): a fixed pool of lines per axes, shown as needed."""
+
+    def __init__(self, live, axes, size, **style):
+        self.lines = [[ax.axvline(1.0, **style) for _ in range(size)] for ax in axes]
+        for group in self.lines:
+            for line in group:
+                line.set_visible(False)
+                live.animate(line)
+
+    def show(self, positions):
+        for group in self.lines:
+            for k, line in enumerate(group):
+                if k < len(positions):
+                    line.set_xdata([positions[k]] * 2)
+                    line.set_visible(True)
+                else:
+                    line.set_visible(False)
 
 
 class InertiaExplorer(widgets.VBox):
@@ -89,6 +210,7 @@ class InertiaExplorer(widgets.VBox):
         if not J_min <= self.params.J <= J_max:
             raise ValueError(f"params.J = {self.params.J!r} must lie within [J_min, J_max] = [{J_min!r}, {J_max!r}]")
         self.dpi = dpi
+        self.omega = DEFAULT_OMEGA
         self.slider = widgets.FloatSlider(
             value=self.params.J * 1e6, min=J_min * 1e6, max=J_max * 1e6, step=2.0,
             description="J [10⁻⁶ kg m²]", readout_format=".0f", continuous_update=False,
@@ -96,19 +218,60 @@ class InertiaExplorer(widgets.VBox):
         )
         self.readout = widgets.HTML()
         self.image = widgets.Image(format="png")
-        self.figure = Figure(figsize=(9, 4.6), layout="constrained")
-        grid = self.figure.add_gridspec(2, 2, width_ratios=(1.7, 1))
-        self._bode_axes = [[self.figure.add_subplot(grid[0, 0])], [self.figure.add_subplot(grid[1, 0])]]
-        self._pz_axes = self.figure.add_subplot(grid[:, 1])
+        self._build()
         self.slider.observe(self._on_slider, names="value")
         super().__init__([self.slider, self.readout, self.image])
         self.update(self.params.J)
+
+    def _build(self):
+        self.figure = Figure(figsize=(9, 4.6), dpi=self.dpi, layout="constrained")
+        self.live = LiveFigure(self.figure)
+        grid = self.figure.add_gridspec(2, 2, width_ratios=(1.7, 1))
+        magnitude = self.figure.add_subplot(grid[0, 0])
+        phase = self.figure.add_subplot(grid[1, 0], sharex=magnitude)
+        self._bode_axes = [[magnitude], [phase]]
+        self._pz_axes = self.figure.add_subplot(grid[:, 1])
+        nan = np.full(self.omega.size, np.nan)
+        self._lines = {}
+        for name, label in (("G", "G: u → y"), ("Gz", "Gz: z → y")):
+            self._lines[name] = (magnitude.semilogx(self.omega, nan, label=label)[0],
+                                 phase.semilogx(self.omega, nan, label=label)[0])
+            self.live.animate(*self._lines[name])
+        magnitude.set_ylabel("Magnitude [dB]")
+        phase.set_ylabel("Phase [deg]")
+        phase.set_xlabel("Frequency [rad/s]")
+        phase.set_xlim(self.omega[0], self.omega[-1])
+        magnitude.legend(loc="lower left", fontsize=8)
+        for ax in (magnitude, phase):
+            ax.grid(True, which="both", linewidth=0.3)
+        self._marks = {feature: [ax.axvline(1.0, color="0.4", linestyle="--", linewidth=0.8) for ax in (magnitude, phase)]
+                       for feature in ("antiresonance", "resonance")}
+        self._labels = {feature: magnitude.text(1.0, 0.04, "", transform=magnitude.get_xaxis_transform(), fontsize=8,
+                                                color="0.4", va="bottom", ha="right" if feature == "antiresonance" else "left")
+                        for feature in self._marks}
+        for artists in self._marks.values():
+            self.live.animate(*artists)
+        self.live.animate(*self._labels.values())
+        pz = self._pz_axes
+        self._pz = {"G poles": pz.plot([], [], "x", markersize=9, label="G, Gz: poles")[0],
+                    "G zeros": pz.plot([], [], "o", markerfacecolor="none", markersize=9, label="G: zeros")[0],
+                    "Gz poles": pz.plot([], [], "+", markersize=6, label="Gz: poles")[0]}
+        self.live.animate(*self._pz.values())
+        pz.axhline(0, color="0.6", linewidth=0.5)
+        pz.axvline(0, color="0.6", linewidth=0.5)
+        pz.set_xlim(-1.2, 0.3)
+        pz.set_ylim(-9, 9)
+        pz.set_xlabel("Re s [1/s]")
+        pz.set_ylabel("Im s [rad/s]")
+        pz.set_title("pole-zero map (pole at -1/T1 off the chart)", fontsize=10)
+        pz.legend(loc="upper left", fontsize=8)
+        pz.grid(True, linewidth=0.4)
 
     def _on_slider(self, change):
         self.update(change["new"] * 1e-6)
 
     def update(self, J):
-        """Recompute the model for inertia ``J`` (kg m²) and redraw.
+        """Recompute the model for inertia ``J`` (kg m²) and redraw what changed.
 
         Raises
         ------
@@ -119,19 +282,36 @@ class InertiaExplorer(widgets.VBox):
         self.G, self.Gz = transfer_functions(params)
         self.antiresonance = antiresonance_frequency(self.G)
         self.resonance = resonance_frequency(self.G)
-        for row in self._bode_axes:
-            row[0].clear()
-        self._pz_axes.clear()
-        bode_diagram([self.G, self.Gz], ax=self._bode_axes)
-        pole_zero_map([self.G, self.Gz], zoom=None, ax=[self._pz_axes], title="pole-zero map (pole at -1/T1 off the chart)")
-        self._pz_axes.set_xlim(-1.2, 0.3)
-        self._pz_axes.set_ylim(-9, 9)
+        (magnitude,), (phase,) = self._bode_axes
+        lows, highs = [], []
+        for name, system, start in (("G", self.G, 0.0), ("Gz", self.Gz, -180.0)):
+            response = _response(system, self.omega)
+            mag_line, phase_line = self._lines[name]
+            dB = 20 * np.log10(np.abs(response))
+            mag_line.set_ydata(dB)
+            phase_line.set_ydata(_phase_degrees(response, start))
+            lows.append(dB.min())
+            highs.append(dB.max())
+        magnitude.set_ylim(*_limits(min(lows), max(highs), 20.0, floor=-200.0, current=magnitude.get_ylim()))
+        phase.set_ylim(-540, 180)
+        phase.set_yticks(np.arange(-540, 181, 90))
+        for feature, w in (("antiresonance", self.antiresonance), ("resonance", self.resonance)):
+            for line in self._marks[feature]:
+                line.set_xdata([w, w])
+            label = self._labels[feature]
+            label.set_x(w)
+            label.set_text(f" {feature} \n {w:.2f} rad/s ")
+        p, zG = poles(self.G), zeros(self.G)
+        self._pz["G poles"].set_data(p.real, p.imag)
+        self._pz["G zeros"].set_data(zG.real, zG.imag)
+        pGz = poles(self.Gz)
+        self._pz["Gz poles"].set_data(pGz.real, pGz.imag)
         self.readout.value = (
             f"<b>J = {params.J * 1e6:.0f}·10⁻⁶ kg m²</b>: antiresonance {self.antiresonance:.3f} rad/s, "
-            f"resonance {self.resonance:.3f} rad/s<br>poles of G and Gz: {format_roots(poles(self.G), 4)}"
-            f"<br>zeros of G: {format_roots(zeros(self.G), 4)}; zeros of Gz: {format_roots(zeros(self.Gz), 4)}"
+            f"resonance {self.resonance:.3f} rad/s<br>poles of G and Gz: {format_roots(p, 4)}"
+            f"<br>zeros of G: {format_roots(zG, 4)}; zeros of Gz: {format_roots(zeros(self.Gz), 4)}"
         )
-        self.image.value = render_png(self.figure, self.dpi)
+        self.image.value = self.live.render()
         return self
 
 
@@ -174,8 +354,11 @@ class PITuner(widgets.VBox):
     False
     """
 
+    CROSSOVER_MARKS = 8
+
     def __init__(self, Kp=0.2563, Ki=2.115, params=None, spec=None, step=50.0, dpi=72):
         from .pi import DesignSpec
+        from .profiles import staircase
 
         self.params = ShaftParams() if params is None else params
         if not isinstance(self.params, ShaftParams):
@@ -183,6 +366,9 @@ class PITuner(widgets.VBox):
         self.spec = DesignSpec() if spec is None else spec
         self.step_size = step
         self.dpi = dpi
+        self.omega = DEFAULT_OMEGA
+        self._models = {}  # J -> (G, its response on omega): moving Kp or Ki does not change them
+        self._reference = staircase([0.0, self.step_size], [0.5, 4.5], self.spec.Ts)
         common = dict(continuous_update=False, style={"description_width": "initial"}, layout=widgets.Layout(width="520px"))
         self.kp_slider = widgets.FloatSlider(value=Kp, min=0.01, max=2.0, step=0.001, readout_format=".3f",
                                              description="Kp [V s/rad]", **common)
@@ -193,66 +379,102 @@ class PITuner(widgets.VBox):
                                             description="J [10⁻⁶ kg m²]", **common)
         self.readout = widgets.HTML()
         self.image = widgets.Image(format="png")
-        self.figure = Figure(figsize=(9.5, 5.2), layout="constrained")
-        grid = self.figure.add_gridspec(3, 2, width_ratios=(1.2, 1), height_ratios=(1.3, 1, 0.8))
-        self._bode_axes = [[self.figure.add_subplot(grid[0, 0])], [self.figure.add_subplot(grid[1:, 0])]]
-        self._y_axes = self.figure.add_subplot(grid[:2, 1])
-        self._u_axes = self.figure.add_subplot(grid[2, 1], sharex=self._y_axes)
+        self._build()
         for slider in (self.kp_slider, self.ki_slider, self.j_slider):
             slider.observe(self._on_slider, names="value")
         super().__init__([self.kp_slider, self.ki_slider, self.j_slider, self.readout, self.image])
         self.update()
 
-    def _on_slider(self, change):
-        self.update()
-
-    def update(self):
-        """Recompute margins, step response and verdict for the sliders' values and redraw."""
-        from .pi import PI, check_design, simulate_pi_loop
-        from .profiles import staircase
-
-        params = replace(self.params, J=self.j_slider.value * 1e-6)
-        pi = PI(self.kp_slider.value, self.ki_slider.value)
-        G, _ = transfer_functions(params)
-        self.report = check_design(pi, params, self.spec)
-        self.margins = self.report.margins
-        L = G * pi.tf()
-        for row in self._bode_axes:
-            row[0].clear()
-        bode_diagram(L, labels=["L = G Gr"], ax=self._bode_axes, mark=False)
-        w_ar = self.report.antiresonance  # computed by the check already
-        for ax in (self._bode_axes[0][0], self._bode_axes[1][0]):
-            ax.axvline(w_ar, color="0.4", linestyle="--", linewidth=0.8)
-            for wc in self.margins.crossovers:
-                ax.axvline(wc, color="crimson", linestyle=":", linewidth=1.0)
-        self._bode_axes[0][0].axhline(0.0, color="0.2", linewidth=0.6)
-        self._bode_axes[0][0].set_title("L = G Gr: crossovers (dotted), antiresonance (dashed)", fontsize=9)
-        # a single reference step, simulated with the clamped discrete PI
-        r = staircase([0.0, self.step_size], [0.5, 4.5], self.spec.Ts)
-        y, u, raw = simulate_pi_loop(pi.discrete(self.spec.Ts, u_max=self.spec.u_max), r, params=params)
-        t = np.arange(r.size) * self.spec.Ts
-        self._y_axes.clear()
-        self._u_axes.clear()
-        self._y_axes.plot(t, r, "k--", linewidth=0.8, label="reference")
-        self._y_axes.plot(t, y, label="speed y")
+    def _build(self):
+        self.figure = Figure(figsize=(9.5, 5.2), dpi=self.dpi, layout="constrained")
+        self.live = LiveFigure(self.figure)
+        grid = self.figure.add_gridspec(3, 2, width_ratios=(1.2, 1), height_ratios=(1.3, 1, 0.8))
+        magnitude = self.figure.add_subplot(grid[0, 0])
+        phase = self.figure.add_subplot(grid[1:, 0], sharex=magnitude)
+        self._bode_axes = [[magnitude], [phase]]
+        self._y_axes = self.figure.add_subplot(grid[:2, 1])
+        self._u_axes = self.figure.add_subplot(grid[2, 1], sharex=self._y_axes)
+        nan = np.full(self.omega.size, np.nan)
+        self._magnitude = magnitude.semilogx(self.omega, nan, label="L = G Gr")[0]
+        self._phase = phase.semilogx(self.omega, nan)[0]
+        self.live.animate(self._magnitude, self._phase)
+        magnitude.axhline(0.0, color="0.2", linewidth=0.6)
+        phase.axhline(-180.0, color="0.2", linewidth=0.6)
+        magnitude.set_ylabel("Magnitude [dB]")
+        phase.set_ylabel("Phase [deg]")
+        phase.set_xlabel("Frequency [rad/s]")
+        phase.set_xlim(self.omega[0], self.omega[-1])
+        for ax in (magnitude, phase):
+            ax.grid(True, which="both", linewidth=0.3)
+        magnitude.set_title("L = G Gr: crossovers (dotted), antiresonance (dashed)", fontsize=9)
+        self._crossovers = _MarkPool(self.live, (magnitude, phase), self.CROSSOVER_MARKS, color="crimson",
+                                     linestyle=":", linewidth=1.0)
+        self._antiresonance = [ax.axvline(1.0, color="0.4", linestyle="--", linewidth=0.8) for ax in (magnitude, phase)]
+        self.live.animate(*self._antiresonance)
+        t = np.arange(self._reference.size) * self.spec.Ts
+        self._y_axes.plot(t, self._reference, "k--", linewidth=0.8, label="reference")
+        self._speed = self._y_axes.plot(t, np.full(t.size, np.nan), label="speed y")[0]
         self._y_axes.set_ylabel("speed [rad/s]")
         self._y_axes.set_title("closed-loop reference step (simulator)", fontsize=9)
         self._y_axes.legend(fontsize=8, loc="lower right")
         self._u_axes.axhspan(-self.spec.u_max, self.spec.u_max, color="green", alpha=0.08)
-        self._u_axes.plot(t, raw, color="crimson", linewidth=1.0, label="command before the clamp")
+        self._command = self._u_axes.plot(t, np.full(t.size, np.nan), color="crimson", linewidth=1.0,
+                                          label="command before the clamp")[0]
+        self.live.animate(self._speed, self._command)
         self._u_axes.set_ylabel("u [V]")
         self._u_axes.set_xlabel("time t [s]")
-        limit = max(1.3 * self.spec.u_max, min(4 * self.spec.u_max, float(np.abs(raw).max()) * 1.1))
-        self._u_axes.set_ylim(-limit, limit)
+        self._y_axes.set_xlim(t[0], t[-1])
         for ax in (self._y_axes, self._u_axes):
             ax.grid(True, linewidth=0.4)
+
+    def _on_slider(self, change):
+        self.update()
+
+    def _model(self, J):
+        if J not in self._models:
+            G, _ = transfer_functions(replace(self.params, J=J))
+            self._models[J] = (G, _response(G, self.omega))
+        return self._models[J]
+
+    def update(self):
+        """Recompute margins, step response and verdict for the sliders' values and redraw what changed."""
+        from .pi import PI, check_design, simulate_pi_loop
+
+        params = replace(self.params, J=self.j_slider.value * 1e-6)
+        pi = PI(self.kp_slider.value, self.ki_slider.value)
+        G, G_response = self._model(params.J)
+        self.report = check_design(pi, params, self.spec)
+        self.margins = self.report.margins
+        L = G_response * pi.Kp * (1 + pi.Ki / (1j * self.omega))
+        dB = 20 * np.log10(np.abs(L))
+        self._magnitude.set_ydata(dB)
+        self._phase.set_ydata(_phase_degrees(L, -90.0))
+        (magnitude,), (phase,) = self._bode_axes
+        magnitude.set_ylim(*_limits(dB.min(), dB.max(), 20.0, floor=-200.0, current=magnitude.get_ylim()))
+        phase.set_ylim(-270, 90)
+        phase.set_yticks(np.arange(-270, 91, 45))
+        w_ar = self.report.antiresonance  # computed by the check already
+        for line in self._antiresonance:
+            line.set_xdata([w_ar, w_ar])
+        self._crossovers.show(list(self.margins.crossovers[: self.CROSSOVER_MARKS]))
+        # a single reference step, simulated with the clamped discrete PI
+        y, _, raw = simulate_pi_loop(pi.discrete(self.spec.Ts, u_max=self.spec.u_max), self._reference, params=params)
+        self._speed.set_ydata(y)
+        self._command.set_ydata(raw)
+        finite = np.isfinite(y)
+        peak = float(np.abs(y[finite]).max()) if finite.any() else self.step_size
+        self._y_axes.set_ylim(*_limits(min(0.0, float(y[finite].min()) if finite.any() else 0.0),
+                                       max(1.2 * self.step_size, min(peak, 10 * self.step_size)), 20.0,
+                                       current=self._y_axes.get_ylim()))
+        limit = max(1.3 * self.spec.u_max, min(4 * self.spec.u_max, float(np.abs(raw).max()) * 1.1))
+        self._u_axes.set_ylim(*_limits(-limit, limit, 10.0, current=self._u_axes.get_ylim()))
         m = self.margins
         crossings = ", ".join(f"{w:.2f} rad/s (PM {p:.0f}°)" for w, p in zip(m.crossovers, m.phase_margins))
         gm = "∞" if not np.isfinite(m.gain_margin) else f"{20 * np.log10(m.gain_margin):.1f} dB"
         self.readout.value = (f"<b>Kp = {pi.Kp:.3f}, Ki = {pi.Ki:.2f}, J = {params.J * 1e6:.0f}·10⁻⁶ kg m²</b>: "
                               f"gain crossovers {crossings or 'none'}; gain margin {gm}; "
                               f"antiresonance {w_ar:.2f} rad/s<br>" + self.report._repr_html_())
-        self.image.value = render_png(self.figure, self.dpi)
+        self.image.value = self.live.render()
         return self
 
 

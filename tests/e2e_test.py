@@ -115,18 +115,22 @@ def assert_widgets_rendered(page):
 
 
 def move_slider_to_its_maximum(page, description, maximum):
-    """Focus the slider's handle and press End (the keyboard's way to the maximum); check the slider moved."""
+    """Focus the slider's handle and press End (the keyboard's way to the maximum); check the slider moved.
+
+    Returns the time.monotonic() of the key press that moved it (the slider's release).
+    """
     slider = page.locator(".widget-slider", has_text=description)
     handle = slider.locator(".noUi-handle")
     assert handle.count() == 1, f"one slider labelled {description!r}"
     readout = slider.locator(".widget-readout")
     for _ in range(3):  # a freshly rendered slider may not take the first key yet
         handle.focus()
+        pressed = time.monotonic()
         page.keyboard.press("End")
         try:
             page.wait_for_function("([el, text]) => el.textContent.trim() === text",
                                    arg=[readout.element_handle(), maximum], timeout=5_000)
-            return
+            return pressed
         except sync_api.TimeoutError:
             continue
     raise AssertionError(f"the {description!r} slider did not move to {maximum} (readout {readout.text_content()!r})")
@@ -135,6 +139,18 @@ def move_slider_to_its_maximum(page, description, maximum):
 def screenshot(page, name):
     ARTEFACTS.mkdir(parents=True, exist_ok=True)
     page.screenshot(path=str(ARTEFACTS / name))
+
+
+def report_latency(name, seconds):
+    """Print and keep (build/e2e/latency.json) the time from a slider's release to the new readout: a figure, not a test."""
+    import json
+
+    ARTEFACTS.mkdir(parents=True, exist_ok=True)
+    path = ARTEFACTS / "latency.json"
+    figures = json.loads(path.read_text()) if path.exists() else {}
+    figures[name] = round(seconds, 3)
+    path.write_text(json.dumps(figures, indent=1) + "\n")
+    print(f"\n{name}: slider release to new readout in Chromium {seconds * 1e3:.0f} ms")
 
 
 def test_tuner_in_jupyterlab(browser, lab):
@@ -147,8 +163,9 @@ def test_tuner_in_jupyterlab(browser, lab):
         before = readout.text_content()
         assert "Kp = 0.256" in before and "PASSED" in before and "3.00 rad/s (PM 60°)" in before
         screenshot(page, "tuner-before.png")
-        move_slider_to_its_maximum(page, "Kp [V s/rad]", "2.000")
+        released = move_slider_to_its_maximum(page, "Kp [V s/rad]", "2.000")
         page.locator(".widget-html-content", has_text="Kp = 2.000").wait_for(state="attached", timeout=60_000)
+        report_latency("tuner (Kp)", time.monotonic() - released)
         after = readout.text_content()
         assert "FAILED" in after and "3.00 rad/s (PM 60°)" not in after
         assert "4.74 rad/s" in after  # the first crossover moved up with the gain
@@ -166,8 +183,9 @@ def test_inertia_slider_in_jupyterlab(browser, lab):
         assert readout.count() == 1
         assert "J = 402·10⁻⁶ kg m²" in readout.text_content() and "antiresonance 4.987 rad/s" in readout.text_content()
         screenshot(page, "inertia-before.png")
-        move_slider_to_its_maximum(page, "J [10⁻⁶ kg m²]", "1600")
+        released = move_slider_to_its_maximum(page, "J [10⁻⁶ kg m²]", "1600")
         page.locator(".widget-html-content", has_text="J = 1600·10⁻⁶ kg m²").wait_for(state="attached", timeout=60_000)
+        report_latency("inertia explorer (J)", time.monotonic() - released)
         assert "antiresonance 2.500 rad/s" in readout.text_content()  # sqrt(f/J) falls by 2 for 4 times J
         screenshot(page, "inertia-after.png")
     finally:
