@@ -162,6 +162,10 @@ def _grade(args, fail):
 
 def main(argv=None):
     """Entry point; returns the process exit code."""
+    # nbformat's validation imports jsonschema, whose format checkers build a grammar for IRIs at import
+    # (rfc3987_syntax, about a second) that no notebook's schema uses; jupyter-events needs the package in the
+    # environment, this process does not, so it is kept out
+    sys.modules.setdefault("rfc3987_syntax", None)
     parser = _parser()
     args = parser.parse_args(argv)
     command = parser._subparsers._group_actions[0].choices[args.command]

@@ -9,11 +9,17 @@ input and output over that window gives ``H(jω) = Y/U``.
 * **Snapping.** A whole number ``P`` of periods fits a whole number ``N`` of
   samples only for ``ω = 2πP/(N Ts)``; each requested frequency is moved to
   the nearest such one, and the frequency actually used is reported.
-* **Settling.** The waiting time is budgeted from the plant's slowest mode:
-  transients decay at least as fast as ``exp(-σ t)`` with ``σ`` the smallest
-  decay rate among the poles (for the shaft the lightly damped resonance,
-  about 0.27 1/s), so waiting ``ln(1/tolerance)/σ`` leaves at most
-  ``tolerance`` of any transient.
+* **Settling, adaptively.** After each change of frequency the plant's transients decay with its own poles
+  (for the shaft the lightly damped resonance, about 0.27 1/s, is the slowest). The response is estimated
+  over successive windows of whole periods; the estimates converge geometrically as the transients decay,
+  and the sweep moves on when two successive estimates agree to ``settle_tolerance`` (relative). The last
+  three estimates, where they still converge, are extrapolated to their limit (Aitken's Δ²), which removes
+  most of what is left of a transient. If successive estimates stop converging (measurement noise, not a
+  transient, is left) or ``max_settle`` seconds have passed, the last estimate is taken.
+* **Spread.** The scatter of the last windows' estimates (the first window at a frequency left out) is
+  kept (:attr:`FrequencyResponse.spread`): on a rig it is the measurement's repeatability (encoder
+  quantisation, torque ripple); on a noise-free simulator, what was left of the transients while it was
+  measured (the extrapolated estimate is closer to the truth than that).
 """
 
 from __future__ import annotations
@@ -25,7 +31,6 @@ import numpy as np
 import control
 
 from .goertzel import goertzel
-from .model import state_space
 from .params import check_number
 
 __all__ = [
@@ -87,6 +92,12 @@ class FrequencyResponse:
         ``"u"`` (G) or ``"z"`` (Gz).
     metadata : dict
         The sweep's settings.
+    spread : numpy.ndarray
+        Relative spread (standard deviation) of ``|H|`` over the last windows measured at each frequency.
+    phase_spread : numpy.ndarray
+        Spread of the phase over the same windows, degrees.
+    settle_times : numpy.ndarray
+        Time spent at each frequency, s.
     """
 
     omega: np.ndarray
@@ -95,6 +106,14 @@ class FrequencyResponse:
     requested: np.ndarray
     input: str = "u"
     metadata: dict = field(default_factory=dict)
+    spread: np.ndarray = None
+    phase_spread: np.ndarray = None
+    settle_times: np.ndarray = None
+
+    def __post_init__(self):
+        for name in ("spread", "phase_spread", "settle_times"):
+            if getattr(self, name) is None:
+                setattr(self, name, np.zeros(np.asarray(self.omega).size))
 
     def __len__(self):
         return self.omega.size
@@ -205,8 +224,8 @@ def settling_time(model, tolerance=0.01):
     return math.log(1 / tolerance) / decay
 
 
-def _sweep(plant, excited, omegas, offset, amplitude, constant, progress, settle_model, settle_tolerance,
-           min_periods, min_duration, settle_time=None):
+def _sweep(plant, excited, omegas, offset, amplitude, constant, progress, settle_tolerance, max_settle, min_periods,
+           min_duration, settle_time=None, repeats=3):
     from tqdm.auto import tqdm
 
     Ts = plant.Ts
@@ -218,51 +237,83 @@ def _sweep(plant, excited, omegas, offset, amplitude, constant, progress, settle
         raise ValueError(f"omegas must lie below a quarter of the Nyquist frequency (π/Ts/4 = {nyquist / 4:g} rad/s), "
                          f"got up to {omegas.max():g} rad/s")
     check_number("amplitude", amplitude)
+    check_number("max_settle", max_settle, unit="s")
+    check_number("min_duration", min_duration, unit="s")
+    if not 0 < settle_tolerance < 1:
+        raise ValueError(f"settle_tolerance must lie strictly between 0 and 1, got {settle_tolerance!r}")
+    if isinstance(min_periods, bool) or not isinstance(min_periods, (int, np.integer)) or min_periods < 1:
+        raise ValueError(f"min_periods must be a whole number >= 1, got {min_periods!r}")
     limit = plant.u_max if excited == "u" else plant.z_max
     unit = "V" if excited == "u" else "A"
     if abs(offset) + amplitude > limit:
         raise ValueError(f"offset ± amplitude = {offset:g} ± {amplitude:g} {unit} exceeds the plant's limit ±{limit:g} {unit}")
     if settle_time is not None:
-        settle = check_number("settle_time", settle_time, inclusive=True, unit="s")
-    else:
-        if settle_model is None:
-            # what the lab knows: the nominal model (the simulator: its own)
-            settle_model = getattr(plant, "continuous", None) or state_space()
-        settle = settling_time(settle_model, settle_tolerance)
-    settle_samples = math.ceil(settle / Ts)
+        settle_time = check_number("settle_time", settle_time, inclusive=True, unit="s")
 
-    used, responses = [], []
+    used, responses, spreads, phase_spreads, settles = [], [], [], [], []
     total = 1
-    y_last = plant.reset()
-    phase = 0.0  # the sine continues where the previous one ended: a smaller transient at each switch
-    bar_format = "{l_bar}{bar}| {n_fmt}/{total_fmt} frequencies"  # no timings: notebook outputs stay stable
-    for omega in tqdm(omegas, desc="frequency response", bar_format=bar_format, disable=not progress):
-        periods = max(int(min_periods), math.ceil(min_duration * omega / (2 * math.pi)))
-        omega_used, n_measure = snap_frequency(float(omega), Ts, periods)
-        n = settle_samples + n_measure
+    state = {"y": plant.reset(), "phase": 0.0}  # the sine continues where the previous one ended
+
+    def run(omega_used, n):
+        """Apply n samples of the sine; return (input, output) with y[k] measured at the start of sample k."""
         k = np.arange(n)
-        excitation = offset + amplitude * np.sin(phase + omega_used * Ts * k)
-        phase = (phase + omega_used * Ts * n) % (2 * math.pi)
+        excitation = offset + amplitude * np.sin(state["phase"] + omega_used * Ts * k)
+        state["phase"] = (state["phase"] + omega_used * Ts * n) % (2 * math.pi)
         other = np.full(n, constant)
         u, z = (excitation, other) if excited == "u" else (other, excitation)
         y_next = plant.simulate(u, z)
-        y = np.concatenate([[y_last], y_next[:-1]])  # y[n] measured at the start of sample n
-        y_last = y_next[-1]
-        window = slice(settle_samples, n)
-        # the same sample instants for input and output: n Ts from the window's start
-        X = goertzel(excitation[window], omega_used, Ts)  # phase included: only Y/X matters
-        Y = goertzel(y[window], omega_used, Ts)
+        y = np.concatenate([[state["y"]], y_next[:-1]])
+        state["y"] = y_next[-1]
+        return excitation, y
+
+    bar_format = "{l_bar}{bar}| {n_fmt}/{total_fmt} frequencies"  # no timings: notebook outputs stay stable
+    for omega in tqdm(omegas, desc="frequency response", bar_format=bar_format, disable=not progress):
+        periods = max(int(min_periods), math.ceil(min_duration * omega / (2 * math.pi)))
+        omega_used, n_window = snap_frequency(float(omega), Ts, periods)
+        spent = 0
+        if settle_time is not None:  # a fixed wait, then one window
+            wait = math.ceil(settle_time / Ts)
+            run(omega_used, wait)
+            spent += wait
+        estimates, changes = [], []
+        while True:
+            x, y = run(omega_used, n_window)  # the same sample instants for input and output
+            spent += n_window
+            estimates.append(goertzel(y, omega_used, Ts) / goertzel(x, omega_used, Ts))
+            if settle_time is not None:
+                break
+            if len(estimates) >= 2:
+                changes.append(abs(estimates[-1] - estimates[-2]))
+                if changes[-1] <= settle_tolerance * abs(estimates[-1]):
+                    break
+                if len(changes) > 2 and changes[-1] > 0.7 * changes[-2] and changes[-2] > 0.7 * changes[-3]:
+                    break  # the estimates no longer converge: what is left is noise, not a transient
+                if spent * Ts >= max_settle:
+                    break
+        final = estimates[-1]
+        if len(estimates) >= 3:
+            d1, d2 = estimates[-2] - estimates[-3], estimates[-1] - estimates[-2]
+            if abs(d2) < 0.7 * abs(d1) and d2 != d1:  # still converging geometrically: Aitken's extrapolation
+                final = estimates[-1] - d2 * d2 / (d2 - d1)
+        # the spread: the scatter of the last windows, leaving out the first (it carries the switch's transient)
+        last = np.array(estimates[1:][-repeats:])
+        if last.size < 2 and len(estimates) >= 2:  # two windows: their difference
+            last = np.array(estimates[-2:])
         used.append(omega_used)
-        responses.append(Y / X)
-        total += n
-    metadata = {"offset": offset, "amplitude": amplitude, "settle_time": settle, "settle_tolerance": settle_tolerance,
-                "min_periods": min_periods, "min_duration": min_duration, **plant.metadata()}
+        responses.append(final)
+        spreads.append(float(np.std(np.abs(last)) / abs(final)) if last.size > 1 and final != 0 else 0.0)
+        phase_spreads.append(float(np.degrees(np.std(np.angle(last / final)))) if last.size > 1 and final != 0 else 0.0)
+        settles.append(spent * Ts)
+        total += spent
+    metadata = {"offset": offset, "amplitude": amplitude, "settle_tolerance": settle_tolerance,
+                "max_settle": max_settle, "settle_time": settle_time, "min_periods": int(min_periods),
+                "min_duration": min_duration, **plant.metadata()}
     return FrequencyResponse(np.array(used), np.array(responses), total * Ts, np.array(omegas, dtype=float),
-                             excited, metadata)
+                             excited, metadata, np.array(spreads), np.array(phase_spreads), np.array(settles))
 
 
-def measure_frequency_response(plant, omegas=None, offset=6.0, amplitude=1.5, progress=True, *, settle_model=None,
-                               settle_tolerance=0.01, min_periods=2, min_duration=4.0, settle_time=None):
+def measure_frequency_response(plant, omegas=None, offset=6.0, amplitude=1.5, progress=True, *, settle_tolerance=1e-3,
+                               max_settle=30.0, min_periods=1, min_duration=3.0, settle_time=None):
     """Measure ``G(jω)`` (from u to y) on ``plant`` with the lab's procedure.
 
     Parameters
@@ -275,29 +326,27 @@ def measure_frequency_response(plant, omegas=None, offset=6.0, amplitude=1.5, pr
         The drive voltage is ``offset + amplitude sin(ω t)``, V.
     progress : bool, optional
         Show a progress bar (notebook-aware).
-    settle_model : control.LTI, optional
-        Model whose slowest pole budgets the waiting time: by default the
-        nominal model (for a ``LinearPlant``, its own), which is what the lab
-        knows before it has measured anything.
     settle_tolerance : float, optional
-        Fraction of a transient left when the measurement starts.
+        Relative change of two successive window estimates below which the plant counts as stationary.
+    max_settle : float, optional
+        Longest time spent at one frequency, s.
     min_periods : int, optional
-        At least this many periods are measured ...
+        Each window holds at least this many periods ...
     min_duration : float, optional
-        ... and at least this long, s.
+        ... and lasts at least this long, s.
     settle_time : float, optional
-        Waiting time per frequency, s, instead of the budget from ``settle_model`` (to repeat a
-        measurement exactly, see :func:`replay_settings`).
+        Instead of settling adaptively: wait this long, s, then measure one window.
 
     Returns
     -------
     FrequencyResponse
+        With the measurement's spread per frequency (:attr:`~FrequencyResponse.spread`).
 
     Raises
     ------
     ValueError
-        For frequencies that are not positive, too close to Nyquist, or an
-        excitation beyond the plant's voltage limit.
+        For frequencies that are not positive, too close to Nyquist, an excitation beyond the plant's
+        voltage limit, or settings out of range.
 
     Examples
     --------
@@ -306,12 +355,12 @@ def measure_frequency_response(plant, omegas=None, offset=6.0, amplitude=1.5, pr
     >>> len(fr), fr.input
     (2, 'u')
     """
-    return _sweep(plant, "u", omegas, offset, amplitude, 0.0, progress, settle_model, settle_tolerance,
-                  min_periods, min_duration, settle_time)
+    return _sweep(plant, "u", omegas, offset, amplitude, 0.0, progress, settle_tolerance, max_settle, min_periods,
+                  min_duration, settle_time)
 
 
-def measure_disturbance_response(plant, omegas=None, amplitude=0.2, drive=6.0, progress=True, *, settle_model=None,
-                                 settle_tolerance=0.01, min_periods=2, min_duration=4.0):
+def measure_disturbance_response(plant, omegas=None, amplitude=0.2, drive=6.0, progress=True, *, settle_tolerance=1e-3,
+                                 max_settle=30.0, min_periods=1, min_duration=3.0, settle_time=None):
     """Measure ``Gz(jω)`` (from the load current z to y), the drive held at ``drive`` volts.
 
     Parameters are those of :func:`measure_frequency_response`, except
@@ -322,8 +371,8 @@ def measure_disturbance_response(plant, omegas=None, amplitude=0.2, drive=6.0, p
     -------
     FrequencyResponse
     """
-    return _sweep(plant, "z", omegas, 0.0, amplitude, drive, progress, settle_model, settle_tolerance,
-                  min_periods, min_duration)
+    return _sweep(plant, "z", omegas, 0.0, amplitude, drive, progress, settle_tolerance, max_settle, min_periods,
+                  min_duration, settle_time)
 
 
 def replay_settings(metadata):
@@ -332,10 +381,15 @@ def replay_settings(metadata):
     ``measure_frequency_response(plant, fr.requested, progress=False, **replay_settings(fr.metadata))``
     gives the same samples, so a grader can re-measure a student's sweep.
     """
-    keys = ("offset", "amplitude", "settle_time", "min_periods", "min_duration")
-    if not isinstance(metadata, dict) or not all(k in metadata for k in keys):
+    numbers = ("offset", "amplitude", "settle_tolerance", "max_settle", "min_duration")
+    if not isinstance(metadata, dict) or not all(k in metadata for k in numbers + ("min_periods", "settle_time")):
         return None
-    values = {k: metadata[k] for k in keys}
+    values = {k: metadata[k] for k in numbers}
     if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in values.values()):
         return None
-    return values
+    periods, wait = metadata["min_periods"], metadata["settle_time"]
+    if isinstance(periods, bool) or not isinstance(periods, int):
+        return None
+    if wait is not None and not (isinstance(wait, (int, float)) and not isinstance(wait, bool) and math.isfinite(wait)):
+        return None
+    return {**values, "min_periods": periods, "settle_time": wait}

@@ -301,7 +301,7 @@ def plot_recordings(recordings, columns=("y", "u", "z"), title=None, ax=None):
     return axes
 
 
-def plot_frequency_responses(measurements, models=None, omega=None, mark=None, ax=None, title=None):
+def plot_frequency_responses(measurements, models=None, omega=None, mark=None, ax=None, title=None, error_bars=True):
     """Measured frequency responses (markers) over model Bode diagrams (lines).
 
     Parameters
@@ -317,6 +317,9 @@ def plot_frequency_responses(measurements, models=None, omega=None, mark=None, a
         measurement's (where its notch and peak lie); False marks nothing.
     ax : array of matplotlib.axes.Axes, shape (2, 1), optional
     title : str, optional
+    error_bars : bool, optional
+        Draw each point's spread (the scatter of its repeated windows, ``FrequencyResponse.spread``) as
+        an error bar of one standard deviation.
 
     Returns
     -------
@@ -335,6 +338,14 @@ def plot_frequency_responses(measurements, models=None, omega=None, mark=None, a
     for k, (label, fr) in enumerate(measurements.items()):
         cplt = control.bode_plot(fr.to_frd(), None, markers[k % len(markers)], ax=ax, dB=True, label=label,
                                  markersize=4, markerfacecolor="none", title=title or "")
+        if error_bars and np.any(fr.spread):
+            magnitude, phase = np.ravel(cplt.axes)[:2]
+            color = magnitude.get_lines()[-1].get_color()
+            dB = 20 * np.log10(fr.magnitude)
+            low, high = 20 * np.log10(np.maximum(1 - fr.spread, 1e-12)), 20 * np.log10(1 + fr.spread)
+            magnitude.errorbar(fr.omega, dB, yerr=[-low, high], fmt="none", ecolor=color, elinewidth=0.8, capsize=2)
+            plotted = phase.get_lines()[-1].get_ydata()
+            phase.errorbar(fr.omega, plotted, yerr=fr.phase_spread, fmt="none", ecolor=color, elinewidth=0.8, capsize=2)
     if mark is None:
         mark = next(iter(measurements.values()))
     if mark is not False:

@@ -57,8 +57,9 @@ def probe(check_escape_G, check_escape_Gz=None):
 
 
 def tree_digest(folder):
+    """Every file's checksum (byte code caches left out: other processes of the test run may write them)."""
     return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(Path(folder).rglob("*")) if p.is_file()}
+            for p in sorted(Path(folder).rglob("*")) if p.is_file() and "__pycache__" not in p.parts}
 
 
 def read_rows(folder):

@@ -129,3 +129,33 @@ def test_extrema_refuse_a_monotone_response():
     fr = measure_frequency_response(LinearPlant(), [0.5, 1.0, 2.0], progress=False)
     with pytest.raises(ValueError, match="no local minimum: no antiresonance"):
         fr.antiresonance()
+
+
+def test_the_default_sweep_on_the_simulator_is_exact_to_the_zoh_model_within_a_quarter_hour():
+    from flexlab import DEFAULT_OMEGAS, LinearPlant, state_space
+
+    fr = measure_frequency_response(LinearPlant(), progress=False)
+    sampled = control.sample_system(state_space()[0, 0], 1e-3, method="zoh")
+    exact = sampled(np.exp(1j * fr.omega * 1e-3))
+    assert fr.omega.size == DEFAULT_OMEGAS.size
+    assert np.abs(np.abs(fr.response) / np.abs(exact) - 1).max() < 5e-4  # 0.05 %
+    assert np.degrees(np.abs(np.angle(fr.response / exact))).max() < 0.05
+    notch = np.abs(exact) < 0.5
+    assert notch.any() and np.abs(fr.response - exact)[notch].max() < 1e-4
+    assert fr.lab_time <= 15.5 * 60  # the manual's quarter of an hour
+    assert np.all(fr.spread < 2e-3)  # noise-free: the windows differ only by what is left of the transients
+
+
+def test_the_rig_sweep_reports_its_spread_and_can_be_repeated_from_its_metadata():
+    from flexlab import VirtualLab
+    from flexlab.frequency import replay_settings
+
+    omegas = [1.0, 5.0, 7.0, 30.0]
+    fr = measure_frequency_response(VirtualLab(seed=2), omegas, progress=False)
+    assert fr.spread.shape == fr.omega.shape and np.all(fr.spread >= 0) and np.any(fr.spread > 0)
+    assert np.all(fr.settle_times >= 3.0)
+    again = measure_frequency_response(VirtualLab(seed=2), fr.requested, progress=False,
+                                       **replay_settings(fr.metadata))
+    assert np.array_equal(again.response, fr.response)
+    fixed = measure_frequency_response(VirtualLab(seed=2), omegas, progress=False, settle_time=10.0)
+    assert fixed.metadata["settle_time"] == 10.0 and np.all(fixed.spread == 0)

@@ -195,7 +195,7 @@ def check_task08(saved):
     assert saved["antiresonance"] == pytest.approx(np.sqrt(lab.f / lab.J2), rel=0.05)
     assert saved["resonance"] == pytest.approx(np.sqrt(lab.f * (1 / lab.J1 + 1 / lab.J2)), rel=0.05)
     assert len(saved["omega"]) == 16
-    assert 300 < saved["lab_time"] < 450  # 16 of the 40 frequencies: a share of the quarter hour
+    assert 240 < saved["lab_time"] < 450  # 16 of the 40 frequencies: a share of the quarter hour
 
 
 def check_task07(saved):
