@@ -6,6 +6,7 @@
 * ``flexlab release [--out DIR]``: write the student version of every notebook;
 * ``flexlab grade SUBMISSION... --out DIR``: grade submissions in sandboxed kernels;
   ``flexlab grade --merge DIR... --out DIR`` joins the results of shards;
+* ``flexlab gradebook GRADES_DIR [--written SHEET...] --out DIR``: join automatic and written points;
 * ``flexlab refresh [NOTEBOOK ...]``: re-execute the committed notebooks in place (for maintainers).
 
 Only what a command needs is imported, so ``flexlab --help`` and the quick commands start fast.
@@ -38,7 +39,9 @@ Statuses in grades.csv:
 
 grades.csv (student, file, task, score, max_score, status, reason, feedback) is rewritten as
 submissions finish; after Ctrl-C (or a crash) it holds every finished row, and --resume grades
-only what is missing or has changed.
+only what is missing or has changed. written.csv lists every written answer for marking by hand
+(ordered by question, then student; marks already entered are kept when grading again);
+flexlab gradebook joins it with grades.csv.
 
 Exit codes: 0 every submission graded; 1 some could not be graded by the grader itself;
 2 a usage error (an option, a missing sandbox); 130 interrupted (Ctrl-C).
@@ -73,7 +76,7 @@ def _parser():
                            description="Grade submitted notebooks.", epilog=GRADE_HELP,
                            formatter_class=argparse.RawDescriptionHelpFormatter)
     grade.add_argument("submissions", nargs="*", help="submitted notebooks, or folders of them")
-    grade.add_argument("--out", required=True, help="output folder (grades.csv, feedback/)")
+    grade.add_argument("--out", required=True, help="output folder (grades.csv, written.csv, feedback/)")
     grade.add_argument("--timeout", default="300", help="seconds per cell (default 300)")
     grade.add_argument("--jobs", default=None, help=f"submissions graded at once (default: the cores, {_cores()})")
     grade.add_argument("--memory", default="2G", help="memory per submission, e.g. 2G or 512M (default 2G)")
@@ -85,6 +88,12 @@ def _parser():
     grade.add_argument("--no-sandbox", action="store_true",
                        help="run the kernels without a sandbox (only for code you trust)")
     grade.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    book = sub.add_parser("gradebook", help="join automatic and written points: gradebook.csv and report.html")
+    book.add_argument("grades", help="the --out folder of flexlab grade (or of --merge)")
+    book.add_argument("--written", nargs="*", default=None, metavar="SHEET",
+                      help="filled-in grading sheets (default: GRADES/written.csv); several are merged")
+    book.add_argument("--out", required=True, help="output folder (gradebook.csv, report.html, feedback/)")
 
     refresh = sub.add_parser("refresh", help="re-execute committed notebooks in place (maintainers)")
     refresh.add_argument("notebook", nargs="*", help="notebooks to refresh (default: all)")
@@ -216,6 +225,15 @@ def main(argv=None):
         return 0
     if args.command == "grade":
         return _grade(args, fail)
+    if args.command == "gradebook":
+        from .course.gradebook import GradebookError, make_gradebook
+
+        try:
+            book = make_gradebook(args.grades, args.written, args.out)
+        except (GradebookError, OSError) as exc:
+            fail(str(exc))
+        print(book.summary())
+        return 0
     if args.command == "refresh":
         from .course.notebooks import refresh_notebooks
 

@@ -21,7 +21,8 @@ The task comes from the file name's ``NN_`` prefix (or ``--task``), the student 
 folder that holds the file (``submissions/<student>/NN_name.ipynb``). ``grades.csv`` is
 rewritten atomically as submissions finish, from a journal that ``--resume`` continues;
 one HTML feedback page per submission gathers the verdicts and the written answers with
-their questions. ``--shard K/N`` grades a deterministic share, ``--merge`` joins shards.
+their questions, and ``written.csv`` lists the written answers for marking by hand
+(:mod:`flexlab.course.gradebook`). ``--shard K/N`` grades a deterministic share, ``--merge`` joins shards.
 """
 
 from __future__ import annotations
@@ -239,8 +240,8 @@ def _written_records(nb, task):
     from .written import written_answers
 
     return [{"question": a.question.id if a.question else None, "text": a.text, "answered": a.answered,
-             "points": a.question.points if a.question else None,
-             "prompt": a.question.text if a.question else ""} for a in written_answers(nb, task)]
+             "points": a.question.points if a.question else None, "prompt": a.question.text if a.question else "",
+             "rubric": a.question.rubric if a.question else ""} for a in written_answers(nb, task)]
 
 
 def _load_answers(sandbox):
@@ -562,6 +563,9 @@ def grade_submissions(submissions, out_dir, timeout=300.0, jobs=None, output_lim
         raise GradingInterrupted(finished, sorted(keys - set(finished))) from None
     finally:
         shutil.rmtree(batch.scratch_root, ignore_errors=True)
+        from .gradebook import write_sheet
+
+        write_sheet(sorted(batch.grades.values(), key=lambda g: (g.student, Path(g.file).name)), out_dir / "written.csv")
     # pages of earlier runs that are not in this grades.csv
     current = {g.feedback for g in batch.grades.values()}
     for page in (out_dir / "feedback").glob("*.html"):
@@ -690,4 +694,8 @@ def merge_grades(shard_dirs, out_dir):
                 fh.write((folder / JOURNAL).read_text(encoding="utf-8"))
     rows.sort(key=lambda r: (r["student"], Path(r["file"]).name, r["file"]))
     _write_csv_atomically(rows, out_dir / "grades.csv")
+    from .gradebook import write_sheet
+
+    write_sheet(sorted(_read_journal(out_dir).values(), key=lambda g: (g.student, Path(g.file).name)),
+                out_dir / "written.csv")
     return rows

@@ -1,0 +1,383 @@
+"""The written answers marked by hand, joined with the automatic points: the sheet, the gradebook, the report.
+
+``flexlab grade`` writes ``written.csv`` beside ``grades.csv``: one row per submission and written
+question, ordered by question and then by student, so that one question is marked across the class
+at once. A teaching assistant fills in ``points`` (and a ``comment``) in any spreadsheet; unanswered
+questions come pre-filled with 0. Several partial sheets (two assistants, each a share of the
+questions or of the students) are merged. ``flexlab gradebook GRADES_DIR --out DIR`` then writes
+
+* ``gradebook.csv``: one row per student, the automatic and the written points of every task, totals,
+  and flags for runs that did not end well and for written answers not marked yet;
+* ``feedback/``: each student's feedback page again, with the written points and comments;
+* ``report.html``: how the class did (distribution of totals, per task and answer the share right,
+  the most frequent failing criteria, the statuses of the runs), with figures.
+
+A sheet with a mistake is refused with the sheet, the row and the column named.
+"""
+
+from __future__ import annotations
+
+import base64
+import csv
+import html
+import io
+import json
+import math
+import re
+from collections import Counter
+from dataclasses import dataclass, field
+from pathlib import Path
+
+__all__ = ["SHEET_COLUMNS", "GradebookError", "write_sheet", "read_sheets", "make_gradebook", "Gradebook"]
+
+SHEET_COLUMNS = ("student", "task", "question", "file", "prompt", "answer", "available", "rubric", "points", "comment")
+NOT_ANSWERED = "not answered (pre-filled)"
+
+
+class GradebookError(ValueError):
+    """A grading sheet or a grades folder that cannot be used; the message names the place."""
+
+
+def _question_key(question):
+    """Natural order of question ids: "3.2" before "3.10"."""
+    return tuple(int(p) if p.isdigit() else p for p in re.split(r"[.\s]", str(question)))
+
+
+def _plain(markdown):
+    return markdown.strip()
+
+
+def sheet_rows(grades):
+    """The rows of ``written.csv`` for a list of :class:`~flexlab.course.grading.Grade` (their written answers)."""
+    rows = []
+    for grade in grades:
+        for answer in grade.written:
+            if answer.get("question") is None:
+                continue  # an answer cell that names no question: shown on the feedback page, not marked here
+            answered = answer.get("answered")
+            rows.append({"student": grade.student, "task": grade.task, "question": answer["question"],
+                         "file": Path(grade.file).name, "prompt": _plain(answer.get("prompt", "")),
+                         "answer": _plain(answer["text"]) if answered else "", "available": f"{answer['points']:g}",
+                         "rubric": answer.get("rubric", ""), "points": "" if answered else "0",
+                         "comment": "" if answered else NOT_ANSWERED})
+    rows.sort(key=lambda r: (int(r["task"]), _question_key(r["question"]), r["student"], r["file"]))
+    return rows
+
+
+def _row_key(row):
+    return (row["student"], str(row["task"]), str(row["question"]), row["file"])
+
+
+def write_sheet(grades, path):
+    """Write ``written.csv`` for ``grades``, keeping the marks already entered in an existing sheet.
+
+    A row keeps its ``points`` and ``comment`` from the sheet at ``path`` when the answer is unchanged
+    (re-grading or ``--resume`` does not undo the assistants' work).
+    """
+    from .grading import _write_csv_atomically
+
+    path = Path(path)
+    kept = {}
+    if path.is_file():
+        try:
+            with open(path, newline="", encoding="utf-8") as fh:
+                for row in csv.DictReader(fh):
+                    kept[_row_key(row)] = row
+        except (OSError, csv.Error, KeyError):
+            kept = {}
+    rows = sheet_rows(grades)
+    for row in rows:
+        old = kept.get(_row_key(row))
+        if old is not None and old.get("answer", "") == row["answer"] and (old.get("points") or old.get("comment")):
+            row["points"], row["comment"] = old.get("points", ""), old.get("comment", "")
+    _write_csv_atomically(rows, path, SHEET_COLUMNS)
+    return rows
+
+
+@dataclass
+class Mark:
+    """A written answer's points, as a sheet gives them."""
+
+    points: float | None
+    available: float
+    comment: str
+    sheet: str
+    line: int
+
+
+def _number(text, sheet, line, column):
+    try:
+        value = float(str(text).strip().replace(",", ".")) if str(text).strip() else None
+    except ValueError:
+        raise GradebookError(f"{sheet}, row {line}, column {column}: {text!r} is not a number") from None
+    if value is not None and not math.isfinite(value):
+        raise GradebookError(f"{sheet}, row {line}, column {column}: {text!r} is not a finite number")
+    return value
+
+
+def read_sheets(paths, known):
+    """The marks of one or more sheets, merged: (student, task, question, file) -> Mark.
+
+    Parameters
+    ----------
+    paths : list of str or Path
+    known : dict
+        (student, task, question, file) -> available points, from the graded submissions.
+
+    Raises
+    ------
+    GradebookError
+        For a missing column, a value that is not a number, points below 0 or above the maximum, an
+        unknown student or question, a row twice in a sheet, or two sheets marking a row differently.
+    """
+    marks = {}
+    students = {key[0] for key in known}
+    questions = {(key[1], key[2]) for key in known}
+    for path in map(Path, paths):
+        name = path.name
+        if not path.is_file():
+            raise GradebookError(f"grading sheet {path} does not exist")
+        with open(path, newline="", encoding="utf-8-sig") as fh:
+            reader = csv.DictReader(fh)
+            missing = [c for c in ("student", "task", "question", "file", "points", "comment")
+                       if c not in (reader.fieldnames or [])]
+            if missing:
+                raise GradebookError(f"{name}: the columns {', '.join(missing)} are missing (a sheet written by "
+                                     "flexlab grade has them)")
+            seen = {}
+            for line, row in enumerate(reader, start=2):
+                key = (row["student"], str(row["task"]).strip(), str(row["question"]).strip(), row["file"])
+                if key[0] not in students:
+                    raise GradebookError(f"{name}, row {line}, column student: {key[0]!r} is not a graded student")
+                if (key[1], key[2]) not in questions:
+                    raise GradebookError(f"{name}, row {line}, column question: task {key[1]} has no written "
+                                         f"question {key[2]!r}")
+                if key not in known:
+                    raise GradebookError(f"{name}, row {line}: {key[0]} handed in no {key[3]!r} with question {key[2]}")
+                if key in seen:
+                    raise GradebookError(f"{name}, rows {seen[key]} and {line}: the same answer twice "
+                                         f"({key[0]}, question {key[2]})")
+                seen[key] = line
+                available = known[key]
+                points = _number(row.get("points", ""), name, line, "points")
+                if points is not None and not 0 <= points <= available:
+                    raise GradebookError(f"{name}, row {line}, column points: {points:g} is outside 0 to {available:g}")
+                mark = Mark(points, available, (row.get("comment") or "").strip(), name, line)
+                if points is None and not mark.comment:
+                    continue  # not marked in this sheet
+                earlier = marks.get(key)
+                if earlier is not None and (earlier.points, earlier.comment) != (mark.points, mark.comment):
+                    raise GradebookError(f"{earlier.sheet} row {earlier.line} and {name} row {line} mark "
+                                         f"{key[0]}'s answer to question {key[2]} differently")
+                marks[key] = mark
+    return marks
+
+
+@dataclass
+class Gradebook:
+    """What :func:`make_gradebook` wrote, with the figures its summary reports."""
+
+    out_dir: Path
+    students: int
+    written_total: int
+    written_marked: int
+    flags: int
+    rows: list = field(default_factory=list)
+
+    @property
+    def partial(self):
+        return self.written_marked < self.written_total
+
+    def summary(self):
+        state = (f"{self.written_marked} of {self.written_total} written answers marked"
+                 + (" (partial: the gradebook flags the rest)" if self.partial else ""))
+        return (f"gradebook of {self.students} students in {self.out_dir}/gradebook.csv; {state}; "
+                f"{self.flags} runs flagged; report in {self.out_dir}/report.html")
+
+
+def _load_grades(folder):
+    from .grading import JOURNAL, Grade, read_grades
+
+    rows = read_grades(folder)
+    details = {}
+    journal = Path(folder) / JOURNAL
+    if journal.is_file():
+        for line in journal.read_text(encoding="utf-8").splitlines():
+            try:
+                grade = Grade.from_journal(json.loads(line))
+            except (ValueError, KeyError, TypeError):
+                continue
+            details[grade.file] = grade
+    grades = []
+    for row in rows:
+        grade = details.get(row["file"]) or Grade.from_journal({"row": row})
+        grades.append(grade)
+    return grades
+
+
+def _figure_png(figure):
+    buffer = io.BytesIO()
+    figure.savefig(buffer, format="png", dpi=80)
+    return base64.b64encode(buffer.getvalue()).decode("ascii")
+
+
+def _report(grades, book_rows, marks, out_dir):
+    """report.html: what an instructor looks at before the discussion of task 11."""
+    from matplotlib.figure import Figure
+
+    totals = [float(r["total"]) for r in book_rows]
+    figure = Figure(figsize=(6, 3), layout="constrained")
+    ax = figure.add_subplot()
+    ax.hist(totals, bins=min(20, max(5, len(totals))), color="tab:blue", edgecolor="white")
+    ax.set_xlabel("total points")
+    ax.set_ylabel("students")
+    ax.set_title("distribution of totals", fontsize=10)
+    histogram = _figure_png(figure)
+
+    answers = {}
+    for grade in grades:
+        for result in grade.results:
+            key = (grade.task, result["name"])
+            right, count = answers.get(key, (0, 0))
+            answers[key] = (right + (result["score"] >= result["points"]), count + 1)
+    for key, mark in marks.items():
+        if mark.points is not None:
+            entry = (int(key[1]), f"written {key[2]}")
+            right, count = answers.get(entry, (0, 0))
+            answers[entry] = (right + (mark.points >= mark.available), count + 1)
+    ordered = sorted(answers.items(), key=lambda item: (item[0][0] or 0, item[0][1]))
+    figure = Figure(figsize=(7, max(2.5, 0.22 * len(ordered) + 1)), layout="constrained")
+    ax = figure.add_subplot()
+    labels = [f"task {t}: {name}" for (t, name), _ in ordered]
+    shares = [right / count for _, (right, count) in ordered]
+    ax.barh(range(len(ordered)), shares, color="tab:green")
+    ax.set_yticks(range(len(ordered)), labels, fontsize=7)
+    ax.invert_yaxis()
+    ax.set_xlim(0, 1)
+    ax.set_xlabel("share of the students who got it right")
+    shares_png = _figure_png(figure)
+
+    failures = Counter()
+    for grade in grades:
+        for result in grade.results:
+            if result["score"] < result["points"] and result.get("criterion"):
+                failures[(grade.task, result["name"], result["criterion"])] += 1
+    statuses = Counter(g.status for g in grades)
+    reasons = Counter(g.reason for g in grades if g.status != "ok")
+    failing = "".join(f"<tr><td>task {t}</td><td>{html.escape(n)}</td><td>{html.escape(c)}</td><td>{k}</td></tr>"
+                      for (t, n, c), k in failures.most_common(15))
+    status_rows = "".join(f"<tr><td>{html.escape(s)}</td><td>{k}</td></tr>" for s, k in sorted(statuses.items()))
+    reason_rows = "".join(f"<tr><td>{html.escape(r)}</td><td>{k}</td></tr>" for r, k in reasons.most_common(10))
+    share_rows = "".join(f"<tr><td>task {t}</td><td>{html.escape(n)}</td><td>{right} of {count}</td></tr>"
+                         for (t, n), (right, count) in ordered)
+    page = (
+        "<!DOCTYPE html><html><head><meta charset='utf-8'><title>Class report</title><style>"
+        "body{font-family:sans-serif;max-width:60em;margin:auto} td,th{padding:2px 8px;text-align:left}</style>"
+        f"</head><body><h1>Class report</h1><p>{len(book_rows)} students, {len(grades)} submissions.</p>"
+        f"<h2>Totals</h2><img alt='distribution of totals' src='data:image/png;base64,{histogram}'>"
+        f"<h2>Each answer: the share right</h2><img alt='share right per answer' "
+        f"src='data:image/png;base64,{shares_png}'><table><tr><th>task</th><th>answer</th><th>right</th></tr>"
+        f"{share_rows}</table>"
+        f"<h2>The most frequent mistakes</h2><table><tr><th>task</th><th>answer</th><th>criterion</th>"
+        f"<th>students</th></tr>{failing or '<tr><td colspan=4>(none)</td></tr>'}</table>"
+        f"<h2>The runs</h2><table><tr><th>status</th><th>submissions</th></tr>{status_rows}</table>"
+        f"<table><tr><th>reason (other than ok)</th><th>submissions</th></tr>{reason_rows}</table></body></html>")
+    (Path(out_dir) / "report.html").write_text(page, encoding="utf-8")
+
+
+def make_gradebook(grades_dir, sheets=None, out_dir=None):
+    """Join the automatic grades and the written marks; write gradebook.csv, the feedback pages and the report.
+
+    Parameters
+    ----------
+    grades_dir : str or Path
+        The ``--out`` folder of ``flexlab grade`` (or of ``--merge``).
+    sheets : list of str or Path, optional
+        Filled-in grading sheets; by default ``grades_dir/written.csv``.
+    out_dir : str or Path, optional
+        Default: ``grades_dir``.
+
+    Returns
+    -------
+    Gradebook
+
+    Raises
+    ------
+    GradebookError
+        For a sheet with a mistake (naming the sheet, the row and the column) or a folder without grades.
+    """
+    from .grading import _write_csv_atomically, feedback_page
+
+    grades_dir = Path(grades_dir)
+    out_dir = Path(out_dir or grades_dir)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise GradebookError(f"--out {out_dir} is a file; it must be a folder")
+    try:
+        grades = _load_grades(grades_dir)
+    except (OSError, ValueError) as exc:
+        raise GradebookError(str(exc)) from None
+    known = {}
+    for grade in grades:
+        for answer in grade.written:
+            if answer.get("question") is not None:
+                known[(grade.student, str(grade.task), str(answer["question"]), Path(grade.file).name)] = float(
+                    answer["points"])
+    if not sheets:  # the sheet flexlab grade wrote, if there is one (a class without written questions has none)
+        sheets = [grades_dir / "written.csv"] if (grades_dir / "written.csv").is_file() else []
+    marks = read_sheets(list(sheets), known)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "feedback").mkdir(exist_ok=True)
+
+    tasks = sorted({g.task for g in grades if g.task is not None})
+    by_student = {}
+    for grade in grades:
+        by_student.setdefault(grade.student, []).append(grade)
+    rows, flags, marked_total = [], 0, 0
+    for student in sorted(by_student):
+        row = {"student": student}
+        total_auto = total_written = total_max = 0.0
+        problems, unmarked = [], 0
+        for task in tasks:
+            mine = [g for g in by_student[student] if g.task == task]
+            auto = sum(g.score for g in mine)
+            written = 0.0
+            available = 0.0
+            for g in mine:
+                for answer in g.written:
+                    if answer.get("question") is None:
+                        continue
+                    key = (student, str(task), str(answer["question"]), Path(g.file).name)
+                    available += float(answer["points"])
+                    mark = marks.get(key)
+                    if mark is not None and mark.points is not None:
+                        written += mark.points
+                        marked_total += 1
+                    else:
+                        unmarked += 1
+                problems += [f"{task:02d}:{g.status}" for g in mine if g.status != "ok"]
+            if len(mine) > 1:
+                problems.append(f"{task:02d}:{len(mine)} files")
+            row[f"task{task:02d}_auto"] = f"{auto:g}" if mine else ""
+            row[f"task{task:02d}_written"] = f"{written:g}" if mine and available else ""
+            total_auto += auto
+            total_written += written
+            total_max += sum(g.max_score for g in mine) + available
+        row.update({"auto": f"{total_auto:g}", "written": f"{total_written:g}", "total": f"{total_auto + total_written:g}",
+                    "max": f"{total_max:g}", "runs_flagged": " ".join(problems), "written_unmarked": str(unmarked)})
+        flags += len(problems)
+        rows.append(row)
+    columns = ["student", *[f"task{t:02d}_{part}" for t in tasks for part in ("auto", "written")], "auto", "written",
+               "total", "max", "runs_flagged", "written_unmarked"]
+    _write_csv_atomically(rows, out_dir / "gradebook.csv", columns)
+    for grade in grades:
+        points = {}
+        for answer in grade.written:
+            key = (grade.student, str(grade.task), str(answer.get("question")), Path(grade.file).name)
+            mark = marks.get(key)
+            if mark is not None and mark.points is not None:
+                points[answer["question"]] = (mark.points, mark.available, mark.comment)
+        if grade.feedback:
+            (out_dir / grade.feedback).parent.mkdir(parents=True, exist_ok=True)
+            (out_dir / grade.feedback).write_text(feedback_page(grade, points), encoding="utf-8")
+    _report(grades, rows, marks, out_dir)
+    return Gradebook(out_dir, len(rows), len(known), marked_total, flags, rows)
