@@ -39,10 +39,7 @@ run: $(STAMP)
 	$(BIN)/flexlab run --out build/run
 
 bench: $(STAMP)
-	$(BIN)/python benchmarks/rig_benchmark.py
-	$(BIN)/python benchmarks/frequency_benchmark.py
-	$(BIN)/python benchmarks/tuner_benchmark.py
-	$(BIN)/python benchmarks/grading_benchmark.py
+	$(BIN)/python benchmarks/run.py
 
 refresh: $(STAMP)
 	$(BIN)/flexlab refresh

@@ -1,26 +1,34 @@
-"""Benchmark: the virtual rig against an equivalent python-control nonlinear model.
+"""Benchmark: the virtual rig against python-control, and closed loops on the fast path against stepping.
 
-    python benchmarks/rig_benchmark.py [--duration 60]
+    python benchmarks/rig_benchmark.py [--duration 60] [--repeats 3]
 
-Both run the same open-loop experiment (the kit's input steps, scaled to the duration) on the same rig
-physics: flywheels, damped spring, viscous and Coulomb friction, motor inductance, measurement low-pass.
-The python-control model is a ``control.nlsys`` solved by ``control.input_output_response`` (Coulomb
-friction smoothed by tanh, no stiction, no quantisation: what one would write with the library); the
-virtual rig additionally has stiction and the encoder. Both are timed in this run and the script prints
+Open loop: the kit's input steps (scaled to the duration) on the rig's physics, run by VirtualLab.simulate
+and by a python-control ``nlsys`` (flywheels, damped spring, viscous friction, Coulomb friction smoothed by
+tanh, motor inductance, the speed low-pass) solved by ``input_output_response``. The motor's L/R = 0.49 ms
+makes the system stiff: the headline baseline uses a stiff solver (Radau), the default explicit RK45 is
+reported beside it. (LSODA with default options is a trap: it steps over the 1 ms inputs and returns zeros
+with success=True.) Both sides run the same number of times, interleaved, and their answers are compared in
+the same run (they model friction differently near zero speed, so they agree to about 1 % of the speed).
 
-* rig time / wall time of VirtualLab.simulate   (goal >= 1000)
-* speed-up of VirtualLab over python-control    (goal >= 30)
+Closed loop: the reference and load-step profiles (60 s) with the digital PI on VirtualLab and on
+LinearPlant, through ``run_closed_loop`` (the plants' fast path) and with ``fast=False`` (``step`` and the
+controller's ``step`` once per sample, as a real rig is run); the samples must be equal bit for bit.
 """
 
 from __future__ import annotations
 
 import argparse
-import time
+import sys
+from pathlib import Path
 
-import control
-import numpy as np
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import _common  # noqa: E402  (pins the BLAS threads before numpy)
 
-from flexlab import LabParams, VirtualLab, input_steps
+import control  # noqa: E402
+import numpy as np  # noqa: E402
+
+from flexlab import (LabParams, LinearPlant, VirtualLab, closed_loop_disturbance, design_pi, input_steps,  # noqa: E402
+                     reference_steps, run_closed_loop, transfer_functions)
 
 
 def python_control_rig(lab):
@@ -44,52 +52,94 @@ def python_control_rig(lab):
                          states=["i1", "w1", "w2", "phi", "w_m1"], name="rig_nlsys")
 
 
-def best_of(function, repeats):
-    times = []
-    for _ in range(repeats):
-        start = time.perf_counter()
-        result = function()
-        times.append(time.perf_counter() - start)
-    return min(times), result
-
-
 def main(duration=60.0, repeats=3):
-    """Run both models on the same experiment; return the measured figures."""
+    """Run both sides of every comparison ``repeats`` times, interleaved; return the figures."""
     lab = LabParams()
-    hold = duration / 8
-    u, z = input_steps(Ts=lab.Ts, hold=hold)
+    u, z = input_steps(Ts=lab.Ts, hold=duration / 8)
     t = np.arange(u.size) * lab.Ts
     rig = VirtualLab(lab)
+    nlsys = python_control_rig(lab)
 
-    def run_rig():
+    def flexlab_rig():
         rig.reset()
         return rig.simulate(u, z)
 
-    rig_wall, y_rig = best_of(run_rig, repeats)
-    nlsys = python_control_rig(lab)
-    pc_wall, response = best_of(lambda: control.input_output_response(nlsys, t, [u, z]), 1)
-    y_pc = np.asarray(response.outputs).reshape(-1)
+    def solver(method):
+        options = {"method": method, "rtol": 1e-6, "atol": 1e-6}
+        return lambda: np.asarray(control.input_output_response(nlsys, t, [u, z], solve_ivp_kwargs=options)
+                                  .outputs).reshape(-1)
+
+    times = _common.interleaved({"flexlab": flexlab_rig, "radau": solver("Radau"), "rk45": solver("RK45")}, repeats)
+    y = times["results"]
+    speed = float(np.abs(y["radau"]).max())
+    flexlab_min, flexlab_median = _common.spread(times["flexlab"])
     figures = {
         "rig_seconds": u.size * lab.Ts,
-        "virtual_lab_wall": rig_wall,
-        "python_control_wall": pc_wall,
-        "realtime_ratio": u.size * lab.Ts / rig_wall,
-        "speedup": pc_wall / rig_wall,
-        # the two models agree in the large (friction modelled differently, so not exactly)
-        "max_difference": float(np.abs(y_rig - y_pc).max()),
-        "max_speed": float(np.abs(y_pc).max()),
+        "flexlab_seconds": (flexlab_min, flexlab_median),
+        "radau_seconds": _common.spread(times["radau"]),
+        "rk45_seconds": _common.spread(times["rk45"]),
+        "open_loop_realtime": u.size * lab.Ts / flexlab_median,
+        "speedup_over_stiff_solver": _common.spread(times["radau"])[1] / flexlab_median,
+        "speedup_over_rk45": _common.spread(times["rk45"])[1] / flexlab_median,
+        # the same physics: the baseline's answer against flexlab's (friction near zero speed differs)
+        "difference_to_flexlab": float(np.abs(y["radau"] - y["flexlab"]).max()) / speed,
+        "difference_radau_rk45": float(np.abs(y["radau"] - y["rk45"]).max()) / speed,
     }
+
+    # closed loop: a reference profile and a load-step profile, cut or repeated to the duration
+    design = design_pi(transfer_functions()[0], 3.0, 60.0)
+    r1, z1 = reference_steps()
+    r2, z2 = closed_loop_disturbance()
+    n = int(round(duration / lab.Ts)) + 1
+    r = np.resize(np.concatenate([r1, r2]), n)
+    zz = np.resize(np.concatenate([z1, z2]), n)
+    closed = _common.interleaved({
+        "rig_fast": lambda: run_closed_loop(VirtualLab(lab), design.discrete(), r, zz),
+        "rig_stepped": lambda: run_closed_loop(VirtualLab(lab), design.discrete(), r, zz, fast=False),
+        "simulator_fast": lambda: run_closed_loop(LinearPlant(), design.discrete(), r, zz),
+        "simulator_stepped": lambda: run_closed_loop(LinearPlant(), design.discrete(), r, zz, fast=False),
+    }, repeats)
+    runs = closed["results"]
+    seconds = (n - 1) * lab.Ts
+    figures.update({
+        "closed_loop_seconds": seconds,
+        "closed_loop_rig_realtime": seconds / _common.spread(closed["rig_fast"])[1],
+        "closed_loop_rig_speedup": _common.spread(closed["rig_stepped"])[1] / _common.spread(closed["rig_fast"])[1],
+        "closed_loop_simulator_realtime": seconds / _common.spread(closed["simulator_fast"])[1],
+        "closed_loop_simulator_speedup": (_common.spread(closed["simulator_stepped"])[1]
+                                          / _common.spread(closed["simulator_fast"])[1]),
+        "closed_loop_samples_differing": int(np.sum(runs["rig_fast"].y != runs["rig_stepped"].y)
+                                             + np.sum(runs["rig_fast"].u != runs["rig_stepped"].u)
+                                             + np.sum(runs["simulator_fast"].y != runs["simulator_stepped"].y)),
+        "closed_loop_rig_times": {k: _common.spread(closed[k]) for k in ("rig_fast", "rig_stepped")},
+        "closed_loop_simulator_times": {k: _common.spread(closed[k]) for k in ("simulator_fast", "simulator_stepped")},
+    })
     return figures
+
+
+def lines(f):
+    ms = lambda pair: f"min {pair[0] * 1e3:8.1f} ms, median {pair[1] * 1e3:8.1f} ms"  # noqa: E731
+    rig_times, sim_times = f["closed_loop_rig_times"], f["closed_loop_simulator_times"]
+    return [
+        f"open loop, {f['rig_seconds']:.0f} s of input steps:",
+        f"  VirtualLab.simulate                          {ms(f['flexlab_seconds'])}",
+        f"  python-control nlsys, Radau (stiff)          {ms(f['radau_seconds'])}",
+        f"  python-control nlsys, RK45 (default)         {ms(f['rk45_seconds'])}",
+        f"  faster than Radau {f['speedup_over_stiff_solver']:.0f}x, than RK45 {f['speedup_over_rk45']:.0f}x; "
+        f"answers agree to {100 * f['difference_to_flexlab']:.2f} % of the speed (Radau vs RK45: "
+        f"{100 * f['difference_radau_rk45']:.3f} %)",
+        f"closed loop, {f['closed_loop_seconds']:.0f} s with the digital PI:",
+        f"  VirtualLab, fast path / stepped              {ms(rig_times['rig_fast'])} / {ms(rig_times['rig_stepped'])}",
+        f"  LinearPlant, fast path / stepped             {ms(sim_times['simulator_fast'])} / "
+        f"{ms(sim_times['simulator_stepped'])}",
+        f"  samples differing between the paths: {f['closed_loop_samples_differing']}",
+    ]
 
 
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--duration", type=float, default=60.0, help="rig seconds of the experiment (default 60)")
+    parser.add_argument("--duration", type=float, default=60.0, help="rig seconds of each experiment (default 60)")
+    parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
-    f = main(args.duration)
-    print(f"experiment: {f['rig_seconds']:.0f} s of rig time (input steps)")
-    print(f"VirtualLab.simulate:                 {f['virtual_lab_wall'] * 1e3:8.1f} ms wall")
-    print(f"python-control input_output_response: {f['python_control_wall'] * 1e3:8.1f} ms wall")
-    print(f"rig time / wall time: {f['realtime_ratio']:8.0f}   (goal >= 1000)")
-    print(f"speed-up over python-control: {f['speedup']:6.1f}   (goal >= 30)")
-    print(f"largest difference between the two models: {f['max_difference']:.1f} rad/s of {f['max_speed']:.0f}")
+    figures = main(args.duration, args.repeats)
+    sys.exit(1 if _common.report("rig", figures, lines(figures)) else 0)

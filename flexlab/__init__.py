@@ -14,6 +14,10 @@ name below :mod:`flexlab.plots` loads matplotlib. The modules, by layer:
 
 from importlib import import_module
 
+# the one name that is also a module's: importing flexlab.goertzel (as flexlab.frequency does) would bind the
+# module to flexlab.goertzel, so the function is bound first (the module needs only numpy)
+from .goertzel import goertzel
+
 __version__ = "0.1.0"
 
 #: public name -> the module that defines it
@@ -30,7 +34,6 @@ _NAMES = {
                  "closed_loop_disturbance"),
     "plant": ("Plant", "LinearPlant", "VirtualLab"),
     "experiment": ("run_open_loop", "run_closed_loop", "plateaus", "record_profile", "step_characteristics"),
-    "goertzel": ("goertzel",),
     "frequency": ("DEFAULT_OMEGAS", "FrequencyResponse", "measure_frequency_response", "measure_disturbance_response",
                   "settling_time", "snap_frequency", "sweep_frequencies"),
     "pi": ("PI", "DiscretePI", "DesignSpec", "check_design", "design_pi", "loop_margins", "simulate_pi_loop",
@@ -41,7 +44,7 @@ _NAMES = {
 }
 _MODULE_OF = {name: module for module, names in _NAMES.items() for name in names}
 
-__all__ = [name for names in _NAMES.values() for name in names]
+__all__ = [name for names in _NAMES.values() for name in names] + ["goertzel"]
 
 
 def __getattr__(name):

@@ -105,7 +105,7 @@ def run_open_loop(plant, u, z, clip=False, metadata=None):
     return Recording(t=t, r=np.full(u.size, np.nan), u=u, z=z, y=y, metadata=meta)
 
 
-def run_closed_loop(plant, controller, r, z, metadata=None, progress=False):
+def run_closed_loop(plant, controller, r, z, metadata=None, progress=False, fast=True):
     """Run ``controller`` in feedback around ``plant`` and record the response.
 
     At each sample the controller gets the reference and the measurement,
@@ -123,6 +123,11 @@ def run_closed_loop(plant, controller, r, z, metadata=None, progress=False):
         Added to the recording's metadata.
     progress : bool, optional
         Show a progress bar (long runs).
+    fast : bool, optional
+        Take the plant's fast path (:meth:`~flexlab.plant.Plant.stepper`) and, for a
+        :class:`~flexlab.pi.DiscretePI`, its arithmetic written out inline: the same samples, bit
+        for bit. False calls ``plant.step`` and ``controller.step`` once per sample, as a real rig
+        without a fast path is run.
 
     Returns
     -------
@@ -145,11 +150,12 @@ def run_closed_loop(plant, controller, r, z, metadata=None, progress=False):
 
     y0 = plant.reset()
     controller.reset()
-    stepper = plant.stepper(r.size - 1)  # the plant's fast path, if it has one: the same samples as step
+    offer = getattr(plant, "stepper", None) if fast else None  # a real rig may offer only step()
+    stepper = offer(r.size - 1) if offer is not None else None  # the plant's fast path: the same samples as step
     bar = tqdm(total=r.size, desc="closed loop", unit="sample", disable=not progress, miniters=1000)
     try:
         u, y = _closed_loop(stepper.step if stepper is not None else plant.step, controller, r.tolist(),
-                            z.tolist(), float(y0), plant.Ts, bar)
+                            z.tolist(), float(y0), plant.Ts, bar, inline=fast)
     finally:
         if stepper is not None:
             stepper.close()
@@ -168,14 +174,14 @@ def _bad_command(command, n, Ts):
     return ValueError(f"the controller commanded u = {command!r} at sample {n} (t = {n * Ts:g} s)")
 
 
-def _closed_loop(step, controller, r, z, y0, Ts, bar):
+def _closed_loop(step, controller, r, z, y0, Ts, bar, inline=True):
     """The sample loop: ``u[n] = controller.step(r[n], y[n])``, ``y[n+1] = step(u[n], z[n])``; lists out."""
     from .pi import DiscretePI
 
     N = len(r)
     u, y = [0.0] * N, [0.0] * N
     y[0] = y0
-    if type(controller) is DiscretePI:
+    if inline and type(controller) is DiscretePI:
         # DiscretePI.step written out, the same operations in the same order: a method call per sample would
         # cost as much as the plant
         c = controller

@@ -365,6 +365,13 @@ def resonance_frequency(G):
     return float(_least_damped_pair(poles(G), "pole", "resonance").imag)
 
 
+def _frequencies(omega):
+    omega = np.atleast_1d(np.asarray(omega, dtype=float))
+    if omega.size == 0 or not np.all(np.isfinite(omega)) or np.any(omega <= 0):
+        raise ValueError("omega must hold finite frequencies > 0 rad/s")
+    return omega
+
+
 def magnitude_slope(system, omega):
     """Slope of the Bode magnitude, dB per decade, at the frequencies ``omega``.
 
@@ -392,9 +399,7 @@ def magnitude_slope(system, omega):
     array([-80.])
     """
     system = _as_siso(system)
-    omega = np.atleast_1d(np.asarray(omega, dtype=float))
-    if omega.size == 0 or not np.all(np.isfinite(omega)) or np.any(omega <= 0):
-        raise ValueError("omega must hold finite frequencies > 0 rad/s")
+    omega = _frequencies(omega)
     h = 1e-4
     upper = np.abs(system(1j * omega * (1 + h)))
     lower = np.abs(system(1j * omega / (1 + h)))
@@ -427,9 +432,7 @@ def asymptotic_slope(system, omega):
     array([  0., -20.,  20., -20., -40.])
     """
     system = _as_siso(system)
-    omega = np.atleast_1d(np.asarray(omega, dtype=float))
-    if omega.size == 0 or not np.all(np.isfinite(omega)) or np.any(omega <= 0):
-        raise ValueError("omega must hold finite frequencies > 0 rad/s")
+    omega = _frequencies(omega)
     pole_sizes, zero_sizes = np.abs(poles(system)), np.abs(zeros(system))
     below = lambda sizes: (sizes[None, :] < omega[:, None]).sum(axis=1)  # noqa: E731
     return 20.0 * (below(zero_sizes) - below(pole_sizes)).astype(float)

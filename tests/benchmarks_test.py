@@ -1,9 +1,17 @@
-"""The benchmark scripts run (on a short experiment) and their two models agree; timings are not tested."""
+"""The benchmarks run at a small size, and each compares like with like: its baseline computes the same thing.
+
+Timings are not tested (they belong to `make bench` and benchmarks/goals.toml); what is tested is that the
+figures a reader would quote compare equal work.
+"""
 
 import importlib.util
+import sys
 from pathlib import Path
 
+import pytest
+
 BENCHMARKS = Path(__file__).resolve().parent.parent / "benchmarks"
+sys.path.insert(0, str(BENCHMARKS))
 
 
 def load(name):
@@ -13,25 +21,41 @@ def load(name):
     return module
 
 
-def test_rig_benchmark_runs_and_the_models_agree():
-    figures = load("rig_benchmark").main(duration=4.0, repeats=1)
-    assert figures["rig_seconds"] == 4.0
-    assert figures["realtime_ratio"] > 0 and figures["speedup"] > 0
-    # python-control's integration of the same physics (smoothed friction) as an independent check of the rig
-    assert figures["max_difference"] < 0.01 * figures["max_speed"]
+def test_every_goal_names_a_benchmark_and_a_figure_it_reports():
+    import _common
+
+    names = {"rig", "frequency", "tuner", "grading"}
+    for goal in _common.goals():
+        assert goal["benchmark"] in names and goal["what"] and ("at_least" in goal) != ("at_most" in goal)
+    assert _common.verdicts("tuner", {"update_vs_draw": 2.0})[0][2] is False  # a goal can fail
+    assert [v[2] for v in _common.verdicts("tuner", {})] == [False] * 3  # and a missing figure is a miss
 
 
-def test_frequency_benchmark_runs_and_goertzel_agrees():
-    figures = load("frequency_benchmark").main(samples=20_000, frequencies=4, repeat=1)
-    assert figures["lab_time"] > 0 and figures["sweep_ratio"] > 0
-    assert figures["difference"] < 1e-12
+def test_rig_benchmark_compares_the_same_physics_and_the_same_samples():
+    f = load("rig_benchmark").main(duration=4.0, repeats=1)
+    assert f["rig_seconds"] == 4.0
+    assert f["difference_to_flexlab"] < 0.01  # python-control's answer is flexlab's, to the friction model
+    assert f["difference_radau_rk45"] < 1e-3  # the stiff and the explicit solver agree with each other
+    assert f["closed_loop_samples_differing"] == 0  # the fast path gives the stepped samples
+    assert f["open_loop_realtime"] > 0 and f["closed_loop_rig_speedup"] > 0
 
 
-def test_tuner_benchmark_runs():
-    figures = load("tuner_benchmark").main(repeats=1)
-    assert figures["update"] > 0 and figures["redraw"] > 0 and figures["ratio"] > 0
+def test_frequency_benchmark_methods_agree():
+    f = load("frequency_benchmark").main(sizes=(1_000, 20_000), repeats=1, memory=2_000_000, sweep=False)
+    assert f["difference"] < 1e-9
+    assert f["memory"]["difference"] < 1e-9
+    for result in f["goertzel"].values():
+        assert set(result["medians"]) == {"goertzel", "goertzel (cold)", "scipy.fft bin", "recurrence",
+                                          "direct exponentials", "precomputed phasor"}
 
 
-def test_grading_benchmark_runs():
-    figures = load("grading_benchmark").main(submissions=2)
-    assert figures["jobs1"] > 0 and figures["jobs2"] > 0 and figures["bare"] > 0
+def test_tuner_benchmark_draws_the_same_figure():
+    f = load("tuner_benchmark").main(updates=2)
+    assert f["update"][1] > 0 and f["draw"][1] > 0 and f["passed_at_last_value"]
+
+
+@pytest.mark.skipif(__import__("flexlab.course.sandbox", fromlist=["x"]).sandbox_problem() is not None,
+                    reason="no sandbox here")
+def test_grading_benchmark_grades_what_papermill_runs():
+    f = load("grading_benchmark").main(submissions=2, repeats=1)
+    assert f["graded_ok"] == 2 and f["same_rows"]

@@ -12,6 +12,7 @@ import signal
 import socket
 import subprocess
 import sys
+import tempfile
 import textwrap
 import time
 from pathlib import Path
@@ -453,7 +454,10 @@ def test_ctrl_c_stops_quickly_keeps_finished_rows_and_resume_finishes(tmp_path):
     assert "interrupted" in stderr and "not graded" in stderr and "--resume" in stderr
     rows = read_rows(out)
     assert list(rows) == [("quick", "03_bode_analysis.ipynb")]
-    assert subprocess.run(["pgrep", "-f", "ipykernel_launcher.*flexlab-grade"], capture_output=True).stdout == b""
+    time.sleep(0.5)  # the killed kernels' last processes exit
+    mine = f"flexlab-grade-{process.pid}-"  # this grader's scratch folders (other tests grade at the same time)
+    assert subprocess.run(["pgrep", "-f", mine], capture_output=True).stdout == b""
+    assert not list(Path(tempfile.gettempdir()).glob(mine + "*"))
     # --resume grades only what is missing (the slow ones now finish at once: their sleep is cut short)
     for k in range(4):
         write(subs / f"slow{k}" / "03_bode_analysis.ipynb", ["relative_degree_G = 2"], 3)

@@ -208,7 +208,7 @@ def test_rig_refuses_bad_construction(kwargs, error, message):
 
 
 class _StepOnly:
-    """A plant offering only the interface (as a real rig would): no fast path."""
+    """A plant that offers only the interface (as a real rig might): no fast path at all."""
 
     def __init__(self, plant):
         self.plant, self.Ts, self.u_max, self.z_max, self.name = plant, plant.Ts, plant.u_max, plant.z_max, plant.name
@@ -221,22 +221,6 @@ class _StepOnly:
 
     def metadata(self):
         return self.plant.metadata()
-
-    def stepper(self, count):
-        return None
-
-
-class _AnyController:
-    """The digital PI behind a plain interface, so that the runner cannot take its inline path."""
-
-    def __init__(self, pi):
-        self.pi = pi
-
-    def reset(self):
-        self.pi.reset()
-
-    def step(self, r, y):
-        return self.pi.step(r, y)
 
 
 @pytest.mark.parametrize("make", [LinearPlant, VirtualLab], ids=["simulator", "rig"])
@@ -268,9 +252,11 @@ def test_the_closed_loop_fast_path_equals_the_generic_one(make):
     r, z = reference_steps(hold=2.0)
     r2, z2 = closed_loop_disturbance(hold=1.0)
     r, z = np.concatenate([r, r2, np.full(2000, 500.0)]), np.concatenate([z, z2, np.zeros(2000)])  # and saturation
-    generic_pi, fast_pi = pi.discrete(), pi.discrete()
-    generic = run_closed_loop(_StepOnly(make()), _AnyController(generic_pi), r, z)
+    generic_pi, fast_pi, duck_pi = pi.discrete(), pi.discrete(), pi.discrete()
+    generic = run_closed_loop(make(), generic_pi, r, z, fast=False)
     fast = run_closed_loop(make(), fast_pi, r, z)
+    duck = run_closed_loop(_StepOnly(make()), duck_pi, r, z)  # a rig with nothing but step(): the generic path
+    assert np.array_equal(duck.y, generic.y)
     assert np.array_equal(fast.y, generic.y) and np.array_equal(fast.u, generic.u)
     assert (fast_pi.integral, fast_pi.saturated, fast_pi.unclamped) == (
         generic_pi.integral, generic_pi.saturated, generic_pi.unclamped) and fast_pi.saturated > 0

@@ -562,7 +562,10 @@ def grade_submissions(submissions, out_dir, timeout=300.0, jobs=None, output_lim
         finished = sorted(batch.grades)
         raise GradingInterrupted(finished, sorted(keys - set(finished))) from None
     finally:
+        from .sandbox import remove_left_over_cgroups
+
         shutil.rmtree(batch.scratch_root, ignore_errors=True)
+        remove_left_over_cgroups()
         from .gradebook import write_sheet
 
         write_sheet(sorted(batch.grades.values(), key=lambda g: (g.student, Path(g.file).name)), out_dir / "written.csv")

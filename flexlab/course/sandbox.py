@@ -261,16 +261,48 @@ class _Cgroups:
         except (OSError, ValueError):
             return 0
 
-    def remove(self):
+    def remove(self, wait=0.0):
+        """Remove the cgroups; return those still busy (their last processes are still exiting)."""
+        import time
+
+        deadline = time.monotonic() + wait
+        busy = []
         for folder in self.dirs.values():
-            for _ in range(50):
+            while True:
                 try:
                     folder.rmdir()  # only once every process in it is gone
                     break
+                except FileNotFoundError:
+                    break
                 except OSError:
-                    import time
-
+                    if time.monotonic() >= deadline:
+                        busy.append(folder)
+                        break
                     time.sleep(0.02)
+        return busy
+
+
+#: cgroups of finished runs whose last processes were still exiting: removed later, not waited for
+_LEFT_OVER = []
+
+
+def remove_left_over_cgroups(wait=5.0):
+    """Remove the cgroups that runs left behind (at the end of a batch); give them ``wait`` seconds."""
+    import time
+
+    deadline = time.monotonic() + wait
+    while _LEFT_OVER:
+        folder = _LEFT_OVER.pop()
+        while True:
+            try:
+                folder.rmdir()
+                break
+            except FileNotFoundError:
+                break
+            except OSError:
+                if time.monotonic() >= deadline:
+                    break
+                time.sleep(0.05)
 
 
 @dataclass
@@ -377,9 +409,10 @@ class Sandbox:
                 os.close(fd)
 
     def cleanup(self):
-        """Remove the cgroups and the scratch folder."""
+        """Remove the cgroups (those still emptying later: :func:`remove_left_over_cgroups`) and the scratch folder."""
         if self._cgroups:
-            self._cgroups.remove()
+            _LEFT_OVER.extend(self._cgroups.remove())
+            self._cgroups = None
         if self._mounted:
             import subprocess
 

@@ -1,0 +1,57 @@
+"""Tests of flexlab.course.notebooks: headless runs (several at once) and the maintainers' refresh."""
+
+import re
+
+import nbformat
+import pytest
+
+from flexlab.cli import main
+from flexlab.course.notebooks import _drop_unused_widget_state, _is_progress_bar, find_notebooks
+
+
+def notebook(path, *sources):
+    nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell(s) for s in sources])
+    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
+    nbformat.write(nb, path)
+    return path
+
+
+def test_run_executes_notebooks_side_by_side_and_reports_failures(tmp_path, capsys):
+    folder = tmp_path / "nbs"
+    folder.mkdir()
+    notebook(folder / "01_ok.ipynb", "print('fine')")
+    notebook(folder / "02_bad.ipynb", "1 / 0")
+    notebook(folder / "03_ok.ipynb", "import time\ntime.sleep(0.5)\nprint('also fine')")
+    assert main(["run", "--notebooks", str(folder), "--out", str(tmp_path / "out"), "--jobs", "2",
+                 "--no-progress"]) == 1
+    out = capsys.readouterr().out
+    assert "2 of 3 notebooks ran" in out
+    assert re.search(r"FAILED 02_bad.ipynb: cell \d+: ZeroDivisionError: division by zero", out)
+    for name in ("01_ok", "02_bad", "03_ok"):
+        assert (tmp_path / "out" / f"{name}.html").exists()
+    with pytest.raises(SystemExit) as exit_info:
+        main(["run", "--notebooks", str(folder), "--out", str(tmp_path / "o"), "--jobs", "0"])
+    assert exit_info.value.code == 2 and "--jobs must be a whole number >= 1" in capsys.readouterr().err
+
+
+def test_find_notebooks_errors(tmp_path):
+    with pytest.raises(FileNotFoundError, match="does not exist"):
+        find_notebooks(tmp_path / "nope")
+    with pytest.raises(FileNotFoundError, match="no task notebooks"):
+        find_notebooks(tmp_path)
+
+
+def test_refresh_leaves_progress_bars_and_their_widget_state_out():
+    bar = {"output_type": "display_data", "data": {"text/plain": "frequency response: 100%|██████| 40/40 frequencies",
+                                                   "application/vnd.jupyter.widget-view+json": {"model_id": "a1"}}}
+    kept = {"output_type": "display_data", "data": {"text/plain": "PITuner(...)",
+                                                    "application/vnd.jupyter.widget-view+json": {"model_id": "b2"}}}
+    assert _is_progress_bar(bar) and not _is_progress_bar(kept)
+    assert not _is_progress_bar({"output_type": "stream", "text": "peak |u| = 15.1 V (within ±18 V)"})
+    nb = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell("x")])
+    nb.cells[0].outputs = [nbformat.from_dict(kept)]
+    nb.metadata["widgets"] = {"application/vnd.jupyter.widget-state+json": {"state": {
+        "a1": {"state": {"layout": "IPY_MODEL_a3"}}, "a3": {}, "b2": {"state": {"children": ["IPY_MODEL_b4"]}},
+        "b4": {"state": {"layout": "IPY_MODEL_b5"}}, "b5": {}}}}
+    _drop_unused_widget_state(nb)
+    assert set(nb.metadata["widgets"]["application/vnd.jupyter.widget-state+json"]["state"]) == {"b2", "b4", "b5"}
