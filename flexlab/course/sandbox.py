@@ -155,17 +155,16 @@ def kernel_argv(scratch, limits, uid=None, cgroup_wrapper=()):
     """
     binds = _package_paths()
     args = ["bwrap"] + _system_binds()
-    # bubblewrap creates missing parents of its mount points with mode 0700: create them 0755 first
-    # (those of the scratch folder after the private /tmp, which would hide them)
-    for folder in sorted({d for p in binds for d in _ancestors(p)} - {"/usr", "/tmp"}, key=len):
-        args += ["--perms", "0755", "--dir", folder]
-    for path in binds:
-        args += ["--ro-bind", path, path]
+    # the private /tmp first: the environment or the scratch folder may lie below /tmp (a clone in /tmp), and a
+    # tmpfs mounted after them would hide them
     args += ["--proc", "/proc", "--dev", "/dev",
              "--perms", "1777", "--size", str(64 * MiB), "--tmpfs", "/dev/shm",
              "--perms", "1777", "--size", str(limits.disk), "--tmpfs", "/tmp"]
-    for folder in sorted(set(_ancestors(scratch)) - {"/tmp"} - {d for p in binds for d in _ancestors(p)}, key=len):
+    # bubblewrap creates missing parents of its mount points with mode 0700: create them 0755 first
+    for folder in sorted({d for p in binds + [scratch] for d in _ancestors(p)} - {"/usr", "/tmp"}, key=len):
         args += ["--perms", "0755", "--dir", folder]
+    for path in binds:
+        args += ["--ro-bind", path, path]
     args += ["--bind", scratch, scratch, "--chdir", scratch,
              "--unshare-pid", "--unshare-net", "--unshare-ipc", "--unshare-uts", "--unshare-cgroup-try",
              "--die-with-parent", "--new-session", "--clearenv"]

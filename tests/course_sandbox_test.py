@@ -1,0 +1,32 @@
+"""Tests of flexlab.course.sandbox: the bubblewrap command line and the size option (the runs: course_grading_test)."""
+
+import pytest
+
+from flexlab.course import sandbox
+from flexlab.course.sandbox import GiB, MiB, Limits, kernel_argv, parse_size
+
+
+def test_a_clone_below_tmp_stays_visible(monkeypatch):
+    # the private /tmp is mounted before the read-only views: a repository cloned into /tmp stays reachable
+    monkeypatch.setattr(sandbox, "_package_paths", lambda: ["/tmp/clone/.venv", "/tmp/clone/flexlab"])
+    argv = kernel_argv("/tmp/flexlab-grade-1-x/000", Limits(), uid=60000)
+    tmpfs = next(i for i in range(len(argv) - 1) if argv[i:i + 2] == ["--tmpfs", "/tmp"])
+    binds = [i for i in range(len(argv) - 2) if argv[i] in ("--ro-bind", "--bind") and argv[i + 1].startswith("/tmp/")]
+    assert binds and all(i > tmpfs for i in binds)
+    assert "/tmp/clone/notebooks" not in argv and "--unshare-net" in argv and "--unshare-pid" in argv
+
+
+def test_limits_reach_the_command():
+    argv = kernel_argv("/tmp/s", Limits(memory=1 * GiB, file_size=10 * MiB, cpu_seconds=60), uid=60001)
+    assert f"--as={GiB + GiB // 2}" in argv and f"--fsize={10 * MiB}" in argv and "--cpu=60:65" in argv
+
+
+@pytest.mark.parametrize("text, value", [("2G", 2 * GiB), ("512M", 512 * MiB), ("1.5GiB", int(1.5 * GiB))])
+def test_sizes(text, value):
+    assert parse_size(text) == value
+
+
+@pytest.mark.parametrize("text", ["lots", "10", "-1G", "1X"])
+def test_bad_sizes(text):
+    with pytest.raises(ValueError, match="--memory must be"):
+        parse_size(text)
