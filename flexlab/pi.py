@@ -558,6 +558,7 @@ def check_design(controller, params=None, spec=None):
     return report
 
 
+@lru_cache(maxsize=32)
 def _sampled_plant(params, Ts):
     """The plant from u to y, discretised with a zero-order hold (what the digital PI sees)."""
     from .model import state_space
@@ -648,13 +649,8 @@ def fastest_design(params=None, spec=None, resolution=0.01):
     return _fastest_design(params, spec, float(resolution))
 
 
-_FASTEST = {}
-
-
+@lru_cache(maxsize=16)
 def _fastest_design(params, spec, resolution):
-    key = (params, spec, resolution)
-    if key in _FASTEST:
-        return _FASTEST[key]
     G, _ = transfer_functions(params)
     limit = antiresonance_frequency(G) if spec.max_crossover is None else spec.max_crossover
     r, _ = spec.reference()
@@ -695,5 +691,4 @@ def _fastest_design(params, spec, resolution):
             high = middle
         else:
             low, best = middle, found
-    _FASTEST[key] = best
     return best

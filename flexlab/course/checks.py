@@ -271,27 +271,23 @@ def _root_close(got, want):
     return _part_close(got.real, want.real, scale) and _part_close(got.imag, want.imag, scale)
 
 
-def _match_roots(got, want):
-    """Whether ``got`` and ``want`` are the same set of roots at three significant figures."""
+def _pairs(got, want):
+    """Each root of ``got`` with the root of ``want`` it stands for (unordered sets: the closest assignment)."""
     from scipy.optimize import linear_sum_assignment
 
-    if got.size != want.size:
-        return False
-    if got.size == 0:
-        return True
     cost = np.abs(got[:, None] - want[None, :]) / np.maximum(np.abs(want[None, :]), 1e-12)
     rows, cols = linear_sum_assignment(cost)
-    return all(_root_close(got[i], want[j]) for i, j in zip(rows, cols))
+    return [(got[i], want[j]) for i, j in zip(rows, cols)]
+
+
+def _match_roots(got, want):
+    """Whether ``got`` and ``want`` are the same set of roots at three significant figures."""
+    return got.size == want.size and all(_root_close(g, w) for g, w in _pairs(got, want))
 
 
 def _near(got, want, share=0.02):
-    if got.size != want.size or got.size == 0:
-        return False
-    from scipy.optimize import linear_sum_assignment
-
-    cost = np.abs(got[:, None] - want[None, :])
-    rows, cols = linear_sum_assignment(cost)
-    return all(abs(got[i] - want[j]) <= share * max(abs(want[j]), 1.0) for i, j in zip(rows, cols))
+    """Whether ``got`` is ``want`` to within ``share`` (a near miss, for the hint)."""
+    return got.size == want.size != 0 and all(abs(g - w) <= share * max(abs(w), 1.0) for g, w in _pairs(got, want))
 
 
 def _roots_reference(answer_name, reference, params):

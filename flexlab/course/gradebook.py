@@ -21,7 +21,6 @@ import base64
 import csv
 import html
 import io
-import json
 import math
 import re
 from collections import Counter
@@ -196,23 +195,11 @@ class Gradebook:
 
 
 def _load_grades(folder):
-    from .grading import JOURNAL, Grade, read_grades
+    """The grades of ``grades.csv``, with their details (verdicts, written answers) from the journal."""
+    from .grading import Grade, _read_journal, read_grades
 
-    rows = read_grades(folder)
-    details = {}
-    journal = Path(folder) / JOURNAL
-    if journal.is_file():
-        for line in journal.read_text(encoding="utf-8").splitlines():
-            try:
-                grade = Grade.from_journal(json.loads(line))
-            except (ValueError, KeyError, TypeError):
-                continue
-            details[grade.file] = grade
-    grades = []
-    for row in rows:
-        grade = details.get(row["file"]) or Grade.from_journal({"row": row})
-        grades.append(grade)
-    return grades
+    details = _read_journal(folder)
+    return [details.get(row["file"]) or Grade.from_journal({"row": row}) for row in read_grades(folder)]
 
 
 def _figure_png(figure):

@@ -172,7 +172,7 @@ def collect_submissions(paths, task=None):
                     problem = (f"the file name {path.name!r} does not start with a task number (NN_name.ipynb, as "
                                "released); give --task N to grade it as task N")
             found.append(Submission(str(path), student, number, problem))
-    return sorted(found, key=lambda s: (s.student, Path(s.path).name, s.path))
+    return sorted(found, key=lambda s: _order(s.student, s.path))
 
 
 def parse_shard(text):
@@ -199,6 +199,11 @@ def select_shard(submissions, k, n):
 
 
 # ---------------------------------------------------------------------------- one submission
+
+def _order(student, path):
+    """The order of grades.csv: by student, then file name."""
+    return student, Path(path).name, str(path)
+
 
 def _digest(data):
     return hashlib.sha256(data).hexdigest()
@@ -265,11 +270,10 @@ def _load_answers(sandbox):
 class _Batch:
     """The state of one grading run: options, journal, CSV and feedback pages."""
 
-    def __init__(self, out_dir, timeout, jobs, output_limit, limits, sandboxed, progress, results_files=True):
+    def __init__(self, out_dir, timeout, jobs, output_limit, limits, sandboxed, progress):
         self.out_dir = Path(out_dir)
         self.timeout, self.jobs, self.output_limit = timeout, jobs, output_limit
         self.limits, self.sandboxed, self.progress = limits, sandboxed, progress
-        self.results_files = results_files
         self.grades = {}
         self.scratch_root = None
         self.interrupted = False
@@ -277,8 +281,7 @@ class _Batch:
 
     # -------------------------------------------------------------- output files
     def write_csv(self):
-        rows = sorted((g.row() for g in self.grades.values()), key=lambda r: (r["student"], Path(r["file"]).name,
-                                                                             r["file"]))
+        rows = [g.row() for g in sorted(self.grades.values(), key=lambda g: _order(g.student, g.file))]
         _write_csv_atomically(rows, self.out_dir / "grades.csv")
 
     def record(self, grade):
@@ -322,7 +325,7 @@ class _Batch:
         sandbox = Sandbox(scratch, self.limits, slot, self.sandboxed).prepare()
         (scratch / "submission.ipynb").write_bytes(data)
         results = Path(submission.path).parent / "flexlab-results.json"
-        if self.results_files and submission.student and results.is_file() and results.stat().st_size < 1_000_000:
+        if submission.student and results.is_file() and results.stat().st_size < 1_000_000:
             shutil.copy(results, scratch / "flexlab-results.json")  # the student's own hand-over between tasks
         sandbox.give_to_kernel()
         run = KernelRun(sandbox, submission.task, self.scratch_root / f"{slot:03d}.log")
@@ -568,13 +571,13 @@ def grade_submissions(submissions, out_dir, timeout=300.0, jobs=None, output_lim
         remove_left_over_cgroups()
         from .gradebook import write_sheet
 
-        write_sheet(sorted(batch.grades.values(), key=lambda g: (g.student, Path(g.file).name)), out_dir / "written.csv")
+        write_sheet(batch.grades.values(), out_dir / "written.csv")  # it orders its rows by question
     # pages of earlier runs that are not in this grades.csv
     current = {g.feedback for g in batch.grades.values()}
     for page in (out_dir / "feedback").glob("*.html"):
         if f"feedback/{page.name}" not in current:
             page.unlink()
-    return sorted(batch.grades.values(), key=lambda g: (g.student, Path(g.file).name, g.file))
+    return sorted(batch.grades.values(), key=lambda g: _order(g.student, g.file))
 
 
 # ---------------------------------------------------------------------------- feedback pages
@@ -695,10 +698,9 @@ def merge_grades(shard_dirs, out_dir):
         for folder in folders:
             if (folder / JOURNAL).is_file():
                 fh.write((folder / JOURNAL).read_text(encoding="utf-8"))
-    rows.sort(key=lambda r: (r["student"], Path(r["file"]).name, r["file"]))
+    rows.sort(key=lambda r: _order(r["student"], r["file"]))
     _write_csv_atomically(rows, out_dir / "grades.csv")
     from .gradebook import write_sheet
 
-    write_sheet(sorted(_read_journal(out_dir).values(), key=lambda g: (g.student, Path(g.file).name)),
-                out_dir / "written.csv")
+    write_sheet(_read_journal(out_dir).values(), out_dir / "written.csv")
     return rows

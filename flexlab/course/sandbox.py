@@ -260,25 +260,25 @@ class _Cgroups:
         except (OSError, ValueError):
             return 0
 
-    def remove(self, wait=0.0):
+    def remove(self):
         """Remove the cgroups; return those still busy (their last processes are still exiting)."""
-        import time
+        return [folder for folder in self.dirs.values() if not _remove_cgroup(folder)]
 
-        deadline = time.monotonic() + wait
-        busy = []
-        for folder in self.dirs.values():
-            while True:
-                try:
-                    folder.rmdir()  # only once every process in it is gone
-                    break
-                except FileNotFoundError:
-                    break
-                except OSError:
-                    if time.monotonic() >= deadline:
-                        busy.append(folder)
-                        break
-                    time.sleep(0.02)
-        return busy
+
+def _remove_cgroup(folder, deadline=0.0):
+    """Remove an empty cgroup, trying until time.monotonic() reaches ``deadline``; whether it is gone."""
+    import time
+
+    while True:
+        try:
+            folder.rmdir()  # only once every process in it is gone
+            return True
+        except FileNotFoundError:
+            return True
+        except OSError:
+            if time.monotonic() >= deadline:
+                return False
+            time.sleep(0.05)
 
 
 #: cgroups of finished runs whose last processes were still exiting: removed later, not waited for
@@ -291,17 +291,7 @@ def remove_left_over_cgroups(wait=5.0):
 
     deadline = time.monotonic() + wait
     while _LEFT_OVER:
-        folder = _LEFT_OVER.pop()
-        while True:
-            try:
-                folder.rmdir()
-                break
-            except FileNotFoundError:
-                break
-            except OSError:
-                if time.monotonic() >= deadline:
-                    break
-                time.sleep(0.05)
+        _remove_cgroup(_LEFT_OVER.pop(), deadline)
 
 
 @dataclass
