@@ -16,10 +16,12 @@ import _common  # noqa: E402  (pins the BLAS threads before numpy)
 import frequency_benchmark  # noqa: E402
 import grading_benchmark  # noqa: E402
 import rig_benchmark  # noqa: E402
+import run_benchmark  # noqa: E402
 import tuner_benchmark  # noqa: E402
 
 BENCHMARKS = [("rig", rig_benchmark), ("frequency", frequency_benchmark), ("tuner", tuner_benchmark),
-              ("grading", grading_benchmark)]
+              ("grading", grading_benchmark),
+              ("run", run_benchmark)]
 
 
 def main():

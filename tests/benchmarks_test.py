@@ -24,7 +24,7 @@ def load(name):
 def test_every_goal_names_a_benchmark_and_a_figure_it_reports():
     import _common
 
-    names = {"rig", "frequency", "tuner", "grading"}
+    names = {"rig", "frequency", "tuner", "grading", "run"}
     for goal in _common.goals():
         assert goal["benchmark"] in names and goal["what"] and ("at_least" in goal) != ("at_most" in goal)
     assert _common.verdicts("tuner", {"update_vs_draw": 2.0})[0][2] is False  # a goal can fail
@@ -59,3 +59,13 @@ def test_tuner_benchmark_draws_the_same_figure():
 def test_grading_benchmark_grades_what_papermill_runs():
     f = load("grading_benchmark").main(submissions=2, repeats=1)
     assert f["graded_ok"] == 2 and f["same_rows"]
+
+
+def test_run_benchmark_runs_the_same_notebooks_both_ways(tmp_path):
+    import shutil
+
+    folder = tmp_path / "nbs"
+    folder.mkdir()
+    shutil.copy(BENCHMARKS.parent / "notebooks" / "03_bode_analysis.ipynb", folder)
+    f = load("run_benchmark").main(repeats=1, notebooks=folder)
+    assert f["notebooks"] == 1 and f["same_pages"] and f["parallel_vs_serial"] > 0

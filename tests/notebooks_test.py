@@ -349,3 +349,36 @@ def test_no_graded_answer_is_shown_outside_the_solutions(path):
         text = "\n".join(output_text(o) for o in cell.outputs)
         shown = sorted(s for s in secrets if re.search(rf"(?<![\d.]){re.escape(s)}(?![\d])", text))
         assert not shown, f"{path.name}: {cell.source[:60]!r} shows {shown}"
+
+
+# ---------------------------------------------------------------------------- flexlab run
+
+def test_run_with_a_relative_folder_and_two_jobs(tmp_path, monkeypatch):
+    """Each thread's papermill must not move the process's working directory under the others (issue 22)."""
+    from flexlab.course.notebooks import run_notebooks
+
+    monkeypatch.chdir(tmp_path)
+    chosen = [NOTEBOOKS_DIR / name for name in ("01_transfer_functions.ipynb", "03_bode_analysis.ipynb",
+                                                "04_poles_and_zeros.ipynb")]
+    runs = run_notebooks("build/run", chosen, progress=False, jobs=2)
+    assert [r.ok for r in runs] == [True] * 3, [r.reason for r in runs]
+    assert Path.cwd() == tmp_path  # the process's working directory is where it was
+    for path in chosen:
+        executed = load(tmp_path / "build" / "run" / path.name)
+        assert all(c.execution_count for c in code_cells(executed))
+        assert not [o for c in code_cells(executed) for o in c.outputs if o.output_type == "error"]
+        assert "<html" in (tmp_path / "build" / "run" / path.name).with_suffix(".html").read_text()[:200].lower()
+
+
+def test_run_names_a_failing_notebook_with_its_cell_and_error(tmp_path, capsys):
+    from flexlab.cli import main
+
+    source = load(NOTEBOOKS_DIR / "03_bode_analysis.ipynb")
+    source.cells.insert(3, nbformat.v4.new_code_cell("raise RuntimeError('a broken cell')"))
+    folder = tmp_path / "nbs"
+    folder.mkdir()
+    nbformat.write(source, folder / "03_bode_analysis.ipynb")
+    assert main(["run", "--notebooks", str(folder), "--out", str(tmp_path / "out"), "--no-progress"]) == 1
+    out = capsys.readouterr()
+    assert "FAILED 03_bode_analysis.ipynb: cell" in out.out and "RuntimeError: a broken cell" in out.out
+    assert "Traceback" not in out.out + out.err

@@ -92,14 +92,34 @@ def ipc_kernel_manager(base=None):
 def _run_one(path, target, params, kernel_manager):
     import papermill
 
+    # The kernel starts in the notebook's folder (nbclient's resources path). papermill's own ``cwd=`` would
+    # chdir the whole process, which breaks every relative path of the threads running beside this one.
     try:
-        papermill.execute_notebook(str(path), str(target), parameters=params, cwd=str(path.parent), progress_bar=False,
-                                   kernel_manager_class=kernel_manager)
+        papermill.execute_notebook(str(path), str(target), parameters=params, progress_bar=False,
+                                   kernel_manager_class=kernel_manager,
+                                   resources={"metadata": {"path": str(path.parent)}})
     except papermill.PapermillExecutionError as exc:
         return NotebookRun(path, target, False, f"cell {exc.exec_count}: {exc.ename}: {exc.evalue}")
     except Exception as exc:  # a kernel that died, a corrupt file: report it, go on
         return NotebookRun(path, target if target.exists() else None, False, f"{type(exc).__name__}: {exc}")
+    finally:
+        _close_thread_loop()
     return NotebookRun(path, target, True)
+
+
+def _close_thread_loop():
+    """Close the event loop that papermill's client made for this worker thread (it never closes it itself)."""
+    import asyncio
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        try:
+            loop = asyncio.get_event_loop_policy().get_event_loop()
+        except RuntimeError:
+            return
+    if not loop.is_running():
+        loop.close()
 
 
 def run_notebooks(out_dir, notebooks=None, parameters=None, progress=True, html=True, jobs=1):
@@ -135,9 +155,9 @@ def run_notebooks(out_dir, notebooks=None, parameters=None, progress=True, html=
 
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise ValueError(f"jobs must be a whole number >= 1, got {jobs!r}")
-    out_dir = Path(out_dir)
+    out_dir = Path(out_dir).resolve()  # absolute: nothing below depends on the working directory
     out_dir.mkdir(parents=True, exist_ok=True)
-    notebooks = find_notebooks() if notebooks is None else [Path(p) for p in notebooks]
+    notebooks = find_notebooks() if notebooks is None else [Path(p).resolve() for p in notebooks]
     params = {"results_file": str((out_dir / "flexlab-results.json").resolve())}
     params.update(parameters or {})
     manager = ipc_kernel_manager()
@@ -148,7 +168,11 @@ def run_notebooks(out_dir, notebooks=None, parameters=None, progress=True, html=
         for future in as_completed(futures):
             run = future.result()
             if html and run.output is not None and run.output.exists():
-                _html_copy(run.output)
+                try:
+                    _html_copy(run.output)
+                except Exception as exc:  # an executed notebook nbconvert cannot render: say so, go on
+                    run = dataclasses.replace(run, ok=False, reason=(run.reason + "; " if run.reason else "")
+                                              + f"no HTML copy ({type(exc).__name__}: {exc})")
             runs[futures[future]] = run
             bar.update(1)
     return [runs[path] for path in notebooks]

@@ -1,0 +1,193 @@
+"""The grader's records: the journal of graded submissions, and every CSV file the pack writes or reads.
+
+Grading (:mod:`flexlab.course.grading`) appends one :class:`Grade` to the journal as each submission
+finishes and rewrites ``grades.csv`` from it; the gradebook (:mod:`flexlab.course.gradebook`) reads
+both back. Both take their files from here, so that the format lives in one place.
+
+CSV cells a spreadsheet would run
+---------------------------------
+A student chooses their folder's name and writes their answers, and both end up in CSV files that an
+instructor opens in a spreadsheet. A cell that begins with ``=``, ``+``, ``-``, ``@``, a tab or a
+carriage return is a formula there (``=HYPERLINK(...)``, ``+cmd|' /C calc'!A0``). As OWASP's guidance
+on CSV injection says, :func:`write_csv` puts an apostrophe before such a cell, which makes the
+spreadsheet show it as text; a plain number (``-2``, ``-1.5e-3``) stays a number. :func:`read_csv`
+takes exactly that apostrophe away again, so a round trip keeps every cell as written (``=x``,
+``-2+3``, `` =cmd``, ``'=x``, ``-2``).
+
+Names that are not valid UTF-8 (a folder unpacked from an archive with another encoding) are written
+with their odd bytes as ``\\xNN`` escapes (:func:`printable`); the journal keeps them exactly.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import re
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+__all__ = ["CSV_COLUMNS", "JOURNAL", "Grade", "neutralise", "restore", "printable", "write_csv", "read_csv",
+           "read_journal", "append_journal", "write_journal", "read_grades"]
+
+#: The columns of ``grades.csv``.
+CSV_COLUMNS = ("student", "file", "task", "score", "max_score", "status", "reason", "feedback", "counted")
+#: The journal of a grading run, in its ``--out`` folder: one JSON line per graded submission.
+JOURNAL = ".flexlab-journal.jsonl"
+
+_FORMULA = re.compile(r"^'*[=+\-@\t\r]")
+_NUMBER = re.compile(r"^-?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
+
+
+def neutralise(cell):
+    """The text of a CSV cell that no spreadsheet runs as a formula (see the module's notes).
+
+    Examples
+    --------
+    >>> neutralise("=HYPERLINK(\\"http://x\\")"), neutralise("-2"), neutralise("-2+3"), neutralise("ann")
+    ('\\'=HYPERLINK("http://x")', '-2', "'-2+3", 'ann')
+    """
+    text = printable(cell)
+    return "'" + text if _FORMULA.match(text) and not _NUMBER.match(text) else text
+
+
+def restore(cell):
+    """The cell as it was before :func:`neutralise` (the inverse, for the pack's own files).
+
+    Examples
+    --------
+    >>> all(restore(neutralise(x)) == x for x in ("=x", "-2+3", " =cmd", "'=x", "''@y", "-2", "'plain"))
+    True
+    """
+    return cell[1:] if cell.startswith("'") and _FORMULA.match(cell[1:]) else cell
+
+
+def printable(value):
+    """``str(value)`` that can be written as UTF-8: undecodable bytes of a file name become ``\\xNN``."""
+    text = str(value)
+    try:
+        text.encode("utf-8")
+        return text
+    except UnicodeEncodeError:
+        return text.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
+
+
+def write_csv(rows, path, columns=CSV_COLUMNS):
+    """Write ``rows`` (dicts) to ``path`` atomically, every cell neutralised; a reader never sees half a file."""
+    path = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=".flexlab-", suffix=".csv", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", newline="", encoding="utf-8") as fh:
+            writer = csv.writer(fh)
+            writer.writerow(columns)
+            for row in rows:
+                writer.writerow([neutralise(row.get(column, "")) for column in columns])
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def read_csv(path, encoding="utf-8"):
+    """The header and the rows (dicts, cells restored) of a CSV file written by :func:`write_csv` or a spreadsheet.
+
+    Returns
+    -------
+    (tuple of str, list of dict)
+    """
+    with open(path, newline="", encoding=encoding) as fh:
+        reader = csv.DictReader(fh)
+        rows = [{key: restore(value) if isinstance(value, str) else value for key, value in row.items()}
+                for row in reader]
+        return tuple(reader.fieldnames or ()), rows
+
+
+@dataclass
+class Grade:
+    """The grade of one submission, with what its feedback page shows.
+
+    ``counted`` is False for a second notebook of the same task by the same student (the one with the
+    released name counts; ``reason`` says which).
+    """
+
+    student: str
+    file: str
+    task: int | None
+    score: float
+    max_score: float
+    status: str
+    reason: str
+    feedback: str = ""
+    results: list = field(default_factory=list)
+    written: list = field(default_factory=list)
+    notes: list = field(default_factory=list)
+    sha256: str = ""
+    counted: bool = True
+
+    def row(self):
+        """The row of ``grades.csv``."""
+        return {"student": self.student, "file": self.file, "task": "" if self.task is None else self.task,
+                "score": f"{self.score:g}", "max_score": f"{self.max_score:g}", "status": self.status,
+                "reason": self.reason, "feedback": self.feedback, "counted": "yes" if self.counted else "no"}
+
+    def to_journal(self):
+        return {"row": self.row(), "sha256": self.sha256, "results": self.results, "written": self.written,
+                "notes": self.notes}
+
+    @classmethod
+    def from_journal(cls, entry):
+        row = entry["row"]
+        return cls(row["student"], row["file"], int(row["task"]) if str(row["task"]).strip() else None,
+                   float(row["score"]), float(row["max_score"]), row["status"], row["reason"], row["feedback"],
+                   entry.get("results", []), entry.get("written", []), entry.get("notes", []),
+                   entry.get("sha256", ""), row.get("counted", "yes") != "no")
+
+
+def read_journal(out_dir):
+    """The grades in ``out_dir``'s journal, by file (the last entry of a file wins); {} if there is none."""
+    entries = {}
+    try:
+        with open(Path(out_dir) / JOURNAL, encoding="utf-8") as fh:
+            for line in fh:
+                try:
+                    grade = Grade.from_journal(json.loads(line))
+                except (ValueError, KeyError, TypeError):
+                    continue  # a line cut short by a crash
+                entries[grade.file] = grade
+    except OSError:
+        pass
+    return entries
+
+
+def append_journal(out_dir, grade):
+    """Add one grade to the journal, on disk before this returns (a crash right after keeps it)."""
+    with open(Path(out_dir) / JOURNAL, "a", encoding="utf-8") as fh:
+        fh.write(json.dumps(grade.to_journal()) + "\n")
+        fh.flush()
+        os.fsync(fh.fileno())
+
+
+def write_journal(out_dir, grades):
+    """Start the journal afresh with ``grades``."""
+    (Path(out_dir) / JOURNAL).write_text("".join(json.dumps(g.to_journal()) + "\n" for g in grades), encoding="utf-8")
+
+
+def read_grades(folder):
+    """The rows of ``folder/grades.csv``.
+
+    Raises
+    ------
+    FileNotFoundError, ValueError
+        A missing folder or file, or a file without the documented columns.
+    """
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise FileNotFoundError(f"{folder} is not a folder of grades")
+    path = folder / "grades.csv"
+    if not path.is_file():
+        raise FileNotFoundError(f"{folder} has no grades.csv: is it the --out folder of a grading run?")
+    columns, rows = read_csv(path)
+    if columns != CSV_COLUMNS:
+        raise ValueError(f"{path} does not have the columns {', '.join(CSV_COLUMNS)}")
+    return rows
