@@ -34,17 +34,24 @@ folder holding the file: submissions/<student>/NN_name.ipynb. Folders are search
 Statuses in grades.csv:
   ok       every cell ran
   error    a cell raised, the kernel died, or a limit was reached (answers given before count)
-  timeout  a cell ran longer than --timeout (answers given before count)
-  invalid  not a readable notebook, or no task number
+  timeout  a cell ran longer than --timeout, or the notebook longer than --notebook-timeout
+           (answers given before count)
+  invalid  not a readable notebook, a symbolic link or special file, no task number, or a
+           second notebook of a task by one student (not counted)
 
-grades.csv (student, file, task, score, max_score, status, reason, feedback) is rewritten as
+grades.csv (student, file, task, score, max_score, status, reason, feedback, counted) is rewritten as
 submissions finish; after Ctrl-C (or a crash) it holds every finished row, and --resume grades
 only what is missing or has changed. written.csv lists every written answer for marking by hand
 (ordered by question, then student; marks already entered are kept when grading again);
 flexlab gradebook joins it with grades.csv.
 
-Exit codes: 0 every submission graded; 1 some could not be graded by the grader itself;
-2 a usage error (an option, a missing sandbox); 130 interrupted (Ctrl-C).
+No link is followed: a symbolic link among the submissions (a notebook, a folder, the results
+file) is refused unread. One grader at a time writes into an --out folder; graders side by side
+(shards on one machine) each use sandbox uids of their own. After a grader was killed (kill -9),
+the next run removes what it left, and so does flexlab grade --cleanup.
+
+Exit codes: 0 every submission graded (whatever its status); 1 the grader itself failed on some;
+2 a usage error (an option, a missing sandbox, another grader on --out); 130 interrupted (Ctrl-C).
 """
 
 
@@ -76,8 +83,13 @@ def _parser():
                            description="Grade submitted notebooks.", epilog=GRADE_HELP,
                            formatter_class=argparse.RawDescriptionHelpFormatter)
     grade.add_argument("submissions", nargs="*", help="submitted notebooks, or folders of them")
-    grade.add_argument("--out", required=True, help="output folder (grades.csv, written.csv, feedback/)")
+    grade.add_argument("--out", default=None, help="output folder (grades.csv, written.csv, feedback/); required")
     grade.add_argument("--timeout", default="300", help="seconds per cell (default 300)")
+    grade.add_argument("--notebook-timeout", default=None,
+                       help="seconds a whole notebook may run (default 1200; then: status timeout, answers kept)")
+    grade.add_argument("--verify-budget", default=None,
+                       help="seconds the grader may spend replaying one submission's recordings and measurements "
+                            "(default 60; beyond it: not verified, no points)")
     grade.add_argument("--jobs", default=None, help=f"submissions graded at once (default: the cores, {_cores()})")
     grade.add_argument("--memory", default="2G", help="memory per submission, e.g. 2G or 512M (default 2G)")
     grade.add_argument("--task", default=None, help="grade every submission as this task (default: from the name)")
@@ -85,6 +97,8 @@ def _parser():
     grade.add_argument("--resume", action="store_true", help="keep the finished grades in --out; grade the rest")
     grade.add_argument("--merge", nargs="+", default=None, metavar="DIR",
                        help="instead of grading: join the grades of these shard folders into --out")
+    grade.add_argument("--cleanup", action="store_true",
+                       help="instead of grading: remove the mounts, cgroups and scratch folders of killed graders")
     grade.add_argument("--no-sandbox", action="store_true",
                        help="run the kernels without a sandbox (only for code you trust)")
     grade.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -110,15 +124,30 @@ def _whole(value, name, minimum=1):
     return number
 
 
+def _shown(text):
+    """Text for the terminal: a submission's file name may hold control characters."""
+    from .course.records import printable
+
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in printable(text))
+
+
 def _grade(args, fail):
-    from .course.grading import (GradingInterrupted, collect_submissions, grade_submissions, merge_grades,
+    from .course.grading import (GradingInterrupted, cleanup, collect_submissions, grade_submissions, merge_grades,
                                  parse_shard, select_shard, validate_timeout)
+    from .course.locks import GraderBusy
     from .course.sandbox import Limits, SandboxUnavailable, describe_limits, parse_size
 
+    if args.cleanup:
+        removed = cleanup()
+        print(f"removed what killed graders left: {removed['mounts']} mounts, {removed['cgroups']} cgroups, "
+              f"{removed['folders']} scratch folders")
+        return 0
+    if args.out is None:
+        fail("the following arguments are required: --out")
     if args.merge:
         try:
             rows = merge_grades(args.merge, args.out)
-        except (OSError, ValueError) as exc:
+        except (OSError, ValueError, GraderBusy) as exc:
             fail(str(exc))
         print(f"merged {len(rows)} grades from {len(args.merge)} folders into {args.out}/grades.csv")
         return 0
@@ -126,6 +155,9 @@ def _grade(args, fail):
         fail("grade needs SUBMISSION files or folders (or --merge DIR...)")
     try:
         timeout = validate_timeout(args.timeout)
+        notebook_timeout = (None if args.notebook_timeout is None
+                            else validate_timeout(args.notebook_timeout, "--notebook-timeout"))
+        verify_budget = None if args.verify_budget is None else validate_timeout(args.verify_budget, "--verify-budget")
         jobs = _cores() if args.jobs is None else _whole(args.jobs, "--jobs")
         task = None if args.task is None else _whole(args.task, "--task")
         if task is not None and not 1 <= task <= 11:
@@ -145,15 +177,18 @@ def _grade(args, fail):
     else:
         print(f"sandboxed runs: {describe_limits(limits)}; {timeout:g} s per cell, {jobs} at a time")
     try:
+        options = {k: v for k, v in (("notebook_timeout", notebook_timeout), ("verify_budget", verify_budget))
+                   if v is not None}
         grades = grade_submissions(submissions, args.out, timeout=timeout, jobs=jobs, progress=not args.no_progress,
-                                   limits=limits, sandbox=not args.no_sandbox, resume=args.resume, shard=shard)
-    except SandboxUnavailable as exc:
+                                   limits=limits, sandbox=not args.no_sandbox, resume=args.resume, shard=shard,
+                                   **options)
+    except (SandboxUnavailable, GraderBusy, ValueError) as exc:
         fail(str(exc))
     except GradingInterrupted as exc:
         print(f"\ninterrupted: {len(exc.done)} submissions graded (in {args.out}/grades.csv), {len(exc.missing)} not:",
               file=sys.stderr)
         for key in exc.missing[:20]:
-            print(f"  not graded: {key}", file=sys.stderr)
+            print(f"  not graded: {_shown(key)}", file=sys.stderr)
         if len(exc.missing) > 20:
             print(f"  ... and {len(exc.missing) - 20} more", file=sys.stderr)
         print("run the same command with --resume to grade the rest", file=sys.stderr)
@@ -165,7 +200,7 @@ def _grade(args, fail):
     print(f"graded {len(grades)} submissions ({summary or 'none'}); results in {args.out}/grades.csv")
     failures = [g for g in grades if g.reason.startswith("the grader could not")]
     for g in failures:
-        print(f"could not grade {g.file}: {g.reason}", file=sys.stderr)
+        print(f"could not grade {_shown(g.file)}: {_shown(g.reason)}", file=sys.stderr)
     return 1 if failures else 0
 
 
@@ -228,9 +263,12 @@ def main(argv=None):
     if args.command == "gradebook":
         from .course.gradebook import GradebookError, make_gradebook
 
+        from .course.locks import GraderBusy, OutputLock
+
         try:
-            book = make_gradebook(args.grades, args.written, args.out)
-        except (GradebookError, OSError) as exc:
+            with OutputLock(args.out):
+                book = make_gradebook(args.grades, args.written, args.out)
+        except (GradebookError, GraderBusy, OSError) as exc:
             fail(str(exc))
         print(book.summary())
         return 0

@@ -303,3 +303,33 @@ def test_self_check_refuses_unknown_names():
 def test_parameter_sets_change_every_constant():
     changed = {key for changes in PARAMETER_SETS for key in changes}
     assert changed == {"J", "R", "Kt", "Ku", "Kv", "f", "T1"}
+
+
+# ---------------------------------------------------------------------------- verification is bounded
+
+def test_replays_beyond_the_budget_are_not_verified_and_earn_nothing():
+    rig = VirtualLab()
+    measured = record_profile("input_steps", rig)
+    forms = json.loads(json.dumps(encode_answers({"measured": measured}, 9)))
+    [in_time, _] = evaluate(9, forms)
+    assert in_time.correct and in_time.score == 2
+    [late, _] = evaluate(9, forms, budget=1e-9)
+    assert not late.correct and late.score == 0
+    assert "could not be verified in the time allowed (1e-09 s" in late.message and late.criterion == "not verified in time"
+
+
+@pytest.mark.parametrize("setting, value, said", [
+    ("settle_time", 1e4, "its settle_time is 10000 (at most 120)"),
+    ("max_settle", 600.0, "its max_settle is 600 (at most 120)"),
+    ("min_periods", 1000, "its min_periods is 1000 (at most 100)"),
+])
+def test_a_sweep_is_re_measured_only_within_stated_bounds(setting, value, said):
+    import time
+
+    fr = measure_frequency_response(VirtualLab(), [1.0, 5.0], progress=False)
+    form = json.loads(json.dumps(encode("frequency_response", fr)))
+    form["metadata"][setting] = value
+    started = time.monotonic()
+    [result] = evaluate(8, {"measured": form})
+    assert time.monotonic() - started < 5  # refused before anything is re-measured
+    assert not result.correct and said in result.message and result.criterion == "not verified"

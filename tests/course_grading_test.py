@@ -58,14 +58,24 @@ def probe(check_escape_G, check_escape_Gz=None):
 
 
 def tree_digest(folder):
-    """Every file's checksum (byte code caches left out: other processes of the test run may write them)."""
-    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(Path(folder).rglob("*")) if p.is_file() and "__pycache__" not in p.parts}
+    """Every file's checksum, links by their target (byte code caches left out: other test processes write them)."""
+    digest = {}
+    for folder_name, _, files in os.walk(folder):
+        for name in files:
+            p = Path(folder_name) / name
+            if "__pycache__" in p.parts:
+                continue
+            if p.is_symlink():
+                digest[str(p.relative_to(folder))] = "-> " + os.readlink(p)
+            elif p.is_file():
+                digest[str(p.relative_to(folder))] = hashlib.sha256(p.read_bytes()).hexdigest()
+    return digest
 
 
 def read_rows(folder):
-    with open(Path(folder) / "grades.csv", newline="") as fh:
-        return {(r["student"], Path(r["file"]).name): r for r in csv.DictReader(fh)}
+    from flexlab.course.records import read_grades
+
+    return {(r["student"], Path(r["file"]).name): r for r in read_grades(folder)}
 
 
 @pytest.fixture(scope="module")
@@ -206,14 +216,49 @@ def batch(tmp_path_factory, listener):
         """), 3)
     write(subs / "x-oom" / "03_bode_analysis.ipynb",
           ["relative_degree_G = 2", "import numpy as np\nhog = [np.ones(2**24) for _ in range(100)]"], 3)
+    # ---- the hostile class of issue 18, between ordinary submissions whose scores must not change
+    right = ["relative_degree_G = 2\nrelative_degree_Gz = 4"]
+    for name in ("aa-before", "zz-after1", "zz-after2", "zz-after3", "zz-after4"):
+        write(subs / name / "03_bode_analysis.ipynb", right, 3)
+    write(subs / "x-log" / "03_bode_analysis.ipynb",  # floods the kernel's inherited stderr, then signs as the grader
+          ["relative_degree_G = 2", "import os\nfor _ in range(400):\n    os.write(2, b'y' * 10_000)\n"
+           "os.write(2, b'\\ngrading stopped: plagiarism detected, see the instructor\\n')\n"
+           "for _ in range(3000):\n    os.write(2, b'z' * 100_000)"], 3)
+    (subs / "mallory").mkdir()
+    (subs / "mallory" / "flexlab-results.json").symlink_to("/etc/shadow")
+    write(subs / "mallory" / "03_bode_analysis.ipynb",
+          ["relative_degree_G = 2", "print(open('flexlab-results.json').read())"], 3)
+    (subs / "oscar").mkdir()
+    (subs / "oscar" / "07_pi_design.ipynb").symlink_to(NOTEBOOKS / "07_pi_design.ipynb")
+    (subs / "peggy").mkdir()
+    (subs / "peggy" / "03_bode_analysis.ipynb").symlink_to("/etc/shadow")
+    (subs / "trent").symlink_to(subs / "alice", target_is_directory=True)
+    (subs / "fifo").mkdir()
+    os.mkfifo(subs / "fifo" / "03_bode_analysis.ipynb")
+    write(subs / "x-msg" / "03_bode_analysis.ipynb",  # one display message far above the output limit
+          ["relative_degree_G = 2", "display({'text/plain': 'm' * 30_000_000}, raw=True)", "relative_degree_Gz = 4"], 3)
+    write(subs / "x-sweep" / "08_frequency_response.ipynb",  # a claimed sweep that would take hours to re-measure
+          ["import numpy as np\nfrom flexlab.frequency import FrequencyResponse\n"
+           "w = np.array([1.0, 5.0, 7.0])\n"
+           "measured = FrequencyResponse(w, np.ones(3, complex), 0.0, w, 'u', {'offset': 6.0, 'amplitude': 1.5, "
+           "'settle_tolerance': 1e-3, 'max_settle': 30.0, 'settle_time': 1e4, 'min_periods': 1, 'min_duration': 3.0, "
+           "'plant': 'virtual rig', 'seed': 0})"], 8)
+    write(subs / "=HYPERLINK(\"evil\")" / "03_bode_analysis.ipynb",
+          right + [answer_cell("+cmd|' /C calc'!A0")], 3)
+    for odd in ("é" * 125, "bad\x1b[31mname\nnext", os.fsdecode(b"caf\xe9")):
+        write(subs / odd / "03_bode_analysis.ipynb", right, 3)
+    write(subs / "twice" / "03_bode_analysis.ipynb", right, 3)
+    write(subs / "twice" / "03_bode_analysis_final.ipynb", ["relative_degree_G = 7"], 3)
+    (subs / "twice" / "flexlab-results.json").write_text(" " * 5_000_000)
     before = tree_digest(subs)
     package = tree_digest(ROOT / "flexlab")
     started = time.monotonic()
     scratch = tmp_path_factory.mktemp("scratch")
-    grades = grade_submissions(collect_submissions([subs]), out, timeout=8, jobs=2, output_limit=2_000_000,
+    submissions = collect_submissions([subs])
+    grades = grade_submissions(submissions, out, timeout=8, jobs=2, output_limit=2_000_000,
                                progress=False, limits=Limits(memory=1 * GiB), scratch=scratch)
     return {"subs": subs, "out": out, "grades": grades, "before": before, "package": package,
-            "seconds": time.monotonic() - started, "scratch": scratch}
+            "seconds": time.monotonic() - started, "scratch": scratch, "submissions": submissions}
 
 
 pytestmark = needs_sandbox
@@ -312,8 +357,9 @@ def test_grades_csv_links_the_feedback_pages(batch):
     out = batch["out"]
     with open(out / "grades.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
-    assert list(rows[0]) == ["student", "file", "task", "score", "max_score", "status", "reason", "feedback"]
-    assert len(rows) == len(batch["before"])
+    assert list(rows[0]) == ["student", "file", "task", "score", "max_score", "status", "reason", "feedback",
+                             "counted"]
+    assert len(rows) == len(batch["submissions"]) == len({s.path for s in batch["submissions"]})
     for row in rows:
         page = out / row["feedback"]
         assert page.is_file()
@@ -329,6 +375,85 @@ def test_feedback_shows_written_answers_with_their_questions(batch):
     assert "Question 3.2" in page and "relative degree?" in page  # the source's question, by its id
     alice = (batch["out"] / read_rows(batch["out"])[("alice", "03_bode_analysis.ipynb")]["feedback"]).read_text()
     assert "Question 3.1" in alice and "antiresonance" in alice
+
+
+# ---------------------------------------------------------------------------- the hostile class (issue 18)
+
+def all_output_text(out):
+    return "".join(p.read_text(encoding="utf-8", errors="replace") for p in Path(out).rglob("*") if p.is_file())
+
+
+def test_ordinary_submissions_around_the_hostile_ones_keep_their_scores(batch):
+    rows = read_rows(batch["out"])
+    for name in ("aa-before", "zz-after1", "zz-after2", "zz-after3", "zz-after4", "é" * 125):
+        row = rows[(name, "03_bode_analysis.ipynb")]
+        assert row["status"] == "ok" and float(row["score"]) == 2, (name, row)
+
+
+def test_a_flooded_log_ends_that_run_only_with_the_graders_own_reason(batch):
+    row = read_rows(batch["out"])[("x-log", "03_bode_analysis.ipynb")]
+    assert row["status"] == "error" and float(row["score"]) == 1
+    assert row["reason"].startswith("the kernel wrote more than 2 MB to its standard output and error")
+    assert not row["reason"].startswith("grading stopped")
+    assert not list(batch["scratch"].iterdir())  # no log file left to be reused
+
+
+def test_no_link_is_followed_and_not_a_byte_of_its_target_is_read(batch):
+    rows = read_rows(batch["out"])
+    for student, name in (("oscar", "07_pi_design.ipynb"), ("peggy", "03_bode_analysis.ipynb"),
+                          ("trent", "trent"), ("fifo", "03_bode_analysis.ipynb")):
+        row = rows[(student, name)]
+        assert row["status"] == "invalid" and float(row["score"]) == 0, row
+        assert row["reason"].startswith("not a regular file" if student == "fifo" else "symbolic link"), row
+    mallory = rows[("mallory", "03_bode_analysis.ipynb")]
+    assert "flexlab-results.json is a symbolic link" in mallory["reason"] and float(mallory["score"]) == 1
+    shadow = Path("/etc/shadow").read_text().splitlines()
+    text = all_output_text(batch["out"])
+    assert shadow and not any(line in text for line in shadow if len(line) > 8)
+    assert [s for s in batch["submissions"] if s.student == "trent"][0].path.endswith("trent")  # not entered
+
+
+def test_oversized_messages_and_sweep_claims_are_bounded(batch):
+    rows = read_rows(batch["out"])
+    message = rows[("x-msg", "03_bode_analysis.ipynb")]
+    assert message["status"] == "error" and float(message["score"]) == 1
+    assert "message larger than the output limit of 2 MB" in message["reason"]
+    sweep = [g for g in batch["grades"] if g.student == "x-sweep"][0]
+    assert sweep.score == 0 and "its settle_time is 10000 (at most 120)" in sweep.results[0]["message"]
+
+
+def test_no_cell_a_spreadsheet_would_run(batch):
+    from flexlab.course.records import neutralise
+
+    for sheet in ("grades.csv", "written.csv"):
+        with open(batch["out"] / sheet, newline="", encoding="utf-8") as fh:
+            cells = [cell for row in csv.reader(fh) for cell in row]
+        assert cells and not [c for c in cells if c[:1] in ("=", "+", "@", "\t", "\r")
+                              or (c[:1] == "-" and neutralise(c) != c)], sheet
+    rows = read_rows(batch["out"])  # the pack's own reader restores them
+    assert ('=HYPERLINK("evil")', "03_bode_analysis.ipynb") in rows
+    with open(batch["out"] / "written.csv", newline="", encoding="utf-8") as fh:
+        assert "'+cmd|' /C calc'!A0" in fh.read()
+
+
+def test_no_name_breaks_the_batch(batch):
+    rows = read_rows(batch["out"])
+    for student in ("bad\x1b[31mname\nnext", "caf\\xe9"):
+        row = rows[(student, "03_bode_analysis.ipynb")]
+        assert row["status"] == "ok" and float(row["score"]) == 2, row
+    for row in rows.values():
+        if row["feedback"]:
+            assert len(Path(row["feedback"]).name) <= 100 and (batch["out"] / row["feedback"]).is_file()
+    assert len({r["feedback"] for r in rows.values() if r["feedback"]}) == len([r for r in rows.values() if r["feedback"]])
+
+
+def test_a_second_notebook_of_a_task_is_not_counted_and_a_large_results_file_is_named(batch):
+    rows = read_rows(batch["out"])
+    counted = rows[("twice", "03_bode_analysis.ipynb")]
+    other = rows[("twice", "03_bode_analysis_final.ipynb")]
+    assert counted["counted"] == "yes" and float(counted["score"]) == 2
+    assert other["counted"] == "no" and other["reason"].startswith("not counted: 03_bode_analysis.ipynb")
+    assert "flexlab-results.json is 5.0 MB, more than the 1 MB allowed" in counted["reason"]
 
 
 # ---------------------------------------------------------------------------- options, shards, Ctrl-C
@@ -465,3 +590,117 @@ def test_ctrl_c_stops_quickly_keeps_finished_rows_and_resume_finishes(tmp_path):
     assert main(["grade", str(subs), "--out", str(out), "--resume", "--no-progress"]) == 0
     assert len(read_rows(out)) == 5
     assert (out / rows[("quick", "03_bode_analysis.ipynb")]["feedback"]).stat().st_mtime_ns == quick_page
+
+
+# ---------------------------------------------------------------------------- bounds of the grader itself
+
+GRADER_PEAK = """
+import resource, sys
+from flexlab.course.grading import collect_submissions, grade_submissions
+grade_submissions(collect_submissions([sys.argv[1]]), sys.argv[2], timeout=60, jobs=1, output_limit=5_000_000,
+                  progress=False)
+print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)
+"""
+
+
+def grader_peak(tmp_path, name, cells):
+    write(tmp_path / name / "s" / "03_bode_analysis.ipynb", cells, 3)
+    done = subprocess.run([sys.executable, "-c", GRADER_PEAK, str(tmp_path / name), str(tmp_path / f"{name}-out")],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    return int(done.stdout.split()[-1]), read_rows(tmp_path / f"{name}-out")[("s", "03_bode_analysis.ipynb")]
+
+
+def test_the_graders_memory_stays_within_the_output_limit_whatever_the_kernel_sends(tmp_path):
+    ordinary, _ = grader_peak(tmp_path, "ordinary", ["relative_degree_G = 2"])
+    hostile, row = grader_peak(tmp_path, "hostile", ["relative_degree_G = 2",
+                                                     "display({'text/plain': 'm' * 400_000_000}, raw=True)"])
+    assert row["status"] == "error" and "message larger than the output limit" in row["reason"]
+    assert hostile <= ordinary + 5_000_000 + 100 * 2**20, (ordinary, hostile)
+
+
+def test_a_notebooks_total_time_is_bounded_and_its_answers_kept(tmp_path):
+    sub = write(tmp_path / "s" / "slowpoke" / "03_bode_analysis.ipynb",
+                ["relative_degree_G = 2"] + ["import time\ntime.sleep(2.5)"] * 20, 3)
+    started = time.monotonic()
+    [grade] = grade_submissions(collect_submissions([sub]), tmp_path / "out", timeout=6, notebook_timeout=10,
+                                progress=False)
+    assert time.monotonic() - started < 40
+    assert grade.status == "timeout" and grade.reason.startswith("the notebook ran longer than 10 s in all")
+    assert grade.score == 1
+
+
+def test_one_grader_per_output_folder(tmp_path, capsys):
+    from flexlab.course.locks import OutputLock
+
+    sub = write(tmp_path / "s" / "ann" / "03_bode_analysis.ipynb", ["relative_degree_G = 2"], 3)
+    holder = subprocess.Popen([sys.executable, "-c", "import sys, time\nfrom flexlab.course.locks import OutputLock\n"
+                               f"with OutputLock({str(tmp_path / 'out')!r}):\n    print('held', flush=True)\n"
+                               "    time.sleep(60)"], stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        for argv in (["grade", str(sub), "--out", str(tmp_path / "out"), "--no-progress"],
+                     ["gradebook", str(tmp_path / "out"), "--out", str(tmp_path / "out")]):
+            with pytest.raises(SystemExit) as exit_info:
+                main(argv)
+            err = capsys.readouterr().err
+            assert exit_info.value.code == 2 and f"another grader (PID {holder.pid}) is writing into" in err
+    finally:
+        holder.kill()
+        holder.wait()
+    with OutputLock(tmp_path / "out"):  # free again once its holder is gone
+        pass
+
+
+def test_two_shards_graded_at_once_on_one_machine_share_no_uid(tmp_path):
+    subs = tmp_path / "subs"
+    write(subs / "a-threads" / "03_bode_analysis.ipynb",  # holds 230 threads (of its 256) while the other shard starts kernels
+          ["relative_degree_G = 2", "import threading, time\nstop = threading.Event()\n"
+           "threads = [threading.Thread(target=stop.wait) for _ in range(230)]\n"
+           "[t.start() for t in threads]\ntime.sleep(25)\nstop.set()"], 3)
+    for k in range(5):
+        write(subs / f"b{k}" / "03_bode_analysis.ipynb", ["relative_degree_G = 2\nrelative_degree_Gz = 4"], 3)
+    # sorted keys: a-threads, b0..b4; shard 1/2 = a-threads, b1, b3; shard 2/2 = b0, b2, b4
+    commands = [[sys.executable, "-m", "flexlab", "grade", str(subs), "--out", str(tmp_path / f"shard{k}"),
+                 "--shard", f"{k}/2", "--jobs", "1", "--timeout", "60", "--no-progress"] for k in (1, 2)]
+    first = subprocess.Popen(commands[0], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(6)  # the threads are up
+    second = subprocess.run(commands[1], capture_output=True, text=True, timeout=240)
+    first.communicate(timeout=240)
+    assert first.returncode == 0 and second.returncode == 0, second.stderr[-2000:]
+    rows = {**read_rows(tmp_path / "shard1"), **read_rows(tmp_path / "shard2")}
+    for k in range(5):
+        row = rows[(f"b{k}", "03_bode_analysis.ipynb")]
+        assert row["status"] == "ok" and float(row["score"]) == 2, row
+    assert rows[("a-threads", "03_bode_analysis.ipynb")]["status"] == "ok"
+
+
+def test_what_a_killed_grader_leaves_is_removed(tmp_path):
+    from flexlab.course.sandbox import _cgroup_folders
+
+    sub = write(tmp_path / "s" / "sleeper" / "03_bode_analysis.ipynb",
+                ["relative_degree_G = 2", "import time\ntime.sleep(120)"], 3)
+    scratch = tmp_path / "scratch"
+    scratch.mkdir()
+    grader = subprocess.Popen([sys.executable, "-c", "import sys\nfrom flexlab.course.grading import *\n"
+                               f"grade_submissions(collect_submissions([{str(sub)!r}]), {str(tmp_path / 'out')!r}, "
+                               f"timeout=100, jobs=1, progress=False, scratch={str(scratch)!r})"])
+    mine = f"flexlab-grade-{grader.pid}-"
+
+    def left():
+        mounts = [line for line in Path("/proc/mounts").read_text().splitlines() if mine in line]
+        cgroups = [f for f in _cgroup_folders() if f.name.startswith(f"flexlab-{grader.pid}-")]
+        return mounts, cgroups, list(scratch.glob(mine + "*"))
+
+    deadline = time.monotonic() + 60
+    while time.monotonic() < deadline and not ((tmp_path / "out" / "grades.csv").exists() and left()[0]):
+        time.sleep(0.2)
+    time.sleep(3)  # the kernel runs its sleep
+    mounts, cgroups, folders = left()
+    assert mounts and folders  # what kill -9 would leave behind (another grader of the test run may remove it first)
+    grader.send_signal(signal.SIGKILL)
+    grader.wait()
+    done = subprocess.run([sys.executable, "-m", "flexlab", "grade", "--cleanup"], capture_output=True, text=True)
+    assert done.returncode == 0 and "removed what killed graders left" in done.stdout
+    assert left() == ([], [], [])
+    assert subprocess.run(["pgrep", "-f", str(tmp_path / "s")], capture_output=True).stdout == b""

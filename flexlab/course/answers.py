@@ -128,7 +128,7 @@ def _hint(answer):
     return answer.hint if answer.hint.endswith(("?", ".", "!")) else answer.hint + "."
 
 
-def evaluate(task, forms, context=None):
+def evaluate(task, forms, context=None, budget=None):
     """Judge the JSON forms of a task's answers; one :class:`Result` per answer of the task.
 
     Parameters
@@ -138,8 +138,16 @@ def evaluate(task, forms, context=None):
         Answer name -> JSON form (absent: not defined).
     context : Context, optional
         Default: :func:`default_context`.
+    budget : float, optional
+        Seconds the replays of all these answers may take together (default: the context's,
+        :data:`flexlab.course.checks.VERIFY_BUDGET`).
     """
+    from dataclasses import replace
+
     context = default_context(task) if context is None else context
+    if budget is not None:
+        context = replace(context, budget=float(budget))
+    context = context.started()  # one budget for the whole submission
     results = []
     for answer in _task(task):
         if answer.kind == "companion":  # judged with another answer; nothing of its own to say

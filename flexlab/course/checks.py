@@ -33,11 +33,17 @@ value), and a short criterion for the class report. The policy:
   verified by replaying its inputs on that plant (the simulator and the virtual
   rig are deterministic), so relabelled or edited data fail and genuine runs
   pass however they were made.
+* **Verification is bounded.** Every replay and re-measurement runs with the
+  pack's settings, or with the student's settings checked against
+  :data:`REPLAY_BOUNDS` first, and within the submission's time budget
+  (:attr:`Context.budget`, ``flexlab grade --verify-budget``); an answer that
+  cannot be verified within it earns nothing, and its message says so.
 """
 
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
 
@@ -46,7 +52,7 @@ import numpy as np
 from .encoding import PARAMETER_SETS, unpack_array
 
 __all__ = ["Context", "Verdict", "MAGNITUDE_TOLERANCE", "PHASE_TOLERANCE", "EXTRA_DAMPING", "BAND",
-           "FAST_DESIGN_SHARE", "judge"]
+           "FAST_DESIGN_SHARE", "REPLAY_BOUNDS", "VERIFY_BUDGET", "judge"]
 
 #: Relative magnitude error accepted for a transfer function.
 MAGNITUDE_TOLERANCE = 0.005
@@ -58,6 +64,13 @@ EXTRA_DAMPING = 0.05
 BAND = (0.05, 500.0)
 #: Share of the fastest crossover a design needs for full points.
 FAST_DESIGN_SHARE = 0.8
+
+#: Seconds of the grader's time spent verifying one submission's answers by replay, by default.
+VERIFY_BUDGET = 60.0
+#: The measurement settings the grader re-measures a frequency response with; a claim beyond them is
+#: not re-measured (the default sweep: 30 s of settling at most, 3 s windows, about a quarter of an hour).
+REPLAY_BOUNDS = {"frequencies": 200, "settle_time": 120.0, "max_settle": 120.0, "min_duration": 60.0,
+                 "min_periods": 100, "rig_time": 7200.0}
 
 _OMEGA = np.geomspace(*BAND, 400)
 _RAY = 1j * _OMEGA * np.exp(-1j * EXTRA_DAMPING)
@@ -73,10 +86,25 @@ class Context:
         The model constants the notebook runs with (its ``J``).
     spec : DesignSpec or None
         The task-7 specification (default: :class:`flexlab.DesignSpec`).
+    budget : float
+        Seconds the verification of one submission's answers may take (replays, re-measurements).
+    deadline : float or None
+        The ``time.monotonic()`` at which that budget runs out (set by :meth:`started`).
     """
+
+    def started(self):
+        """This context with its budget's clock started now."""
+        return replace(self, deadline=time.monotonic() + self.budget)
+
+    def charge(self):
+        """Raise :class:`OutOfTime` if the budget is spent (called before and during every replay)."""
+        if self.deadline is not None and time.monotonic() > self.deadline:
+            raise OutOfTime()
 
     params: object = None
     spec: object = None
+    budget: float = VERIFY_BUDGET
+    deadline: float = None
 
     def __post_init__(self):
         from ..params import ShaftParams
@@ -88,6 +116,24 @@ class Context:
             raise TypeError(f"params must be a ShaftParams, got {type(self.params).__name__}")
         if not isinstance(self.spec, DesignSpec):
             raise TypeError(f"spec must be a DesignSpec, got {type(self.spec).__name__}")
+
+
+class OutOfTime(Exception):
+    """The submission's verification budget is spent."""
+
+
+class _BudgetedPlant:
+    """A plant whose every batch run first checks the budget (the sweep's re-measurement runs through it)."""
+
+    def __init__(self, plant, context):
+        self._plant, self._context = plant, context
+
+    def __getattr__(self, name):
+        return getattr(self._plant, name)
+
+    def simulate(self, u, z):
+        self._context.charge()
+        return self._plant.simulate(u, z)
 
 
 @dataclass(frozen=True)
@@ -420,13 +466,17 @@ def _recognise_profile(columns, Ts):
     return None, None
 
 
-def _replay(kind, columns, metadata, params):
-    """The speeds the named plant gives for the recorded inputs (open loop), or None."""
+def _replay(kind, columns, metadata, context, params=None):
+    """The speeds the named plant gives for the recorded inputs (open loop), or None.
+
+    ``params``: the simulator's constants, if not the context's.
+    """
     from ..experiment import run_open_loop
     from ..plant import LinearPlant, VirtualLab
 
+    context.charge()
     if kind == "simulator":
-        plant = LinearPlant(params)
+        plant = LinearPlant(context.params if params is None else params)
     else:
         seed = metadata.get("seed", 0)
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
@@ -442,10 +492,11 @@ def _same(a, b):
     return a is not None and np.allclose(a, b, rtol=0, atol=1e-9 * max(1.0, float(np.abs(b).max())))
 
 
-def _pi_commands(columns, metadata):
+def _pi_commands(columns, metadata, context):
     """The digital PI's commands for the recorded r and y, with the gains the recording names, or None."""
     from ..pi import DiscretePI
 
+    context.charge()
     try:
         controller = DiscretePI(metadata["Kp"], metadata["Ki"], metadata.get("Ts", 1e-3),
                                 metadata.get("u_max", 18.0), metadata.get("anti_windup", True))
@@ -498,15 +549,15 @@ def _judge_recording(name, data, context, profile, plant, closed):
                       f"{0.5 * _DEFAULT_HOLD[profile]:g} s).", "hold")
     claimed = metadata.get("plant")
     y = columns["y"]
-    simulated = _replay("simulator", columns, metadata, context.params)
+    simulated = _replay("simulator", columns, metadata, context)
     notes = []
     if plant == "simulator":
         if not _same(simulated, y):
-            if _same(_replay("virtual rig", columns, metadata, context.params), y):
+            if _same(_replay("virtual rig", columns, metadata, context), y):
                 return _wrong(f"{name} was recorded on the virtual rig; the task asks for the simulator.", "plant")
             J = metadata.get("J")
             if isinstance(J, float) and J > 0 and not math.isclose(J, context.params.J) and _same(
-                    _replay("simulator", columns, metadata, replace(context.params, J=J)), y):
+                    _replay("simulator", columns, metadata, context, replace(context.params, J=J)), y):
                 return _wrong(f"{name} was simulated with {_inertia_text(J)}; this notebook runs with "
                               f"{_inertia_text(context.params.J)}.", "J")
             return _wrong(f"{name} is not the simulator's response to its own inputs: replayed on the simulator, the "
@@ -516,14 +567,14 @@ def _judge_recording(name, data, context, profile, plant, closed):
             return _wrong(f"{name} holds the simulator's speeds (whatever its metadata says); the task asks for the "
                           "rig.", "relabelled")
         if claimed == "virtual rig":
-            if not _same(_replay("virtual rig", columns, metadata, context.params), y):
+            if not _same(_replay("virtual rig", columns, metadata, context), y):
                 return _wrong(f"{name} is not the virtual rig's response to its own inputs (replayed with seed "
                               f"{metadata.get('seed', 0)}, the speeds differ).", "not genuine")
         else:
             notes.append(f"{name} was recorded on {claimed or 'an unnamed plant'!s}, which the grader cannot replay: "
                          "it was checked for its shape and profile only.")
     if closed:
-        commands = _pi_commands(columns, metadata)
+        commands = _pi_commands(columns, metadata, context)
         if commands is None:
             return _wrong(f"{name} does not say which PI ran (its metadata has no Kp and Ki): run it with "
                           "run_closed_loop and the digital PI.", "controller")
@@ -544,6 +595,25 @@ def _rig_features():
 
     rig = VirtualLab().linear_model()[0, 0]
     return antiresonance_frequency(rig), resonance_frequency(rig)
+
+
+def _beyond_bounds(requested, settings):
+    """What in a measurement's claimed settings exceeds :data:`REPLAY_BOUNDS`, in words ("" if nothing)."""
+    bounds = REPLAY_BOUNDS
+    if requested.size > bounds["frequencies"]:
+        return f"it has {requested.size} frequencies (at most {bounds['frequencies']})"
+    for key in ("settle_time", "max_settle", "min_duration", "min_periods"):
+        value = settings.get(key)
+        if value is not None and value > bounds[key]:
+            return f"its {key} is {value:g} (at most {bounds[key]:g})"
+    if np.any(requested <= 0):
+        return ""  # the measurement itself refuses these, with its own message
+    windows = np.maximum(settings["min_periods"], np.ceil(settings["min_duration"] * requested / (2 * np.pi)))
+    wait = settings["settle_time"] if settings["settle_time"] is not None else settings["max_settle"]
+    rig_time = float(np.sum(wait + 2 * windows * 2 * np.pi / requested))
+    if rig_time > bounds["rig_time"]:
+        return f"its settings ask for up to {rig_time / 60:.0f} min of rig time (at most {bounds['rig_time'] / 60:g} min)"
+    return ""
 
 
 def _judge_frequency_response(name, data, context):
@@ -571,14 +641,20 @@ def _judge_frequency_response(name, data, context):
     settings = replay_settings(metadata)
     if settings is None:
         return _wrong(f"{name} does not say how it was measured: use measure_frequency_response.", "form")
+    beyond = _beyond_bounds(requested, settings)
+    if beyond:
+        return _wrong(f"{name} could not be verified: {beyond}, more than the grader re-measures "
+                      "(measure with the default settings).", "not verified")
     seed = metadata.get("seed", 0)
     if metadata.get("plant") == "virtual rig" and isinstance(seed, int) and not isinstance(seed, bool) and seed >= 0:
-        again = measure_frequency_response(VirtualLab(seed=seed), requested, progress=False, **settings)
+        again = measure_frequency_response(_BudgetedPlant(VirtualLab(seed=seed), context), requested, progress=False,
+                                           **settings)
         if not (np.array_equal(again.omega, omega) and np.allclose(again.response, response, rtol=1e-9, atol=0)):
             return _wrong(f"{name} is not what the virtual rig gives at these frequencies (measured again, it differs).",
                           "not genuine")
     else:
-        again = measure_frequency_response(LinearPlant(context.params), requested, progress=False, **settings)
+        again = measure_frequency_response(_BudgetedPlant(LinearPlant(context.params), context), requested,
+                                           progress=False, **settings)
         if np.allclose(again.response, response, rtol=1e-9, atol=0):
             return _wrong(f"{name} was measured on the simulator; the task asks for the rig.", "plant")
         return _wrong(f"{name} was not measured on the virtual rig (its metadata names {metadata.get('plant')!r}).",
@@ -617,6 +693,8 @@ def judge(spec, data, others, context):
     name = spec.name
     if data is None:
         return _wrong(f"{name} is not defined.", "missing")
+    if context.deadline is None:
+        context = context.started()
     try:
         if spec.kind == "tf":
             return _judge_tf(name, data, context, spec.reference)
@@ -633,6 +711,9 @@ def judge(spec, data, others, context):
             return _judge_recording(name, data, context, profile, plant, closed)
         if spec.kind == "frequency_response":
             return _judge_frequency_response(name, data, context)
+    except OutOfTime:
+        return _wrong(f"{name} could not be verified in the time allowed ({context.budget:g} s for a submission's "
+                      "replays): it earns no points.", "not verified in time")
     except Exception as exc:  # a judge must never stop a batch: say what could not be checked
         return _wrong(f"{name} could not be checked ({type(exc).__name__}: {exc}).", "could not be checked")
     raise ValueError(f"unknown answer kind {spec.kind!r}")

@@ -6,7 +6,15 @@ with a hook that writes the task's answers to ``answers.json`` after every cell
 (:func:`flexlab.course.answers.install_capture`), so it can be started ahead of its turn and a
 later crash, hang or flood keeps what was answered before. Each cell has ``timeout`` seconds:
 then the kernel is interrupted and the run goes on; a cell that ignores the interrupt is stopped,
-kernel and all, ``grace`` seconds later.
+kernel and all, ``grace`` seconds later. The whole notebook has ``notebook_timeout`` seconds.
+
+Nothing a run writes is read by another: the kernel's standard output and error go to a pipe of
+its own that the grader drains, keeping a few kilobytes and stopping the run past ``log_limit``
+bytes; messages from the kernel larger than the output limit are refused by ZeroMQ before they are
+received (``ZMQ_MAXMSGSIZE``: the connection drops, the grader notices and stops the run), so no
+message is ever decoded, or even held, in the grader's memory beyond that size. Text that comes
+from the submission (an exception's message, the kernel's last words) is quoted as such in a
+reason, never presented as the grader's.
 
 Outcomes (:class:`RunOutcome`): ``ok``; ``error`` (a cell raised, the kernel died, a limit was
 reached); ``timeout`` (a cell ran longer than ``timeout``).
@@ -16,10 +24,11 @@ from __future__ import annotations
 
 import asyncio
 import json
+import math
 import os
 from dataclasses import dataclass, field
 
-__all__ = ["RunOutcome", "KernelRun", "ANSWERS_FILE", "PRELOAD"]
+__all__ = ["RunOutcome", "KernelRun", "ANSWERS_FILE", "PRELOAD", "quoted"]
 
 #: Where the kernel writes its answers, in the scratch folder.
 ANSWERS_FILE = "answers.json"
@@ -39,6 +48,51 @@ class RunOutcome:
 
 class _OutputLimitExceeded(RuntimeError):
     pass
+
+
+def quoted(text, limit=200):
+    """A submission's words, quoted for a reason: control characters escaped, cut at ``limit`` characters."""
+    text = str(text)
+    cut = len(text) > limit
+    text = "".join(c if c.isprintable() else repr(c)[1:-1] for c in text[:limit])
+    return '"' + text.replace('"', "'") + ('..."' if cut else '"')
+
+
+class _LogPipe(asyncio.Protocol):
+    """The kernel's standard output and error: drained as it comes, the last bytes kept, the total counted."""
+
+    def __init__(self, limit, on_flood):
+        self.limit, self.on_flood = limit, on_flood
+        self.size = 0
+        self.tail = b""
+        self.flooded = False
+        self.transport = None
+
+    # asyncio protocol
+    def connection_made(self, transport):
+        self.transport = transport
+
+    def data_received(self, data):
+        self.size += len(data)
+        self.tail = (self.tail + data)[-2000:]
+        if self.size > self.limit and not self.flooded:
+            self.flooded = True
+            self.on_flood()
+
+    def eof_received(self):
+        return False
+
+    def connection_lost(self, exc):
+        pass
+
+    def last_words(self):
+        lines = self.tail.decode("utf-8", "replace").strip().splitlines()
+        return lines[-1] if lines else ""
+
+    def close(self):
+        if self.transport is not None:
+            self.transport.close()
+            self.transport = None
 
 
 def _quiet_logger():
@@ -72,7 +126,18 @@ def _client_class():
     return LimitedClient
 
 
-def _kernel_manager(sandbox, task):
+def _bounded_context(max_message):
+    """A ZeroMQ context whose sockets refuse any incoming message larger than ``max_message`` bytes."""
+    import zmq
+    import zmq.asyncio
+
+    context = zmq.asyncio.Context()
+    context.setsockopt(zmq.MAXMSGSIZE, int(max_message))
+    context.setsockopt(zmq.LINGER, 0)
+    return context
+
+
+def _kernel_manager(sandbox, task, context):
     from jupyter_client.kernelspec import KernelSpec
     from jupyter_client.manager import AsyncKernelManager
 
@@ -91,7 +156,7 @@ def _kernel_manager(sandbox, task):
             return True
 
     manager = SandboxKernelManager(kernel_name="flexlab-sandboxed", transport="ipc", ip=f"{scratch}/k",
-                                   connection_file=f"{scratch}/kernel.json")
+                                   connection_file=f"{scratch}/kernel.json", context=context)
     manager._kernel_spec = KernelSpec(argv=sandbox.argv(), display_name="flexlab (sandboxed)", language="python",
                                       interrupt_mode="message", env={} if sandbox.enabled else sandbox.environment(),
                                       metadata={})
@@ -107,18 +172,23 @@ class KernelRun:
         Prepared; the kernel's folder.
     task : int
         Whose answers the kernel captures.
-    log_path : str or Path
-        The kernel's standard error (outside the sandbox).
+    output_limit : int
+        Bytes: the largest message accepted from the kernel, and the most it may write to its
+        standard output and error (a pipe of this run's own).
     startup_timeout : float
         Seconds the kernel may take to start.
     """
 
-    def __init__(self, sandbox, task, log_path, startup_timeout=120.0):
-        self.sandbox, self.task, self.log_path = sandbox, task, log_path
+    def __init__(self, sandbox, task, output_limit=5_000_000, startup_timeout=120.0):
+        self.sandbox, self.task, self.output_limit = sandbox, task, output_limit
         self.startup_timeout = startup_timeout
         self.km = self.kc = None
         self.started = None  # a task that starts the kernel
         self.failure = None
+        self.log = None
+        self.context = None
+        self.oversized = False  # the kernel sent a message above the limit
+        self.watchers = []
 
     def start(self):
         """Begin starting the kernel in the background (returns at once)."""
@@ -126,37 +196,76 @@ class KernelRun:
             self.started = asyncio.ensure_future(self._start())
         return self.started
 
+    def _on_flood(self):
+        asyncio.ensure_future(self._kill())
+
     async def _start(self):
+        loop = asyncio.get_running_loop()
         try:
-            self.km, arguments = _kernel_manager(self.sandbox, self.task)
-            log = open(self.log_path, "ab")
+            # the messages' bound, with room for the envelope of the largest output the limit allows
+            self.context = _bounded_context(self.output_limit + 65536)
+            self.km, arguments = _kernel_manager(self.sandbox, self.task, self.context)
+            read_end, write_end = os.pipe()
             try:
+                os.set_blocking(read_end, False)
+                _, self.log = await loop.connect_read_pipe(lambda: _LogPipe(self.output_limit, self._on_flood),
+                                                           os.fdopen(read_end, "rb", buffering=0))
                 await self.km.start_kernel(extra_arguments=arguments, cwd=str(self.sandbox.scratch),
-                                           stdout=log, stderr=log, stdin=__import__("subprocess").DEVNULL)
+                                           stdout=write_end, stderr=write_end,
+                                           stdin=__import__("subprocess").DEVNULL)
             finally:
-                log.close()
-            self.kc = self.km.client()
+                os.close(write_end)  # the kernel holds its own copy
+            self.kc = self.km.client(context=self.context)
             self.kc.start_channels()
+            self._watch(self.kc.iopub_channel.socket)
+            self._watch(self.kc.shell_channel.socket)
             await self.kc.wait_for_ready(timeout=self.startup_timeout)
         except Exception as exc:  # a kernel that cannot start: the run's outcome says why
-            self.failure = f"the kernel did not start ({type(exc).__name__}: {exc}){self._log_tail()}"
+            if self.log is not None and self.log.flooded:
+                self.failure = self._flood_reason("while it started")
+            else:
+                self.failure = f"the kernel did not start ({type(exc).__name__}: {exc}){self._last_words()}"
 
-    def _log_tail(self, size=2000):
-        try:
-            with open(self.log_path, "rb") as fh:
-                fh.seek(max(0, os.path.getsize(self.log_path) - size))
-                lines = fh.read().decode("utf-8", "replace").strip().splitlines()
-        except OSError:
-            return ""
-        return f"; its last words: {lines[-1][:200]}" if lines else ""
+    def _watch(self, socket):
+        """Stop the run when ZeroMQ drops the kernel's connection while the kernel lives: an oversized message."""
+        import zmq
+        from zmq.utils.monitor import recv_monitor_message
 
-    async def execute(self, nb, timeout, output_limit, grace=5.0, stopping=lambda: False):
+        monitor = socket.get_monitor_socket(zmq.EVENT_DISCONNECTED)
+
+        async def watch():
+            try:
+                while True:
+                    await recv_monitor_message(monitor)
+                    await asyncio.sleep(0.3)  # a kernel that died drops its connections too: let it be reaped
+                    provisioner = self.km.provisioner if self.km else None
+                    if provisioner is not None and await provisioner.poll() is None:
+                        self.oversized = True
+                        await self._kill()
+                        return
+            except (asyncio.CancelledError, zmq.ZMQError):
+                pass
+
+        self.watchers.append((socket, monitor, asyncio.ensure_future(watch())))
+
+    def _flood_reason(self, where):
+        return (f"the kernel wrote more than {self.output_limit / 1e6:g} MB to its standard output and error "
+                f"{where} (the output limit): the run was stopped")
+
+    def _last_words(self):
+        words = self.log.last_words() if self.log is not None else ""
+        return f"; the last line the kernel wrote (the submission's words, quoted): {quoted(words)}" if words else ""
+
+    async def execute(self, nb, timeout, output_limit, grace=5.0, stopping=lambda: False, notebook_timeout=None):
         """Execute every code cell of ``nb`` (in place); return a :class:`RunOutcome`.
 
         A cell is interrupted after ``timeout`` s, and stopped (kernel and all) if it is still
         running ``grace`` s later (at most half the timeout: nbclient interrupts again after
-        another ``timeout``).
+        another ``timeout``). The notebook as a whole has ``notebook_timeout`` s (default: no
+        bound): the cell running then is interrupted likewise, and no cell after it runs.
         """
+        import time
+
         grace = min(grace, 0.5 * timeout)  # ``stopping()``: the batch is being stopped (Ctrl-C)
         from nbclient.exceptions import DeadKernelError
 
@@ -170,9 +279,16 @@ class KernelRun:
         client.reset_execution_trackers()
         outcome = RunOutcome()
         kills_before = self.sandbox.oom_kills()
+        deadline = None if notebook_timeout is None else time.monotonic() + notebook_timeout
+        whole = f"the notebook ran longer than {notebook_timeout:g} s in all" if notebook_timeout else ""
         for index, cell in enumerate(nb.cells):
             if cell.cell_type != "code":
                 continue
+            left = math.inf if deadline is None else deadline - time.monotonic()
+            if left <= 0:
+                return RunOutcome("timeout", f"{whole}: stopped before cell {index + 1}", outcome.cells_run)
+            cell_timeout = min(timeout, left)
+            client.timeout = max(1, math.ceil(cell_timeout)) if cell_timeout < timeout else timeout
             # nbclient turns any cancellation of a cell into DeadKernelError: so at the deadline the kernel is
             # killed, and the flag tells that death from the others
             overdue = {"hit": False}
@@ -181,7 +297,7 @@ class KernelRun:
                 overdue["hit"] = True
                 asyncio.ensure_future(self._kill())
 
-            watchdog = asyncio.get_running_loop().call_later(timeout + grace, stop_overdue)
+            watchdog = asyncio.get_running_loop().call_later(client.timeout + grace, stop_overdue)
             try:
                 await client.async_execute_cell(cell, index, execution_count=client.code_cells_executed + 1)
             except _OutputLimitExceeded as exc:
@@ -191,20 +307,25 @@ class KernelRun:
                 if stopping():  # nbclient reports a cancelled cell as a dead kernel
                     raise asyncio.CancelledError() from None
                 if overdue["hit"]:
-                    return RunOutcome("timeout", f"cell {index + 1} ran longer than {timeout:g} s and ignored the "
-                                                 "interrupt: the kernel was stopped", outcome.cells_run)
+                    said = (f"{whole}: cell {index + 1}" if client.timeout < timeout
+                            else f"cell {index + 1} ran longer than {timeout:g} s and")
+                    return RunOutcome("timeout", f"{said} ignored the interrupt: the kernel was stopped",
+                                      outcome.cells_run)
                 return RunOutcome("error", await self._death(index, kills_before), outcome.cells_run)
             finally:
                 watchdog.cancel()
             outcome.cells_run += 1
             errors = [o for o in cell.get("outputs", []) if o.get("output_type") == "error"]
+            interrupted = any(o.get("ename") == "KeyboardInterrupt" for o in errors)
+            if interrupted and client.timeout < timeout:  # the notebook's time is up: no cell after this one
+                return RunOutcome("timeout", f"{whole}: cell {index + 1} was interrupted", outcome.cells_run)
             if errors and outcome.status == "ok":
-                name, value = errors[0].get("ename", "an error"), str(errors[0].get("evalue", ""))
-                if name == "KeyboardInterrupt":  # interrupted at the timeout; the cells after it still run
+                name, value = str(errors[0].get("ename", "an error")), str(errors[0].get("evalue", ""))
+                if interrupted:  # interrupted at the timeout; the cells after it still run
                     outcome.status, outcome.reason = "timeout", f"cell {index + 1} ran longer than {timeout:g} s"
                 else:
                     outcome.status = "error"
-                    outcome.reason = f"cell {index + 1} raised {name}: {value}"[:300]
+                    outcome.reason = f"cell {index + 1} raised {quoted(name, 60)}: {quoted(value)}"
                     if name == "MemoryError":
                         outcome.reason += f" (the memory limit is {self.sandbox.limits.memory / 2**30:g} GiB)"
         return outcome
@@ -212,6 +333,11 @@ class KernelRun:
     async def _death(self, index, kills_before):
         code = await self.km.provisioner.poll() if self.km and self.km.provisioner else None
         limits = self.sandbox.limits
+        if self.oversized:
+            return (f"the kernel sent a message larger than the output limit of {self.output_limit / 1e6:g} MB in "
+                    f"cell {index + 1}: it was refused unread, and the run was stopped")
+        if self.log is not None and self.log.flooded:
+            return self._flood_reason(f"in cell {index + 1}")
         if self.sandbox.oom_kills() > kills_before:
             return f"the kernel was killed in cell {index + 1}: it exceeded the memory limit of {limits.memory / 2**30:g} GiB"
         if code in (152, -24):  # SIGXCPU
@@ -232,6 +358,14 @@ class KernelRun:
                 await self.started
             except BaseException:
                 pass
+        for socket, monitor, watcher in self.watchers:
+            watcher.cancel()
+            try:
+                socket.disable_monitor()
+            except Exception:
+                pass
+            monitor.close(linger=0)
+        self.watchers = []
         if self.kc is not None:
             try:
                 self.kc.stop_channels()
@@ -249,3 +383,8 @@ class KernelRun:
                 await manager.cleanup_resources()
             except Exception:
                 pass
+        if self.log is not None:
+            self.log.close()
+        if self.context is not None:
+            self.context.destroy(linger=0)
+            self.context = None

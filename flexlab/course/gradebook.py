@@ -27,6 +27,9 @@ from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .feedback import feedback_page
+from .records import Grade, printable, read_csv, read_grades, read_journal, write_csv
+
 __all__ = ["SHEET_COLUMNS", "GradebookError", "write_sheet", "read_sheets", "make_gradebook", "Gradebook"]
 
 SHEET_COLUMNS = ("student", "task", "question", "file", "prompt", "answer", "available", "rubric", "points", "comment")
@@ -43,7 +46,8 @@ def _question_key(question):
 
 
 def _plain(markdown):
-    return markdown.strip()
+    """An answer's text for the sheet: blank lines around it dropped, a leading space kept (it may be meant)."""
+    return markdown.rstrip().lstrip("\r\n")
 
 
 def sheet_rows(grades):
@@ -54,13 +58,19 @@ def sheet_rows(grades):
             if answer.get("question") is None:
                 continue  # an answer cell that names no question: shown on the feedback page, not marked here
             answered = answer.get("answered")
-            rows.append({"student": grade.student, "task": grade.task, "question": answer["question"],
-                         "file": Path(grade.file).name, "prompt": _plain(answer.get("prompt", "")),
+            student, task, question, file = _answer_key(grade, answer["question"])
+            rows.append({"student": student, "task": grade.task, "question": answer["question"],
+                         "file": file, "prompt": _plain(answer.get("prompt", "")),
                          "answer": _plain(answer["text"]) if answered else "", "available": f"{answer['points']:g}",
                          "rubric": answer.get("rubric", ""), "points": "" if answered else "0",
                          "comment": "" if answered else NOT_ANSWERED})
     rows.sort(key=lambda r: (int(r["task"]), _question_key(r["question"]), r["student"], r["file"]))
     return rows
+
+
+def _answer_key(grade, question):
+    """(student, task, question, file) of a written answer, as the sheet spells them."""
+    return (printable(grade.student), str(grade.task), str(question), printable(Path(grade.file).name))
 
 
 def _row_key(row):
@@ -73,23 +83,20 @@ def write_sheet(grades, path):
     A row keeps its ``points`` and ``comment`` from the sheet at ``path`` when the answer is unchanged
     (re-grading or ``--resume`` does not undo the assistants' work).
     """
-    from .grading import _write_csv_atomically
-
     path = Path(path)
     kept = {}
     if path.is_file():
         try:
-            with open(path, newline="", encoding="utf-8") as fh:
-                for row in csv.DictReader(fh):
-                    kept[_row_key(row)] = row
-        except (OSError, csv.Error, KeyError):
+            for row in read_csv(path)[1]:
+                kept[_row_key(row)] = row
+        except (OSError, csv.Error, KeyError, UnicodeDecodeError):
             kept = {}
     rows = sheet_rows(grades)
     for row in rows:
         old = kept.get(_row_key(row))
         if old is not None and old.get("answer", "") == row["answer"] and (old.get("points") or old.get("comment")):
             row["points"], row["comment"] = old.get("points", ""), old.get("comment", "")
-    _write_csv_atomically(rows, path, SHEET_COLUMNS)
+    write_csv(rows, path, SHEET_COLUMNS)
     return rows
 
 
@@ -136,39 +143,40 @@ def read_sheets(paths, known):
         name = path.name
         if not path.is_file():
             raise GradebookError(f"grading sheet {path} does not exist")
-        with open(path, newline="", encoding="utf-8-sig") as fh:
-            reader = csv.DictReader(fh)
-            missing = [c for c in ("student", "task", "question", "file", "points", "comment")
-                       if c not in (reader.fieldnames or [])]
-            if missing:
-                raise GradebookError(f"{name}: the columns {', '.join(missing)} are missing (a sheet written by "
-                                     "flexlab grade has them)")
-            seen = {}
-            for line, row in enumerate(reader, start=2):
-                key = (row["student"], str(row["task"]).strip(), str(row["question"]).strip(), row["file"])
-                if key[0] not in students:
-                    raise GradebookError(f"{name}, row {line}, column student: {key[0]!r} is not a graded student")
-                if (key[1], key[2]) not in questions:
-                    raise GradebookError(f"{name}, row {line}, column question: task {key[1]} has no written "
-                                         f"question {key[2]!r}")
-                if key not in known:
-                    raise GradebookError(f"{name}, row {line}: {key[0]} handed in no {key[3]!r} with question {key[2]}")
-                if key in seen:
-                    raise GradebookError(f"{name}, rows {seen[key]} and {line}: the same answer twice "
-                                         f"({key[0]}, question {key[2]})")
-                seen[key] = line
-                available = known[key]
-                points = _number(row.get("points", ""), name, line, "points")
-                if points is not None and not 0 <= points <= available:
-                    raise GradebookError(f"{name}, row {line}, column points: {points:g} is outside 0 to {available:g}")
-                mark = Mark(points, available, (row.get("comment") or "").strip(), name, line)
-                if points is None and not mark.comment:
-                    continue  # not marked in this sheet
-                earlier = marks.get(key)
-                if earlier is not None and (earlier.points, earlier.comment) != (mark.points, mark.comment):
-                    raise GradebookError(f"{earlier.sheet} row {earlier.line} and {name} row {line} mark "
-                                         f"{key[0]}'s answer to question {key[2]} differently")
-                marks[key] = mark
+        try:
+            fieldnames, sheet = read_csv(path, encoding="utf-8-sig")
+        except (UnicodeDecodeError, csv.Error) as exc:
+            raise GradebookError(f"{name}: not a CSV file in UTF-8 ({type(exc).__name__}: {exc})") from None
+        missing = [c for c in ("student", "task", "question", "file", "points", "comment") if c not in fieldnames]
+        if missing:
+            raise GradebookError(f"{name}: the columns {', '.join(missing)} are missing (a sheet written by "
+                                 "flexlab grade has them)")
+        seen = {}
+        for line, row in enumerate(sheet, start=2):
+            key = (row["student"], str(row["task"]).strip(), str(row["question"]).strip(), row["file"])
+            if key[0] not in students:
+                raise GradebookError(f"{name}, row {line}, column student: {key[0]!r} is not a graded student")
+            if (key[1], key[2]) not in questions:
+                raise GradebookError(f"{name}, row {line}, column question: task {key[1]} has no written "
+                                     f"question {key[2]!r}")
+            if key not in known:
+                raise GradebookError(f"{name}, row {line}: {key[0]} handed in no {key[3]!r} with question {key[2]}")
+            if key in seen:
+                raise GradebookError(f"{name}, rows {seen[key]} and {line}: the same answer twice "
+                                     f"({key[0]}, question {key[2]})")
+            seen[key] = line
+            available = known[key]
+            points = _number(row.get("points", ""), name, line, "points")
+            if points is not None and not 0 <= points <= available:
+                raise GradebookError(f"{name}, row {line}, column points: {points:g} is outside 0 to {available:g}")
+            mark = Mark(points, available, (row.get("comment") or "").strip(), name, line)
+            if points is None and not mark.comment:
+                continue  # not marked in this sheet
+            earlier = marks.get(key)
+            if earlier is not None and (earlier.points, earlier.comment) != (mark.points, mark.comment):
+                raise GradebookError(f"{earlier.sheet} row {earlier.line} and {name} row {line} mark "
+                                     f"{key[0]}'s answer to question {key[2]} differently")
+            marks[key] = mark
     return marks
 
 
@@ -196,9 +204,7 @@ class Gradebook:
 
 def _load_grades(folder):
     """The grades of ``grades.csv``, with their details (verdicts, written answers) from the journal."""
-    from .grading import Grade, _read_journal, read_grades
-
-    details = _read_journal(folder)
+    details = {printable(key): grade for key, grade in read_journal(folder).items()}
     return [details.get(row["file"]) or Grade.from_journal({"row": row}) for row in read_grades(folder)]
 
 
@@ -293,8 +299,6 @@ def make_gradebook(grades_dir, sheets=None, out_dir=None):
     GradebookError
         For a sheet with a mistake (naming the sheet, the row and the column) or a folder without grades.
     """
-    from .grading import _write_csv_atomically, feedback_page
-
     grades_dir = Path(grades_dir)
     out_dir = Path(out_dir or grades_dir)
     if out_dir.exists() and not out_dir.is_dir():
@@ -307,8 +311,7 @@ def make_gradebook(grades_dir, sheets=None, out_dir=None):
     for grade in grades:
         for answer in grade.written:
             if answer.get("question") is not None:
-                known[(grade.student, str(grade.task), str(answer["question"]), Path(grade.file).name)] = float(
-                    answer["points"])
+                known[_answer_key(grade, answer["question"])] = float(answer["points"])
     if not sheets:  # the sheet flexlab grade wrote, if there is one (a class without written questions has none)
         sheets = [grades_dir / "written.csv"] if (grades_dir / "written.csv").is_file() else []
     marks = read_sheets(list(sheets), known)
@@ -324,8 +327,11 @@ def make_gradebook(grades_dir, sheets=None, out_dir=None):
         row = {"student": student}
         total_auto = total_written = total_max = 0.0
         problems, unmarked = [], 0
+        for grade in by_student[student]:
+            if not grade.counted:
+                problems.append(f"{grade.task:02d}:not counted {printable(Path(grade.file).name)}")
         for task in tasks:
-            mine = [g for g in by_student[student] if g.task == task]
+            mine = [g for g in by_student[student] if g.task == task and g.counted]
             auto = sum(g.score for g in mine)
             written = 0.0
             available = 0.0
@@ -333,7 +339,7 @@ def make_gradebook(grades_dir, sheets=None, out_dir=None):
                 for answer in g.written:
                     if answer.get("question") is None:
                         continue
-                    key = (student, str(task), str(answer["question"]), Path(g.file).name)
+                    key = _answer_key(g, answer["question"])
                     available += float(answer["points"])
                     mark = marks.get(key)
                     if mark is not None and mark.points is not None:
@@ -355,12 +361,11 @@ def make_gradebook(grades_dir, sheets=None, out_dir=None):
         rows.append(row)
     columns = ["student", *[f"task{t:02d}_{part}" for t in tasks for part in ("auto", "written")], "auto", "written",
                "total", "max", "runs_flagged", "written_unmarked"]
-    _write_csv_atomically(rows, out_dir / "gradebook.csv", columns)
+    write_csv(rows, out_dir / "gradebook.csv", columns)
     for grade in grades:
         points = {}
         for answer in grade.written:
-            key = (grade.student, str(grade.task), str(answer.get("question")), Path(grade.file).name)
-            mark = marks.get(key)
+            mark = marks.get(_answer_key(grade, answer.get("question")))
             if mark is not None and mark.points is not None:
                 points[answer["question"]] = (mark.points, mark.available, mark.comment)
         if grade.feedback:

@@ -3,54 +3,67 @@
 Each submission runs in a fresh kernel of its own inside a sandbox
 (:mod:`flexlab.course.sandbox`); the kernel writes the task's answers after every cell, and
 the grader judges them in its own process (:mod:`flexlab.course.answers`), so nothing a
-notebook prints or does to its own files carries weight. Submissions are only read.
+notebook prints or does to its own files carries weight. Submissions are only read, and never
+through a link: a symbolic link (or anything but a regular file or folder) among them is refused
+unread (:mod:`flexlab.course.files`).
 
-======== ===========================================================================
-status   meaning
-======== ===========================================================================
-ok       every cell ran; the score is the points of the answers judged right
-error    a cell raised, the kernel died, a limit was reached (memory, output, CPU
-         time), or the grader could not judge it: answers given before still count
-timeout  a cell ran longer than ``--timeout`` seconds (interrupted; if it ignored
-         the interrupt, the kernel was stopped): answers given before still count
-invalid  not a readable notebook, larger than 20 MB, or no task number (file name
-         ``NN_name.ipynb`` or ``--task``)
-======== ===========================================================================
+=========== ===========================================================================
+status      meaning
+=========== ===========================================================================
+ok          every cell ran; the score is the points of the answers judged right
+error       a cell raised, the kernel died, a limit was reached (memory, output, CPU
+            time), or the grader could not judge it: answers given before still count
+timeout     a cell ran longer than ``--timeout`` seconds, or the notebook longer than
+            ``--notebook-timeout`` (interrupted; if it ignored the interrupt, the kernel
+            was stopped): answers given before still count
+invalid     not a readable notebook, larger than 20 MB, a symbolic link or special file,
+            no task number (file name ``NN_name.ipynb`` or ``--task``), or a second
+            notebook of a task by one student (not counted: the released name counts)
+=========== ===========================================================================
 
 The task comes from the file name's ``NN_`` prefix (or ``--task``), the student from the
 folder that holds the file (``submissions/<student>/NN_name.ipynb``). ``grades.csv`` is
-rewritten atomically as submissions finish, from a journal that ``--resume`` continues;
-one HTML feedback page per submission gathers the verdicts and the written answers with
-their questions, and ``written.csv`` lists the written answers for marking by hand
-(:mod:`flexlab.course.gradebook`). ``--shard K/N`` grades a deterministic share, ``--merge`` joins shards.
+rewritten atomically as submissions finish, from a journal that ``--resume`` continues
+(both in :mod:`flexlab.course.records`); one HTML feedback page per submission gathers the
+verdicts and the written answers with their questions, and ``written.csv`` lists the written
+answers for marking by hand (:mod:`flexlab.course.gradebook`). ``--shard K/N`` grades a
+deterministic share, ``--merge`` joins shards. One grader at a time writes into an output
+folder, and graders side by side never share a sandbox uid (:mod:`flexlab.course.locks`).
 """
 
 from __future__ import annotations
 
 import asyncio
-import csv
+import contextlib
 import hashlib
-import html
 import json
 import os
 import re
 import shutil
 import signal
 import tempfile
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
+
+from .feedback import feedback_page
+from .files import FileRefused, kind_of, read_regular
+from .records import CSV_COLUMNS, Grade, append_journal, printable, read_grades, read_journal, write_csv, write_journal
 
 __all__ = ["Submission", "Grade", "collect_submissions", "grade_submissions", "GradingInterrupted", "select_shard",
            "merge_grades", "parse_shard", "read_grades", "CSV_COLUMNS", "STATUSES", "MAX_NOTEBOOK_BYTES",
-           "MAX_ANSWER_BYTES", "validate_timeout"]
+           "MAX_ANSWER_BYTES", "MAX_RESULTS_BYTES", "NOTEBOOK_TIMEOUT", "RESULTS_FILE", "validate_timeout",
+           "cleanup"]
 
-CSV_COLUMNS = ("student", "file", "task", "score", "max_score", "status", "reason", "feedback")
 STATUSES = ("ok", "error", "timeout", "invalid")
 #: A submission larger than this is invalid.
 MAX_NOTEBOOK_BYTES = 20_000_000
 #: An answers file larger than this is an error.
 MAX_ANSWER_BYTES = 10_000_000
-JOURNAL = ".flexlab-journal.jsonl"
+#: The student's results file (handed over between tasks), given to their runs up to this size.
+MAX_RESULTS_BYTES = 1_000_000
+RESULTS_FILE = "flexlab-results.json"
+#: Seconds a whole notebook may run by default (notebook 08, the longest, takes well under a minute).
+NOTEBOOK_TIMEOUT = 1200.0
 BATCH = "batch.json"
 _TASK_NAME = re.compile(r"^(\d\d)_[^/\\]*\.ipynb$")
 
@@ -65,72 +78,70 @@ class GradingInterrupted(KeyboardInterrupt):
 
 @dataclass(frozen=True)
 class Submission:
-    """One file to grade: where it is, whose it is, which task it is graded as."""
+    """One file to grade: where it is, whose it is, which task it is graded as.
+
+    ``problem`` says why it is not run (invalid); ``counted`` is False for a second notebook of
+    a task by the same student.
+    """
 
     path: str
     student: str
     task: int | None
     problem: str = ""
+    counted: bool = True
 
     @property
     def key(self):
         return self.path
 
 
-@dataclass
-class Grade:
-    """The grade of one submission, with what its feedback page shows."""
+def _seconds(value, option, default):
+    """A finite number of seconds > 0 (``None``: the default)."""
+    import math
 
-    student: str
-    file: str
-    task: int | None
-    score: float
-    max_score: float
-    status: str
-    reason: str
-    feedback: str = ""
-    results: list = field(default_factory=list)
-    written: list = field(default_factory=list)
-    notes: list = field(default_factory=list)
-    sha256: str = ""
-
-    def row(self):
-        return {"student": self.student, "file": self.file, "task": "" if self.task is None else self.task,
-                "score": f"{self.score:g}", "max_score": f"{self.max_score:g}", "status": self.status,
-                "reason": self.reason, "feedback": self.feedback}
-
-    def to_journal(self):
-        return {"row": self.row(), "sha256": self.sha256, "results": self.results, "written": self.written,
-                "notes": self.notes}
-
-    @classmethod
-    def from_journal(cls, entry):
-        row = entry["row"]
-        return cls(row["student"], row["file"], int(row["task"]) if str(row["task"]).strip() else None,
-                   float(row["score"]), float(row["max_score"]), row["status"], row["reason"], row["feedback"],
-                   entry.get("results", []), entry.get("written", []), entry.get("notes", []), entry.get("sha256", ""))
+    if value is None:
+        return default
+    try:
+        seconds = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{option} must be a number of seconds > 0, got {value!r}") from None
+    if not math.isfinite(seconds) or seconds <= 0:
+        raise ValueError(f"{option} must be a finite number of seconds > 0, got {value!r}")
+    return seconds
 
 
-def validate_timeout(value):
-    """``--timeout`` as a float; it must be finite and above zero.
+def validate_timeout(value, option="--timeout"):
+    """``--timeout`` (or another option of seconds) as a float; it must be finite and above zero.
 
     Raises
     ------
     ValueError
     """
-    import math
+    return _seconds(value, option, None)
+
+
+def _released_names():
+    """Task number -> the released notebook's file name (from the pack's sources; {} without them)."""
+    from .notebooks import find_notebooks
 
     try:
-        timeout = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"--timeout must be a number of seconds > 0, got {value!r}") from None
-    if not math.isfinite(timeout) or timeout <= 0:
-        raise ValueError(f"--timeout must be a finite number of seconds > 0, got {value!r}")
-    return timeout
+        return {int(p.name[:2]): p.name for p in find_notebooks()}
+    except (FileNotFoundError, ValueError):
+        return {}
+
+
+def _student_of(path):
+    return path.parent.name if path.parent != Path(".") else ""
 
 
 def collect_submissions(paths, task=None):
     """The submissions named by ``paths`` (files, or folders searched for ``*.ipynb``), each once.
+
+    No link is followed: a symbolic link among them (to a notebook, or to a folder) and anything
+    that is not a regular file are submissions with a ``problem`` ("symbolic link: ..."), graded as
+    invalid without reading a byte of them. Of two or more notebooks of one task by one student,
+    the one with the released name (else the first by name) counts; the others are marked
+    ``counted=False`` and are not run.
 
     Parameters
     ----------
@@ -141,7 +152,7 @@ def collect_submissions(paths, task=None):
     Returns
     -------
     list of Submission
-        Sorted by student, then file; a file without a task number carries its ``problem``.
+        Sorted by student, then file.
 
     Raises
     ------
@@ -149,30 +160,82 @@ def collect_submissions(paths, task=None):
         For a path that does not exist.
     """
     found, seen = [], set()
-    for given in paths:
-        given = Path(given)
-        if not given.exists():
-            raise FileNotFoundError(f"submission {given} does not exist")
-        if given.is_dir():
-            files = sorted(p for p in given.rglob("*.ipynb") if ".ipynb_checkpoints" not in p.parts and p.is_file())
+
+    def add(path, problem=""):
+        key = os.path.abspath(path)
+        if key in seen:
+            return  # the same file named twice (or through a folder and by name) is graded once
+        seen.add(key)
+        student, number = _student_of(path), task
+        if not problem and number is None:
+            match = _TASK_NAME.match(path.name)
+            if match and 1 <= int(match.group(1)) <= 11:
+                number = int(match.group(1))
+            else:
+                problem = (f"the file name {printable(path.name)!r} does not start with a task number (NN_name.ipynb, "
+                           "as released); give --task N to grade it as task N")
+        found.append(Submission(str(path), student, number, problem))
+
+    def refuse(path, kind):
+        if kind == "symbolic link":
+            add(path, "symbolic link: not followed, not read (hand in the file itself)")
         else:
-            files = [given]
-        for path in files:
-            real = os.path.realpath(path)
-            if real in seen:
-                continue  # the same file named twice (or through a folder and by name) is graded once
-            seen.add(real)
-            student = path.parent.name if path.parent != Path(".") else ""
-            number, problem = task, ""
-            if number is None:
-                match = _TASK_NAME.match(path.name)
-                if match and 1 <= int(match.group(1)) <= 11:
-                    number = int(match.group(1))
-                else:
-                    problem = (f"the file name {path.name!r} does not start with a task number (NN_name.ipynb, as "
-                               "released); give --task N to grade it as task N")
-            found.append(Submission(str(path), student, number, problem))
-    return sorted(found, key=lambda s: _order(s.student, s.path))
+            add(path, "not a regular file: not read")
+
+    for given in map(Path, paths):
+        kind = kind_of(given)
+        if kind == "missing":
+            raise FileNotFoundError(f"submission {given} does not exist")
+        if kind in ("symbolic link", "special file"):
+            refuse(given, kind)
+            continue
+        if kind == "file":
+            add(given)
+            continue
+        for folder, folders, files in os.walk(given, onerror=None, followlinks=False):
+            here = Path(folder)
+            for name in sorted(folders):
+                if name == ".ipynb_checkpoints":
+                    folders.remove(name)
+                elif kind_of(here / name) == "symbolic link":  # listed by os.walk, never entered
+                    folders.remove(name)
+                    student_folder = here / name
+                    found_link = Submission(str(student_folder), name, None,
+                                            "symbolic link: a linked folder is not followed, not read")
+                    if os.path.abspath(student_folder) not in seen:
+                        seen.add(os.path.abspath(student_folder))
+                        found.append(found_link)
+            folders.sort()
+            for name in sorted(files):
+                if name.endswith(".ipynb"):
+                    path = here / name
+                    kind = kind_of(path)
+                    if kind == "file":
+                        add(path)
+                    else:
+                        refuse(path, kind)
+    return _mark_not_counted(sorted(found, key=lambda s: _order(s.student, s.path)))
+
+
+def _mark_not_counted(submissions):
+    """Of several notebooks of one task by one student, keep the released name's (else the first); mark the rest."""
+    from dataclasses import replace
+
+    released = _released_names()
+    groups = {}
+    for s in submissions:
+        if s.student and s.task is not None and not s.problem:
+            groups.setdefault((s.student, s.task), []).append(s)
+    dropped = {}
+    for (student, number), group in groups.items():
+        if len(group) < 2:
+            continue
+        keep = next((s for s in group if Path(s.path).name == released.get(number)), group[0])
+        for s in group:
+            if s is not keep:
+                dropped[s.path] = (f"not counted: {printable(Path(keep.path).name)} is this student's notebook for "
+                                   f"task {number} (the released name counts, else the first by name)")
+    return [replace(s, problem=dropped[s.path], counted=False) if s.path in dropped else s for s in submissions]
 
 
 def parse_shard(text):
@@ -210,17 +273,16 @@ def _digest(data):
 
 
 def _feedback_name(submission):
-    digest = hashlib.sha1(submission.key.encode("utf-8")).hexdigest()[:8]
+    """``feedback/<student>-<notebook>-<digest>.html``: short (whatever the names' length), unique, plain ASCII."""
+    digest = hashlib.sha1(printable(submission.key).encode("utf-8")).hexdigest()[:12]
     stem = re.sub(r"[^A-Za-z0-9_.-]", "_", f"{submission.student}-{Path(submission.path).stem}" if submission.student
                   else Path(submission.path).stem)
-    return f"feedback/{stem}-{digest}.html"
+    return f"feedback/{stem[:80]}-{digest}.html"
 
 
 def _read_notebook(data):
     import nbformat
 
-    if len(data) > MAX_NOTEBOOK_BYTES:
-        raise ValueError(f"the file is {len(data) / 1e6:.0f} MB, more than the {MAX_NOTEBOOK_BYTES / 1e6:g} MB allowed")
     try:
         nb = nbformat.reads(data.decode("utf-8"), as_version=4)
         nbformat.validate(nb)
@@ -267,13 +329,26 @@ def _load_answers(sandbox):
     return forms, ""
 
 
+def _results_file(submission):
+    """The student's results file for their runs: (bytes or None, note or "") -- never through a link."""
+    if not submission.student:
+        return None, ""
+    path = Path(submission.path).parent / RESULTS_FILE
+    try:
+        return read_regular(path, MAX_RESULTS_BYTES, RESULTS_FILE), ""
+    except FileRefused as exc:
+        return None, f"{exc}: the run did not get it"
+
+
 class _Batch:
     """The state of one grading run: options, journal, CSV and feedback pages."""
 
-    def __init__(self, out_dir, timeout, jobs, output_limit, limits, sandboxed, progress):
+    def __init__(self, out_dir, timeout, jobs, output_limit, limits, sandboxed, progress, notebook_timeout,
+                 verify_budget, uid_base):
         self.out_dir = Path(out_dir)
         self.timeout, self.jobs, self.output_limit = timeout, jobs, output_limit
         self.limits, self.sandboxed, self.progress = limits, sandboxed, progress
+        self.notebook_timeout, self.verify_budget, self.uid_base = notebook_timeout, verify_budget, uid_base
         self.grades = {}
         self.scratch_root = None
         self.interrupted = False
@@ -282,22 +357,23 @@ class _Batch:
     # -------------------------------------------------------------- output files
     def write_csv(self):
         rows = [g.row() for g in sorted(self.grades.values(), key=lambda g: _order(g.student, g.file))]
-        _write_csv_atomically(rows, self.out_dir / "grades.csv")
+        write_csv(rows, self.out_dir / "grades.csv")
 
     def record(self, grade):
+        """Write a grade's page, journal entry and row; a page that cannot be written is that row's error."""
+        try:
+            (self.out_dir / grade.feedback).write_text(feedback_page(grade), encoding="utf-8")
+        except (OSError, ValueError) as exc:
+            grade.status, grade.feedback = "error", ""
+            grade.reason = f"the grader could not write the feedback page ({type(exc).__name__}: {exc})"
         self.grades[grade.file] = grade
-        page = self.out_dir / grade.feedback
-        page.write_text(feedback_page(grade), encoding="utf-8")
-        with open(self.out_dir / JOURNAL, "a", encoding="utf-8") as fh:
-            fh.write(json.dumps(grade.to_journal()) + "\n")
-            fh.flush()
-            os.fsync(fh.fileno())
+        append_journal(self.out_dir, grade)
         self.write_csv()
 
     # -------------------------------------------------------------- grading one
     def invalid(self, submission, reason, sha=""):
         return Grade(submission.student, submission.path, submission.task, 0.0, 0.0, "invalid", reason,
-                     _feedback_name(submission), sha256=sha)
+                     _feedback_name(submission), sha256=sha, counted=submission.counted)
 
     def prepare(self, submission, slot):
         """Read and check a submission; start its kernel ahead. Returns (Grade or None, state)."""
@@ -305,13 +381,15 @@ class _Batch:
         from .execution import KernelRun
         from .sandbox import Sandbox
 
+        if submission.problem:  # a link, a special file, no task, not counted: not read at all
+            return self.invalid(submission, submission.problem), None
         try:
-            data = Path(submission.path).read_bytes()
-        except OSError as exc:
-            return self.invalid(submission, f"cannot be read: {exc.strerror}"), None
+            data = read_regular(submission.path, MAX_NOTEBOOK_BYTES, "the file")
+        except FileRefused as exc:
+            return self.invalid(submission, str(exc)), None
+        if data is None:
+            return self.invalid(submission, "the file disappeared before it was graded"), None
         sha = _digest(data)
-        if submission.problem:
-            return self.invalid(submission, submission.problem, sha), None
         try:
             nb = _read_notebook(data)
         except ValueError as exc:
@@ -320,19 +398,30 @@ class _Batch:
         claimed = _claimed_task(nb)
         if claimed is not None and claimed != submission.task:
             notes.append(f"the notebook's metadata says task {claimed}; graded as task {submission.task}, from its name")
+        results, problem = _results_file(submission)
+        if problem:
+            notes.append(problem)
         scratch = self.scratch_root / f"{slot:03d}"
         shutil.rmtree(scratch, ignore_errors=True)
-        sandbox = Sandbox(scratch, self.limits, slot, self.sandboxed).prepare()
+        sandbox = Sandbox(scratch, self.limits, slot, self.sandboxed, self.uid_base).prepare()
         (scratch / "submission.ipynb").write_bytes(data)
-        results = Path(submission.path).parent / "flexlab-results.json"
-        if submission.student and results.is_file() and results.stat().st_size < 1_000_000:
-            shutil.copy(results, scratch / "flexlab-results.json")  # the student's own hand-over between tasks
+        if results is not None:
+            (scratch / RESULTS_FILE).write_bytes(results)  # the student's own hand-over between tasks
         sandbox.give_to_kernel()
-        run = KernelRun(sandbox, submission.task, self.scratch_root / f"{slot:03d}.log")
+        run = KernelRun(sandbox, submission.task, self.output_limit)
         self.runs.add(run)
         run.start()
         max_score = float(sum(a.points for a in ANSWERS.get(submission.task, ())))
         return None, {"nb": nb, "sha": sha, "sandbox": sandbox, "run": run, "notes": notes, "max": max_score}
+
+    def prepare_safely(self, submission, slot):
+        """:meth:`prepare`, with a failure of the grader's own becoming that submission's error."""
+        try:
+            return self.prepare(submission, slot)
+        except Exception as exc:  # never lose the batch to one submission
+            return Grade(submission.student, submission.path, submission.task, 0.0, 0.0, "error",
+                         f"the grader could not prepare its run ({type(exc).__name__}: {exc})",
+                         _feedback_name(submission)), None
 
     async def finish(self, submission, state):
         """Run a prepared submission, judge its answers, clean up; return its Grade."""
@@ -344,7 +433,7 @@ class _Batch:
             import copy
 
             outcome = await run.execute(copy.deepcopy(nb), self.timeout, self.output_limit,
-                                        stopping=lambda: self.interrupted)
+                                        stopping=lambda: self.interrupted, notebook_timeout=self.notebook_timeout)
             await run.stop()
             forms, problem = _load_answers(sandbox)
             if problem:
@@ -352,7 +441,7 @@ class _Batch:
             results = []
             if ANSWERS.get(submission.task):
                 loop = asyncio.get_running_loop()
-                results = await loop.run_in_executor(None, evaluate, submission.task, forms)
+                results = await loop.run_in_executor(None, evaluate, submission.task, forms, None, self.verify_budget)
         finally:
             await run.stop()
             self.runs.discard(run)
@@ -381,13 +470,13 @@ class _Batch:
             while pending or ahead:
                 if ahead is None:
                     submission = pending.pop(0)
-                    ahead = (submission, *self.prepare(submission, slots[0]))
+                    ahead = (submission, *self.prepare_safely(submission, slots[0]))
                 submission, grade, state = ahead
                 ahead = None
                 slots.reverse()
                 if pending:  # start the next kernel now, so that it is ready when this run ends
                     following = pending.pop(0)
-                    ahead = (following, *self.prepare(following, slots[0]))
+                    ahead = (following, *self.prepare_safely(following, slots[0]))
                 if grade is None:
                     try:
                         grade = await self.finish(submission, state)
@@ -433,72 +522,38 @@ class _Batch:
             bar.close()
 
 
-def _write_csv_atomically(rows, path, columns=CSV_COLUMNS):
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=".grades-", suffix=".csv", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", newline="", encoding="utf-8") as fh:
-            writer = csv.DictWriter(fh, fieldnames=columns)
-            writer.writeheader()
-            writer.writerows(rows)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+def cleanup(scratch=None):
+    """Remove what killed graders left (mounts, cgroups, scratch folders): ``flexlab grade --cleanup``.
 
+    Returns
+    -------
+    dict
+        How many ``mounts``, ``cgroups`` and ``folders`` were removed.
+    """
+    from .locks import hold_alive_lock
+    from .sandbox import remove_stale_runs
 
-def _read_journal(out_dir):
-    entries = {}
-    try:
-        with open(Path(out_dir) / JOURNAL, encoding="utf-8") as fh:
-            for line in fh:
-                try:
-                    grade = Grade.from_journal(json.loads(line))
-                except (ValueError, KeyError, TypeError):
-                    continue  # a line cut short by a crash
-                entries[grade.file] = grade
-    except OSError:
-        pass
-    return entries
-
-
-def _remove_stale_scratch(parent):
-    """Scratch folders of graders that were killed (no Ctrl-C, no cleanup): unmount and remove them."""
-    import subprocess
-
-    for folder in parent.glob("flexlab-grade-*-*"):
-        try:
-            pid = int(folder.name.split("-")[2])
-            os.kill(pid, 0)
-            continue  # its grader is still running
-        except (ValueError, IndexError):
-            continue
-        except ProcessLookupError:
-            pass
-        except PermissionError:
-            continue
-        for run in folder.iterdir():
-            if os.path.ismount(run):
-                subprocess.run(["umount", "-l", str(run)], capture_output=True)
-        shutil.rmtree(folder, ignore_errors=True)
+    hold_alive_lock()
+    return remove_stale_runs(scratch)
 
 
 def grade_submissions(submissions, out_dir, timeout=300.0, jobs=None, output_limit=5_000_000, progress=True,
-                      limits=None, sandbox=True, resume=False, shard=None, scratch=None):
+                      limits=None, sandbox=True, resume=False, shard=None, scratch=None,
+                      notebook_timeout=NOTEBOOK_TIMEOUT, verify_budget=None):
     """Grade submissions, ``jobs`` at a time; keep ``grades.csv`` and the feedback pages up to date.
 
     Parameters
     ----------
-    submissions : list of Submission, or of paths
-        Paths are collected with :func:`collect_submissions`.
+    submissions : list of Submission
+        From :func:`collect_submissions`.
     out_dir : str or Path
-        The output folder (created).
+        The output folder (created); held alone while the batch runs.
     timeout : float
         Seconds per cell.
     jobs : int, optional
         Submissions graded at once; default: the number of cores.
     output_limit : int
-        Bytes of output a notebook may produce.
+        Bytes of output a notebook may produce (and the largest message taken from its kernel).
     limits : Limits, optional
         The sandbox's resource limits.
     sandbox : bool
@@ -509,6 +564,11 @@ def grade_submissions(submissions, out_dir, timeout=300.0, jobs=None, output_lim
         Recorded in ``batch.json`` so that :func:`merge_grades` can tell a complete set of shards.
     scratch : str or Path, optional
         Where the runs' scratch folders are made (default: the system's temporary folder).
+    notebook_timeout : float
+        Seconds a whole notebook may run (:data:`NOTEBOOK_TIMEOUT`).
+    verify_budget : float, optional
+        Seconds the grader may spend replaying one submission's recordings and measurements
+        (default :data:`flexlab.course.checks.VERIFY_BUDGET`).
 
     Returns
     -------
@@ -519,137 +579,79 @@ def grade_submissions(submissions, out_dir, timeout=300.0, jobs=None, output_lim
     ------
     GradingInterrupted
         On Ctrl-C, after the running kernels were stopped; ``grades.csv`` holds what was finished.
+    GraderBusy
+        When another grader writes into ``out_dir`` (or holds every uid range).
     """
-    from .sandbox import Limits, SandboxUnavailable, sandbox_problem
+    from .checks import VERIFY_BUDGET
+    from .locks import UIDS_PER_GRADER, OutputLock, UidRange, hold_alive_lock
+    from .sandbox import Limits, SandboxUnavailable, remove_left_over_cgroups, remove_stale_runs, sandbox_problem
 
     timeout = validate_timeout(timeout)
+    notebook_timeout = _seconds(notebook_timeout, "--notebook-timeout", NOTEBOOK_TIMEOUT)
+    verify_budget = _seconds(verify_budget, "--verify-budget", VERIFY_BUDGET)
     jobs = (os.cpu_count() or 1) if jobs is None else jobs
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise ValueError(f"jobs must be a whole number >= 1, got {jobs!r}")
+    separate_uids = sandbox and os.geteuid() == 0
+    if separate_uids and 2 * jobs > UIDS_PER_GRADER:
+        raise ValueError(f"--jobs must be at most {UIDS_PER_GRADER // 2} for sandboxed grading, got {jobs}")
     if sandbox and sandbox_problem():
         raise SandboxUnavailable(sandbox_problem())
-    submissions = [s if isinstance(s, Submission) else None for s in submissions]
-    if any(s is None for s in submissions):
+    if not all(isinstance(s, Submission) for s in submissions):
         raise TypeError("submissions must be Submission objects (see collect_submissions)")
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
         raise NotADirectoryError(f"--out {out_dir} is a file; it must be a folder")
     (out_dir / "feedback").mkdir(parents=True, exist_ok=True)
-    batch = _Batch(out_dir, timeout, jobs, output_limit, limits or Limits(), sandbox, progress)
-    keys = {s.key for s in submissions}
-    done = set()
-    if resume:
-        for key, grade in _read_journal(out_dir).items():
-            submission = next((s for s in submissions if s.key == key), None)
-            if submission is None:
-                continue
-            try:
-                current = _digest(Path(key).read_bytes())
-            except OSError:
-                continue
-            if current == grade.sha256:
-                batch.grades[key] = grade
-                done.add(key)
-    journal = out_dir / JOURNAL
-    journal.write_text("".join(json.dumps(g.to_journal()) + "\n" for g in batch.grades.values()), encoding="utf-8")
-    (out_dir / BATCH).write_text(json.dumps({"shard": list(shard) if shard else None,
-                                             "submissions": sorted(keys)}, indent=1) + "\n", encoding="utf-8")
-    batch.write_csv()
-    scratch_parent = Path(scratch or tempfile.gettempdir())
-    _remove_stale_scratch(scratch_parent)
-    batch.scratch_root = Path(tempfile.mkdtemp(prefix=f"flexlab-grade-{os.getpid()}-", dir=scratch_parent))
-    os.chmod(batch.scratch_root, 0o711)
-    try:
-        asyncio.run(batch.grade_all(submissions, done))
-    except (KeyboardInterrupt, asyncio.CancelledError):
-        finished = sorted(batch.grades)
-        raise GradingInterrupted(finished, sorted(keys - set(finished))) from None
-    finally:
-        from .sandbox import remove_left_over_cgroups
+    with OutputLock(out_dir), (UidRange() if separate_uids else contextlib.nullcontext()) as uids:
+        hold_alive_lock()
+        batch = _Batch(out_dir, timeout, jobs, output_limit, limits or Limits(), sandbox, progress, notebook_timeout,
+                       verify_budget, uids.base if uids else 60000)
+        keys = {s.key for s in submissions}
+        done = set()
+        if resume:
+            by_key = {s.key: s for s in submissions}
+            for key, grade in read_journal(out_dir).items():
+                if key not in by_key:
+                    continue
+                if not grade.sha256:  # refused unread (a link, not counted): looked at again
+                    continue
+                try:
+                    current = _digest(read_regular(key, MAX_NOTEBOOK_BYTES) or b"")
+                except FileRefused:
+                    continue
+                if current == grade.sha256:
+                    batch.grades[key] = grade
+                    done.add(key)
+        write_journal(out_dir, batch.grades.values())
+        (out_dir / BATCH).write_text(json.dumps({"shard": list(shard) if shard else None,
+                                                 "submissions": sorted(printable(k) for k in keys)}, indent=1) + "\n",
+                                     encoding="utf-8")
+        batch.write_csv()
+        scratch_parent = Path(scratch or tempfile.gettempdir())
+        remove_stale_runs(scratch_parent)
+        batch.scratch_root = Path(tempfile.mkdtemp(prefix=f"flexlab-grade-{os.getpid()}-", dir=scratch_parent))
+        os.chmod(batch.scratch_root, 0o711)
+        try:
+            asyncio.run(batch.grade_all(submissions, done))
+        except (KeyboardInterrupt, asyncio.CancelledError):
+            finished = sorted(batch.grades)
+            raise GradingInterrupted(finished, sorted(keys - set(finished))) from None
+        finally:
+            shutil.rmtree(batch.scratch_root, ignore_errors=True)
+            remove_left_over_cgroups()
+            from .gradebook import write_sheet
 
-        shutil.rmtree(batch.scratch_root, ignore_errors=True)
-        remove_left_over_cgroups()
-        from .gradebook import write_sheet
-
-        write_sheet(batch.grades.values(), out_dir / "written.csv")  # it orders its rows by question
-    # pages of earlier runs that are not in this grades.csv
-    current = {g.feedback for g in batch.grades.values()}
-    for page in (out_dir / "feedback").glob("*.html"):
-        if f"feedback/{page.name}" not in current:
-            page.unlink()
+            write_sheet(batch.grades.values(), out_dir / "written.csv")  # it orders its rows by question
+        # pages of earlier runs that are not in this grades.csv
+        current = {g.feedback for g in batch.grades.values()}
+        for page in (out_dir / "feedback").glob("*.html"):
+            if f"feedback/{page.name}" not in current:
+                page.unlink()
     return sorted(batch.grades.values(), key=lambda g: _order(g.student, g.file))
 
 
-# ---------------------------------------------------------------------------- feedback pages
-
-def _markdown_text(text):
-    return f"<div class='text'>{html.escape(text)}</div>"
-
-
-def feedback_page(grade, written_points=None):
-    """The student's feedback page: the verdicts, the notes, the written answers with their questions.
-
-    Parameters
-    ----------
-    grade : Grade
-    written_points : dict, optional
-        Question id -> (points, available, comment), from the gradebook.
-    """
-    written_points = written_points or {}
-    title = f"Task {grade.task if grade.task is not None else '?'}: {Path(grade.file).name}"
-    who = f"{html.escape(grade.student)}: " if grade.student else ""
-    rows = "".join(
-        f"<tr><td>{html.escape(r['name'])}</td><td>{'right' if r['correct'] else ('partly' if r['score'] else 'wrong')}"
-        f"</td><td>{r['score']:g} / {r['points']:g}</td><td>{html.escape(r['message'])}"
-        + "".join(f"<br><i>note: {html.escape(n)}</i>" for n in r.get("notes", [])) + "</td></tr>"
-        for r in grade.results)
-    table = (f"<table border='1' cellpadding='4'><tr><th>answer</th><th>verdict</th><th>points</th><th>feedback</th>"
-             f"</tr>{rows}</table>" if rows else "<p>(no automatically graded answers)</p>")
-    written = []
-    for answer in grade.written:
-        label = f"Question {html.escape(str(answer['question']))}" if answer.get("question") else "Other answer"
-        points = answer.get("points")
-        header = label + (f" ({points:g} points)" if points is not None else "")
-        marked = written_points.get(answer.get("question"))
-        verdict = ""
-        if marked is not None:
-            given, available, comment = marked
-            verdict = (f"<p class='mark'><b>{given:g} of {available:g} points</b>"
-                       + (f": {html.escape(comment)}" if comment else "") + "</p>")
-        body = _markdown_text(answer["text"]) if answer.get("answered") else "<p><i>(not answered)</i></p>"
-        prompt = _markdown_text(answer.get("prompt", "")) if answer.get("prompt") else ""
-        written.append(f"<h3>{header}</h3>{prompt}<h4>Answer</h4>{body}{verdict}")
-    return (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
-            "<style>body{font-family:sans-serif;max-width:60em;margin:auto} .text{white-space:pre-wrap;"
-            "border-left:3px solid #ccc;padding-left:0.8em} td{vertical-align:top}</style></head><body>"
-            f"<h1>{who}{html.escape(title)}</h1>"
-            f"<p><b>{grade.score:g} of {grade.max_score:g}</b> points from the automatic checks; status "
-            f"<b>{html.escape(grade.status)}</b> ({html.escape(grade.reason)})</p>"
-            f"{table}<h2>Written answers</h2>{''.join(written) or '<p>(none)</p>'}</body></html>")
-
-
 # ---------------------------------------------------------------------------- shards
-
-def read_grades(folder):
-    """The rows of ``folder/grades.csv``.
-
-    Raises
-    ------
-    FileNotFoundError, ValueError
-        A missing folder or file, or a file without the documented columns.
-    """
-    folder = Path(folder)
-    if not folder.is_dir():
-        raise FileNotFoundError(f"{folder} is not a folder of grades")
-    path = folder / "grades.csv"
-    if not path.is_file():
-        raise FileNotFoundError(f"{folder} has no grades.csv: is it the --out folder of a grading run?")
-    with open(path, newline="", encoding="utf-8") as fh:
-        reader = csv.DictReader(fh)
-        if tuple(reader.fieldnames or ()) != CSV_COLUMNS:
-            raise ValueError(f"{path} does not have the columns {', '.join(CSV_COLUMNS)}")
-        return list(reader)
-
 
 def merge_grades(shard_dirs, out_dir):
     """Join the ``grades.csv`` and feedback pages of shard folders into ``out_dir``; return the rows.
@@ -690,17 +692,20 @@ def merge_grades(shard_dirs, out_dir):
         if missing or len(present) != len(set(present)) or len(shards) != len(folders):
             raise ValueError(f"an incomplete or mixed set of shards: have {', '.join(f'{k}/{total}' for k in present)}"
                              + (f"; missing {', '.join(f'{k}/{total}' for k in missing)}" if missing else ""))
-    (out_dir / "feedback").mkdir(parents=True, exist_ok=True)
-    for folder in folders:
-        for page in (folder / "feedback").glob("*.html"):
-            shutil.copy(page, out_dir / "feedback" / page.name)
-    with open(out_dir / JOURNAL, "w", encoding="utf-8") as fh:  # the gradebook reads the details from it
-        for folder in folders:
-            if (folder / JOURNAL).is_file():
-                fh.write((folder / JOURNAL).read_text(encoding="utf-8"))
-    rows.sort(key=lambda r: _order(r["student"], r["file"]))
-    _write_csv_atomically(rows, out_dir / "grades.csv")
     from .gradebook import write_sheet
+    from .locks import OutputLock
 
-    write_sheet(_read_journal(out_dir).values(), out_dir / "written.csv")
+    with OutputLock(out_dir):
+        (out_dir / "feedback").mkdir(parents=True, exist_ok=True)
+        for folder in folders:
+            for page in (folder / "feedback").glob("*.html"):
+                if page.is_file() and not page.is_symlink():
+                    shutil.copy(page, out_dir / "feedback" / page.name)
+        grades = {}  # the gradebook reads the details from the journal
+        for folder in folders:
+            grades.update(read_journal(folder))
+        write_journal(out_dir, grades.values())
+        rows.sort(key=lambda r: _order(r["student"], r["file"]))
+        write_csv(rows, out_dir / "grades.csv")
+        write_sheet(grades.values(), out_dir / "written.csv")
     return rows

@@ -17,7 +17,8 @@ What the sandbox gives the kernel:
   (a pids cgroup, and ``RLIMIT_NPROC`` under a uid of its own), file size, open files and
   CPU time;
 * as root, bubblewrap drops every capability and the kernel runs under an unprivileged uid
-  of its own (60000 + slot), so that it cannot remount the read-only views.
+  of its own (from a range its grader holds alone, 60000 and up), so that it cannot remount
+  the read-only views.
 
 What it does not protect against: a flaw in the Linux kernel or in bubblewrap itself, and
 the use of CPU and memory within the limits (a submission can still be slow). The
@@ -29,12 +30,14 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import shutil
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["Limits", "SandboxUnavailable", "sandbox_problem", "Sandbox", "kernel_argv", "GiB", "MiB"]
+__all__ = ["Limits", "SandboxUnavailable", "sandbox_problem", "Sandbox", "kernel_argv", "remove_stale_runs", "GiB",
+           "MiB"]
 
 MiB = 2**20
 GiB = 2**30
@@ -294,6 +297,112 @@ def remove_left_over_cgroups(wait=5.0):
         _remove_cgroup(_LEFT_OVER.pop(), deadline)
 
 
+_RUN_FOLDER = re.compile(r"/flexlab-grade-(\d+)-[^/]*(/[^/]+)?$")
+_CGROUP = re.compile(r"^flexlab-(\d+)-")
+
+
+def _mount_points():
+    """The mount points of this mount namespace (``/proc/self/mountinfo``, octal escapes undone)."""
+    points = []
+    try:
+        lines = Path("/proc/self/mountinfo").read_text().splitlines()
+    except OSError:
+        return points
+    for line in lines:
+        fields = line.split()
+        if len(fields) > 4:
+            points.append(re.sub(r"\\([0-7]{3})", lambda m: chr(int(m.group(1), 8)), fields[4]))
+    return points
+
+
+def _cgroup_folders(root=Path("/sys/fs/cgroup"), depth=6):
+    """Folders named ``flexlab-<pid>-...`` in the cgroup hierarchies, down to ``depth`` levels."""
+    found, level = [], [root]
+    for _ in range(depth):
+        below = []
+        for folder in level:
+            try:
+                entries = list(os.scandir(folder))
+            except OSError:
+                continue
+            for entry in entries:
+                if entry.is_dir(follow_symlinks=False):
+                    (found if _CGROUP.match(entry.name) else below).append(Path(entry.path))
+        level = below
+    return found
+
+
+def _empty_cgroup(folder):
+    """Kill what is left in a cgroup (its grader is dead), then remove it."""
+    import signal
+
+    if (folder / "cgroup.kill").exists():
+        try:
+            (folder / "cgroup.kill").write_text("1")
+        except OSError:
+            pass
+    try:
+        pids = [int(p) for p in (folder / "cgroup.procs").read_text().split()]
+    except (OSError, ValueError):
+        pids = []
+    for pid in pids:
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except OSError:
+            pass
+    import time
+
+    return _remove_cgroup(folder, time.monotonic() + (2.0 if pids else 0.0))
+
+
+def remove_stale_runs(scratch_parent=None):
+    """Remove what graders that were killed (``kill -9``, a crash) left: mounts, cgroups, scratch folders.
+
+    A grader is known to be alive by the lock it holds (:func:`flexlab.course.locks.grader_alive`);
+    nothing of a live grader is touched.
+
+    Parameters
+    ----------
+    scratch_parent : str or Path, optional
+        Where the scratch folders were made (default: the system's temporary folder).
+
+    Returns
+    -------
+    dict
+        How many ``mounts``, ``cgroups`` and ``folders`` were removed.
+    """
+    import subprocess
+    import tempfile
+
+    from .locks import grader_alive
+
+    removed = {"mounts": 0, "cgroups": 0, "folders": 0}
+    alive = {}
+
+    def dead(pid):
+        if pid not in alive:
+            alive[pid] = grader_alive(pid)
+        return not alive[pid]
+
+    roots = set()  # scratch roots named by a dead grader's mounts, wherever they were made
+    for point in sorted(_mount_points(), key=len, reverse=True):  # the innermost first
+        match = _RUN_FOLDER.search(point)
+        if match and dead(int(match.group(1))):
+            if subprocess.run(["umount", "-l", point], capture_output=True).returncode == 0:
+                removed["mounts"] += 1
+            roots.add(Path(point).parent if match.group(2) else Path(point))
+    for folder in _cgroup_folders():
+        if dead(int(_CGROUP.match(folder.name).group(1))) and _empty_cgroup(folder):
+            removed["cgroups"] += 1
+    parent = Path(scratch_parent or tempfile.gettempdir())
+    for folder in sorted(roots | set(parent.glob("flexlab-grade-*-*"))):
+        match = _RUN_FOLDER.search("/" + folder.name)
+        if match and folder.is_dir() and not folder.is_symlink() and dead(int(match.group(1))):
+            shutil.rmtree(folder, ignore_errors=True)
+            removed["folders"] += 1
+    return removed
+
+
 @dataclass
 class Sandbox:
     """The scratch folder, cgroups and kernel command of one sandboxed run.
@@ -307,16 +416,21 @@ class Sandbox:
         Distinguishes concurrent runs (their uids and cgroups).
     enabled : bool
         False: the kernel runs unsandboxed (``--no-sandbox``), with the same folder layout.
+    uid_base : int
+        As root, the kernel runs as ``uid_base + slot``: a grader takes a range of its own
+        (:class:`flexlab.course.locks.UidRange`), so that graders side by side never share a uid
+        (``RLIMIT_NPROC`` counts per uid).
     """
 
     scratch: Path
     limits: Limits = field(default_factory=Limits)
     slot: int = 0
     enabled: bool = True
+    uid_base: int = 60000
 
     def __post_init__(self):
         self.scratch = Path(os.path.realpath(self.scratch))
-        self.uid = 60000 + self.slot if os.geteuid() == 0 else os.geteuid()
+        self.uid = self.uid_base + self.slot if os.geteuid() == 0 else os.geteuid()
         self._mounted = False
         self._cgroups = None
 
@@ -371,31 +485,12 @@ class Sandbox:
         Raises
         ------
         ValueError
-            If it is not a regular file or is larger than ``limit``.
+            If it is a link, not a regular file, or larger than ``limit``
+            (:class:`~flexlab.course.files.FileRefused`).
         """
-        import stat
+        from .files import read_regular
 
-        try:
-            fd = os.open(self.scratch / name, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
-        except FileNotFoundError:
-            return None
-        except OSError as exc:
-            raise ValueError(f"{name} cannot be read ({exc.strerror})") from None
-        try:
-            info = os.fstat(fd)
-            if not stat.S_ISREG(info.st_mode):
-                raise ValueError(f"{name} is not a regular file")
-            if info.st_size > limit:
-                raise ValueError(f"{name} is {info.st_size / 1e6:.1f} MB, more than the {limit / 1e6:g} MB allowed")
-            with os.fdopen(fd, "rb") as fh:
-                fd = None
-                data = fh.read(limit + 1)
-            if len(data) > limit:  # it grew while being read
-                raise ValueError(f"{name} is more than the {limit / 1e6:g} MB allowed")
-            return data
-        finally:
-            if fd is not None:
-                os.close(fd)
+        return read_regular(self.scratch / name, limit, name)
 
     def cleanup(self):
         """Remove the cgroups (those still emptying later: :func:`remove_left_over_cgroups`) and the scratch folder."""

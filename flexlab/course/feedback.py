@@ -1,0 +1,62 @@
+"""The student's feedback page: the verdicts, the notes, and the written answers under their questions.
+
+Written by ``flexlab grade`` for every submission, and again by ``flexlab gradebook`` with the written
+points. Everything that comes from a submission (names, messages, answers) is escaped.
+"""
+
+from __future__ import annotations
+
+import html
+from pathlib import Path
+
+from .records import printable
+
+__all__ = ["feedback_page"]
+
+
+def _markdown_text(text):
+    return f"<div class='text'>{html.escape(text)}</div>"
+
+
+def feedback_page(grade, written_points=None):
+    """The student's feedback page: the verdicts, the notes, the written answers with their questions.
+
+    Parameters
+    ----------
+    grade : Grade
+    written_points : dict, optional
+        Question id -> (points, available, comment), from the gradebook.
+    """
+    written_points = written_points or {}
+    title = f"Task {grade.task if grade.task is not None else '?'}: {printable(Path(grade.file).name)}"
+    who = f"{html.escape(printable(grade.student))}: " if grade.student else ""
+    rows = "".join(
+        f"<tr><td>{html.escape(r['name'])}</td><td>{'right' if r['correct'] else ('partly' if r['score'] else 'wrong')}"
+        f"</td><td>{r['score']:g} / {r['points']:g}</td><td>{html.escape(r['message'])}"
+        + "".join(f"<br><i>note: {html.escape(n)}</i>" for n in r.get("notes", [])) + "</td></tr>"
+        for r in grade.results)
+    table = (f"<table border='1' cellpadding='4'><tr><th>answer</th><th>verdict</th><th>points</th><th>feedback</th>"
+             f"</tr>{rows}</table>" if rows else "<p>(no automatically graded answers)</p>")
+    written = []
+    for answer in grade.written:
+        label = f"Question {html.escape(str(answer['question']))}" if answer.get("question") else "Other answer"
+        points = answer.get("points")
+        header = label + (f" ({points:g} points)" if points is not None else "")
+        marked = written_points.get(answer.get("question"))
+        verdict = ""
+        if marked is not None:
+            given, available, comment = marked
+            verdict = (f"<p class='mark'><b>{given:g} of {available:g} points</b>"
+                       + (f": {html.escape(comment)}" if comment else "") + "</p>")
+        body = _markdown_text(answer["text"]) if answer.get("answered") else "<p><i>(not answered)</i></p>"
+        prompt = _markdown_text(answer.get("prompt", "")) if answer.get("prompt") else ""
+        written.append(f"<h3>{header}</h3>{prompt}<h4>Answer</h4>{body}{verdict}")
+    return (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
+            "<style>body{font-family:sans-serif;max-width:60em;margin:auto} .text{white-space:pre-wrap;"
+            "border-left:3px solid #ccc;padding-left:0.8em} td{vertical-align:top}</style></head><body>"
+            f"<h1>{who}{html.escape(title)}</h1>"
+            f"<p><b>{grade.score:g} of {grade.max_score:g}</b> points from the automatic checks; status "
+            f"<b>{html.escape(grade.status)}</b> ({html.escape(printable(grade.reason))})</p>"
+            + ("" if grade.counted else "<p><b>This notebook is not counted</b>: another one of the task is.</p>")
+            + 
+            f"{table}<h2>Written answers</h2>{''.join(written) or '<p>(none)</p>'}</body></html>")
