@@ -104,13 +104,26 @@ def _markov_relative_degree(sys):
 
     The first nonzero of ``D, CB, CAB, CA²B, ...`` gives the relative degree and
     the high-frequency gain. A product counts as zero when it is below 1e-10
-    of the norms that bound it, which separates structural zeros from real
-    coefficients by many orders of magnitude for physical models.
+    of the norms that bound it, taken after balancing ``A`` (companion forms,
+    as ``control.tf2ss`` makes them, have norms far above their Markov
+    parameters), which separates structural zeros from real coefficients by
+    many orders of magnitude for physical models. A realisation that is badly
+    conditioned (a random similarity transform) can still blur the two: the
+    grader therefore judges state-space answers by their frequency response,
+    computed from the matrices, never through this conversion.
     """
+    import scipy.linalg
+
     A, B, C, D = (np.asarray(m, dtype=float) for m in (sys.A, sys.B, sys.C, sys.D))
     n = A.shape[0]
     if abs(D[0, 0]) > 0:
         return 0, float(D[0, 0])
+    if n == 0:
+        return None, 0.0
+    # a diagonal similarity (powers of two: exact) first, so that a companion form's large coefficients do not
+    # inflate the norms that scale the threshold far above its real Markov parameters
+    A, T = scipy.linalg.matrix_balance(A, permute=False)
+    B, C = B / np.diag(T)[:, None], C * np.diag(T)[None, :]
     norm_A = max(np.linalg.norm(A, 2), 1.0)
     bound = np.linalg.norm(C) * np.linalg.norm(B)
     row = C
@@ -155,19 +168,54 @@ def clean_transfer_function(sys, name=None):
     order, gain = _markov_relative_degree(sys)
     system_poles = np.linalg.eigvals(sys.A)
     den = np.real(np.poly(system_poles))
+    finite_zeros = np.asarray(sys.zeros(), dtype=complex)
+    finite_zeros = finite_zeros[np.isfinite(finite_zeros)]
+    finite_zeros = finite_zeros[np.argsort(np.abs(finite_zeros))]
     if order is None:
         num = np.array([0.0])
     else:
-        finite_zeros = np.asarray(sys.zeros(), dtype=complex)
         n_zeros = sys.nstates - order
-        # keep the n_zeros smallest: anything else is an infinite zero seen through round-off
-        finite_zeros = finite_zeros[np.argsort(np.abs(finite_zeros))][:n_zeros]
-        if finite_zeros.size != n_zeros:
+        if finite_zeros.size < n_zeros:
             raise ValueError(
                 f"found {finite_zeros.size} finite zeros, the relative degree {order} implies {n_zeros}"
             )
-        num = gain * np.real(np.poly(finite_zeros))
+        # keep the n_zeros smallest: anything else is an infinite zero seen through round-off
+        num = gain * np.atleast_1d(np.real(np.poly(finite_zeros[:n_zeros])))
+    num = _checked_numerator(sys, num, den, finite_zeros)
     return control.tf(num, den, inputs=sys.input_labels, outputs=sys.output_labels, name=name)
+
+
+def _checked_numerator(sys, num, den, finite_zeros):
+    """``num`` if num/den has the state-space response of ``sys``; else the zero count and gain that do.
+
+    A badly conditioned realisation (a random similarity transform) can hide a real Markov parameter
+    below the threshold, or show round-off above it; its frequency response, computed from the
+    matrices, cannot be misread. The gain of each candidate is fitted by least squares.
+    """
+    A, B, C, D = (np.asarray(m, dtype=float) for m in (sys.A, sys.B, sys.C, sys.D))
+    n = A.shape[0]
+    sizes = np.abs(np.linalg.eigvals(A))
+    sizes = sizes[sizes > 0] if np.any(sizes > 0) else np.array([1.0])
+    s = 1j * np.geomspace(0.1 * sizes.min(), 10 * sizes.max(), 40) * np.exp(-0.05j)  # off the axis: no pole on it
+    response = np.array([(C @ np.linalg.solve(point * np.eye(n) - A, B))[0, 0] for point in s]) + D[0, 0]
+    scale = np.abs(response).max()
+    if scale == 0:
+        return np.array([0.0])
+
+    def misfit(numerator):
+        return float(np.abs(np.polyval(numerator, s) / np.polyval(den, s) - response).max() / scale)
+
+    if misfit(num) < 1e-6:
+        return num
+    candidates = []  # (misfit, numerator) for 0, 1, 2, ... finite zeros
+    for count in range(min(n, finite_zeros.size) + 1):
+        shape = np.atleast_1d(np.real(np.poly(finite_zeros[:count])))
+        basis = np.polyval(shape, s) / np.polyval(den, s)
+        candidate = np.real(np.vdot(basis, response) / np.vdot(basis, basis)) * shape
+        candidates.append((misfit(candidate), candidate))
+    best = min(m for m, _ in candidates + [(misfit(num), num)])
+    # the fewest zeros that fit as well as the best: a spurious zero far out fits too, and is not one
+    return next(c for m, c in candidates + [(misfit(num), num)] if m <= max(1e-6, 10 * best))
 
 
 def transfer_functions(params=None):

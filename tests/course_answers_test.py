@@ -333,3 +333,47 @@ def test_a_sweep_is_re_measured_only_within_stated_bounds(setting, value, said):
     [result] = evaluate(8, {"measured": form})
     assert time.monotonic() - started < 5  # refused before anything is re-measured
     assert not result.correct and said in result.message and result.criterion == "not verified"
+
+
+# ---------------------------------------------------------------------------- any realisation (issue 19.1)
+
+def realisations(T, seed=0):
+    """Exact realisations of the transfer function T, as students make them."""
+    import scipy.linalg
+
+    base = control.tf2ss(T)
+    n = base.nstates
+    w, v = np.linalg.eig(base.A)
+    _, real_modal = scipy.linalg.cdf2rdf(w, v)
+    rng = np.random.default_rng(seed)
+    forms = {"tf2ss": base, "ss": control.ss(T), "zpk": control.zpk(control.zeros(T), control.poles(T), T.num[0][0][0] / T.den[0][0][0]),
+             "modal": control.similarity_transform(base, np.linalg.inv(real_modal)),
+             "observable": control.canonical_form(base, "observable")[0],
+             "reachable": control.canonical_form(base, "reachable")[0],
+             "scaled": control.similarity_transform(base, np.diag(10.0 ** np.arange(n)))}
+    for k in range(4):
+        forms[f"similarity{k}"] = control.similarity_transform(base, rng.normal(size=(n, n)) * 10 ** rng.uniform(
+            -3, 3, size=(n, 1)))
+    A = np.block([[base.A, np.zeros((n, 1))], [np.zeros((1, n)), -3 * np.eye(1)]])
+    forms["non-minimal"] = control.ss(A, np.vstack([base.B, [[1.0]]]), np.hstack([base.C, [[0.0]]]), base.D)
+    forms["common factor"] = T * control.tf([1, 3], [1, 3])
+    forms["minreal"] = control.minreal(forms["common factor"], verbose=False)
+    return forms
+
+
+@pytest.mark.parametrize("J", [402e-6, J_INCREASED], ids=["nominal", "increased"])
+def test_every_exact_realisation_of_the_right_answer_passes(J, capsys):
+    params = ShaftParams(J=J)
+    G_, Gz_ = transfer_functions(params)
+    context_params = None if J == 402e-6 else params
+    for name, T in (("G", G_), ("Gz", Gz_)):
+        for form, value in realisations(T).items():
+            [graded] = [r for r in self_check(1, context_params, **{name: value})]
+            assert graded.correct and graded.score == 2, (name, form, graded.message)
+            forms = json.loads(json.dumps(encode_answers({name: value}, 1)))
+            from flexlab.course.answers import default_context
+            from flexlab.course.checks import Context
+
+            context = default_context(1) if context_params is None else Context(params)
+            [result] = [r for r in evaluate(1, forms, context) if r.answer.name == name]
+            assert result.correct, (name, form, result.message)

@@ -248,3 +248,21 @@ def test_magnitude_slope_counts_the_excess_of_poles():
 def test_magnitude_slope_refuses_bad_frequencies(bad):
     with pytest.raises(ValueError, match="omega must hold finite frequencies > 0"):
         magnitude_slope(transfer_functions()[0], bad)
+
+
+@pytest.mark.parametrize("J", [402e-6, 804e-6])
+def test_clean_transfer_function_reads_any_realisation(J):
+    """Companion forms (tf2ss) and badly conditioned similarity transforms give the clean G and Gz (issue 19.1)."""
+    params = ShaftParams(J=J)
+    rng = np.random.default_rng(7)
+    omega = 1j * np.geomspace(0.05, 500, 60)
+    for T, degree in zip(transfer_functions(params), (2, 4)):
+        base = control.tf2ss(T)
+        n = base.nstates
+        forms = [base, control.ss(T)] + [
+            control.similarity_transform(base, rng.normal(size=(n, n)) * 10 ** rng.uniform(-3, 3, size=(n, 1)))
+            for _ in range(25)]
+        for realisation in forms:
+            clean = clean_transfer_function(realisation)
+            assert relative_degree(clean) == degree
+            np.testing.assert_allclose(clean(omega), T(omega), rtol=1e-4)

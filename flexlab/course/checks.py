@@ -224,15 +224,54 @@ def _lti_response(name, data):
                             "one from z).", "not SISO")
     if data.get("type") != "lti":
         return None, _wrong(f"{name} is not a transfer function.", "form")
-    num, den, dt = (np.asarray(data.get(k), dtype=float) for k in ("num", "den", "dt"))
+    dt = np.asarray(data.get("dt"), dtype=float)
+    if data.get("form") == "ss":
+        return _state_space_response(name, data, dt)
+    num, den = (np.asarray(data.get(k), dtype=float) for k in ("num", "den"))
     if not (np.all(np.isfinite(num)) and np.all(np.isfinite(den))):
         return None, _wrong(f"{name} holds NaN or inf in its coefficients.", "NaN")
-    if not (dt.size == 1 and float(dt) == 0.0):
-        what = "a discrete-time model" + (f" (dt = {float(dt):g} s)" if np.isfinite(dt).all() else "")
-        return None, _wrong(f"{name} is {what}: the continuous-time transfer function is asked.", "discretised")
+    discrete = _discrete(name, dt)
+    if discrete:
+        return None, discrete
     if not np.any(den):
         return None, _wrong(f"{name} has a zero denominator.", "form")
     return _ray_response(num, den), None
+
+
+def _discrete(name, dt):
+    if dt.size == 1 and float(dt) == 0.0:
+        return None
+    what = "a discrete-time model" + (f" (dt = {float(dt):g} s)" if np.isfinite(dt).all() else "")
+    return _wrong(f"{name} is {what}: the continuous-time transfer function is asked.", "discretised")
+
+
+#: The largest state-space answer judged (a model of this lab has 4 or 5 states).
+MAX_STATES = 50
+
+
+def _state_space_response(name, data, dt):
+    """C (sI - A)^-1 B + D along the ray, straight from the matrices (any realisation gives the same)."""
+    try:
+        A, B, C, D = (np.asarray(data[k], dtype=float) for k in ("A", "B", "C", "D"))
+    except (KeyError, TypeError, ValueError):
+        return None, _wrong(f"{name} could not be read.", "form")
+    n = A.shape[0] if A.ndim == 2 else -1
+    if not (A.shape == (n, n) and B.shape == (n, 1) and C.shape == (1, n) and D.shape == (1, 1)) or n > MAX_STATES:
+        return None, _wrong(f"{name} is not a single-input single-output state-space model of at most "
+                            f"{MAX_STATES} states.", "form")
+    if not all(np.all(np.isfinite(m)) for m in (A, B, C, D)):
+        return None, _wrong(f"{name} holds NaN or inf in its matrices.", "NaN")
+    discrete = _discrete(name, dt)
+    if discrete:
+        return None, discrete
+    if n == 0:
+        return np.full(_RAY.shape, D[0, 0], dtype=complex), None
+    pencils = _RAY[:, None, None] * np.eye(n) - A  # (points, n, n)
+    try:
+        x = np.linalg.solve(pencils, np.broadcast_to(B, (_RAY.size, n, 1)))
+    except np.linalg.LinAlgError:
+        return None, _wrong(f"{name} has a pole on the comparison ray (a singular sI - A).", "form")
+    return (C @ x)[:, 0, 0] + D[0, 0], None
 
 
 def _judge_tf(name, data, context, reference_name):

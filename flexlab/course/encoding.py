@@ -15,7 +15,8 @@ Forms by kind:
 ======================  ====================================================================
 kind                    JSON form
 ======================  ====================================================================
-``tf``                  ``{"type": "lti", "num", "den", "dt"}`` (any SISO LTI: tf, ss, zpk),
+``tf``                  ``{"type": "lti", "num", "den", "dt"}`` (tf, zpk), or ``{"type": "lti",
+                        "form": "ss", "A", "B", "C", "D", "dt"}`` (a state-space answer, as it is),
                         or ``{"type": "mimo", "inputs", "outputs"}``
 ``tf_function``         ``{"type": "tf_function", "cases": [{"params", "G", "Gz"} ...]}``:
                         the function evaluated at :data:`PARAMETER_SETS`
@@ -100,15 +101,10 @@ def _encode_lti(value):
     dt = value.dt
     dt = 0.0 if dt in (0, None) else (float("nan") if dt is True else float(dt))
     if isinstance(value, control.StateSpace):
-        if dt == 0.0:
-            from ..model import clean_transfer_function
-
-            try:  # no round-off debris, as the pack's own transfer functions
-                value = clean_transfer_function(value)
-            except (ValueError, np.linalg.LinAlgError):
-                value = control.tf(value)
-        else:
-            value = control.tf(value)
+        # the matrices themselves: any realisation (companion, modal, balanced, a similarity transform, a
+        # non-minimal one) is judged by the response they give, with no conversion that could misread it
+        matrices = {k: np.asarray(getattr(value, k), dtype=float) for k in ("A", "B", "C", "D")}
+        return {"type": "lti", "form": "ss", **{k: m.tolist() for k, m in matrices.items()}, "dt": dt}
     if not isinstance(value, control.TransferFunction):
         return error(f"is a {type(value).__name__}, not a transfer function")
     num, den = value.num[0][0], value.den[0][0]
