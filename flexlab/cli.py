@@ -97,6 +97,9 @@ def _parser():
     grade.add_argument("--resume", action="store_true", help="keep the finished grades in --out; grade the rest")
     grade.add_argument("--merge", nargs="+", default=None, metavar="DIR",
                        help="instead of grading: join the grades of these shard folders into --out")
+    grade.add_argument("--allow-real-rig", action="store_true",
+                       help="let plausible recordings of a real rig earn points (they cannot be replayed; off by "
+                            "default: the pack's rig is the virtual one)")
     grade.add_argument("--cleanup", action="store_true",
                        help="instead of grading: remove the mounts, cgroups and scratch folders of killed graders")
     grade.add_argument("--no-sandbox", action="store_true",
@@ -179,6 +182,7 @@ def _grade(args, fail):
     try:
         options = {k: v for k, v in (("notebook_timeout", notebook_timeout), ("verify_budget", verify_budget))
                    if v is not None}
+        options["allow_real_rig"] = args.allow_real_rig
         grades = grade_submissions(submissions, args.out, timeout=timeout, jobs=jobs, progress=not args.no_progress,
                                    limits=limits, sandbox=not args.no_sandbox, resume=args.resume, shard=shard,
                                    **options)

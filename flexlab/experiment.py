@@ -353,9 +353,14 @@ def step_characteristics(recording, settling_threshold=0.02):
         step = current["level"] - previous["level"]
         a = int(round(current["start"] / recording.Ts))
         b = int(round(current["end"] / recording.Ts))
-        info = control.step_info(recording.y[a:b] - previous["level"], timepts=recording.t[a:b] - recording.t[a],
-                                 final_output=step, SettlingTimeThreshold=settling_threshold)
+        response = recording.y[a:b] - previous["level"]
+        try:
+            info = control.step_info(response, timepts=recording.t[a:b] - recording.t[a], final_output=step,
+                                     SettlingTimeThreshold=settling_threshold)
+            rise, settling, overshoot = (float(info[k]) for k in ("RiseTime", "SettlingTime", "Overshoot"))
+        except (IndexError, ValueError):  # a response that never rises to the step: no rise, never settled
+            rise, settling = math.nan, math.inf
+            overshoot = float(max(0.0, 100 * (np.max(response / step) - 1))) if step else 0.0
         result.append({"start": current["start"], "from": previous["level"], "to": current["level"],
-                       "rise_time": float(info["RiseTime"]), "settling_time": float(info["SettlingTime"]),
-                       "overshoot": float(info["Overshoot"])})
+                       "rise_time": rise, "settling_time": settling, "overshoot": overshoot})
     return result

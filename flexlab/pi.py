@@ -24,7 +24,8 @@ from .params import ShaftParams, check_number
 from .profiles import reference_steps
 
 __all__ = ["U_MAX", "PI", "DiscretePI", "LoopMargins", "loop_margins", "design_pi", "DesignSpec", "Criterion",
-           "DesignReport", "check_design", "simulate_pi_loop", "closed_loop_recording", "fastest_design"]
+           "DesignReport", "check_design", "simulate_pi_loop", "closed_loop_recording", "FAST_DESIGN_SHARE",
+           "check_on_rig"]
 
 #: Bound of the control action, V.
 U_MAX = 18.0
@@ -285,6 +286,16 @@ class DesignSpec:
         Speeds of the reference profile, rad/s.
     reference_hold : float
         Hold time per reference level, s.
+    max_overshoot : float
+        On the rig (task 10): the largest overshoot of a reference step, % of the step (default 40).
+    max_settling_time : float
+        On the rig: the longest time a reference step takes to settle within 2 %, s (default 3.5).
+    max_load_error : float
+        On the rig: the largest speed error a load step of the closed-loop disturbance profile may
+        cause, rad/s (default 8).
+    max_clamped_share : float
+        On the rig: the share of the samples the command may spend at the clamp ±``u_max``
+        (default 0.005).
     """
 
     min_phase_margin: float = 45.0
@@ -293,10 +304,18 @@ class DesignSpec:
     Ts: float = 1e-3
     reference_levels: tuple = (0.0, 50.0, 100.0, 50.0, 0.0, -50.0, -100.0, -50.0, 0.0)
     reference_hold: float = 4.0
+    max_overshoot: float = 40.0
+    max_settling_time: float = 3.5
+    max_load_error: float = 8.0
+    max_clamped_share: float = 0.005
 
     def __post_init__(self):
         check_number("DesignSpec.min_phase_margin", self.min_phase_margin, inclusive=True, unit="degrees")
         check_number("DesignSpec.u_max", self.u_max, unit="V")
+        check_number("DesignSpec.max_overshoot", self.max_overshoot, inclusive=True, unit="%")
+        check_number("DesignSpec.max_settling_time", self.max_settling_time, unit="s")
+        check_number("DesignSpec.max_load_error", self.max_load_error, unit="rad/s")
+        check_number("DesignSpec.max_clamped_share", self.max_clamped_share, inclusive=True)
         check_number("DesignSpec.Ts", self.Ts, unit="s")
         check_number("DesignSpec.reference_hold", self.reference_hold, unit="s")
         if self.max_crossover is not None:
@@ -336,6 +355,12 @@ class DesignReport:
         Largest |u| before the clamp on the reference profile, V.
     notes : list of str
         Things worth saying that are not criteria (e.g. extra crossovers from the resonance).
+    grade : str
+        What the grader gives the design (task 7): "full" (it meets the specification, with its first
+        crossover within :data:`FAST_DESIGN_SHARE` of the fastest the specification allows), "half"
+        (it meets it, but is slower, or has no integral action) or "fail".
+    verdict : str
+        The same in a sentence, as the self-check and the grader say it.
     recording : Recording
         The simulated reference profile.
     """
@@ -348,8 +373,20 @@ class DesignReport:
     closed_loop_radius: float
     peak_command: float
     notes: list = field(default_factory=list)
+    grade: str = ""
+    verdict: str = ""
     _recording: object = field(default=None, repr=False)
     _simulate: object = field(default=None, repr=False)
+
+    @property
+    def share(self):
+        """The share of task 7's points this design earns: 1 (full), 0.5 (slow, or P only) or 0."""
+        return {"full": 1.0, "half": 0.5}.get(self.grade, 0.0)
+
+    def _headline(self):
+        points = {"full": "full points", "half": "half points"}.get(self.grade, "no points")
+        return f"{'PASSED' if self.passed else 'FAILED'} ({points})" if self.grade else (
+            "PASSED" if self.passed else "FAILED")
 
     @property
     def recording(self):
@@ -362,9 +399,11 @@ class DesignReport:
         return str(self)
 
     def __str__(self):
-        lines = [f"design check of {self.controller!r}: {'PASSED' if self.passed else 'FAILED'}"]
+        lines = [f"design check of {self.controller!r}: {self._headline()}"]
         for c in self.criteria:
             lines.append(f"  [{'pass' if c.passed else 'FAIL'}] {c.name}: {c.reason}")
+        if self.verdict:
+            lines.append(f"  verdict: {self.verdict}")
         lines += [f"  note: {n}" for n in self.notes]
         return "\n".join(lines)
 
@@ -378,10 +417,11 @@ class DesignReport:
             for c in self.criteria
         )
         notes = "".join(f"<li>{html.escape(n)}</li>" for n in self.notes)
-        verdict = "PASSED" if self.passed else "FAILED"
+        colour = {"full": "green", "half": "darkorange"}.get(self.grade, "green" if self.passed else "crimson")
         return (f"<p><b>Design check of {html.escape(repr(self.controller))}: "
-                f"<span style='color:{'green' if self.passed else 'crimson'}'>{verdict}</span></b></p>"
+                f"<span style='color:{colour}'>{html.escape(self._headline())}</span></b></p>"
                 f"<table><tr><th>criterion</th><th>verdict</th><th>figures</th></tr>{rows}</table>"
+                + (f"<p>{html.escape(self.verdict)}</p>" if self.verdict else "")
                 + (f"<ul>{notes}</ul>" if notes else ""))
 
 
@@ -502,6 +542,35 @@ def check_design(controller, params=None, spec=None):
     if not isinstance(spec, DesignSpec):
         raise TypeError(f"spec must be a DesignSpec, got {type(spec).__name__}")
     params = ShaftParams() if params is None else params
+    report = _check_specification(controller, params, spec)
+    report.grade, report.verdict = _grade(report, params, spec)
+    return report
+
+
+#: The share of the fastest crossover the specification allows that a design needs for full points.
+FAST_DESIGN_SHARE = 0.8
+
+
+def _grade(report, params, spec):
+    """(grade, verdict): what the grader gives a checked design, and why, in one sentence."""
+    if not report.passed:
+        failed = [c.name for c in report.criteria if not c.passed]
+        return "fail", f"the design fails: {'; '.join(failed)}."
+    if report.controller.Ki == 0:
+        return "half", ("with Ki = 0 this is a P controller: it meets the specification's limits, but without "
+                        "integral action the speed settles short of every reference. The task asks for a PI.")
+    crossover = report.margins.first_crossover
+    G, _ = transfer_functions(params)
+    fastest = loop_margins(G, _fastest_design(params, spec, 0.01)).first_crossover
+    if crossover >= FAST_DESIGN_SHARE * fastest:
+        return "full", (f"the design meets every criterion of the specification, with its first crossover at "
+                        f"{crossover:.3g} rad/s, close to the fastest the limits allow.")
+    return "half", (f"the design meets the specification, but its first crossover ({crossover:.3g} rad/s) is slow: "
+                    "the limits allow a clearly faster loop, and the task asks for the crossover as high as possible.")
+
+
+def _check_specification(controller, params, spec):
+    """The criteria of :func:`check_design`, without the grade."""
     G, _ = transfer_functions(params)
     pi = PI(controller.Kp, controller.Ki)
     margins = loop_margins(G, pi)
@@ -610,6 +679,63 @@ def _command_response(params, Ts):
     return command
 
 
+def check_on_rig(recording, profile, spec=None):
+    """The task-10 criteria of a closed-loop recording made on the rig: how the design performs there.
+
+    Parameters
+    ----------
+    recording : Recording
+        A closed-loop run of the reference profile or of the closed-loop disturbance profile.
+    profile : {"reference_steps", "closed_loop_disturbance"}
+    spec : DesignSpec, optional
+
+    Returns
+    -------
+    list of Criterion
+        For both profiles, the command's time at the clamp (``spec.max_clamped_share``); for the
+        reference steps, the largest overshoot and settling time of a step (``spec.max_overshoot``,
+        ``spec.max_settling_time``); for the load steps, the largest speed error
+        (``spec.max_load_error``).
+
+    Raises
+    ------
+    ValueError
+        For another profile, or an open-loop recording.
+
+    Examples
+    --------
+    >>> r, z = reference_steps()
+    >>> run = closed_loop_recording(PI(0.12, 1.5).discrete(), r, z)
+    >>> [c.passed for c in check_on_rig(run, "reference_steps")]
+    [True, True, True]
+    """
+    from .experiment import plateaus, step_characteristics
+
+    spec = DesignSpec() if spec is None else spec
+    if profile not in ("reference_steps", "closed_loop_disturbance"):
+        raise ValueError(f"profile must be 'reference_steps' or 'closed_loop_disturbance', got {profile!r}")
+    clamped = float(np.mean(np.abs(recording.u) >= spec.u_max * (1 - 1e-9)))
+    criteria = [Criterion(f"command at the ±{spec.u_max:g} V clamp at most {100 * spec.max_clamped_share:g} % of the "
+                          "time", clamped <= spec.max_clamped_share, clamped, spec.max_clamped_share,
+                          f"the command was at the clamp {100 * clamped:.1f} % of the time")]
+    if profile == "reference_steps":
+        steps = step_characteristics(recording)
+        overshoot = max((s["overshoot"] for s in steps), default=math.nan)
+        settling = max((s["settling_time"] for s in steps), default=math.nan)
+        criteria.append(Criterion(f"overshoot at most {spec.max_overshoot:g} %", bool(overshoot <= spec.max_overshoot),
+                                  overshoot, spec.max_overshoot, f"largest overshoot {overshoot:.0f} %"))
+        shown = "a step never settles" if not math.isfinite(settling) else f"the slowest step settles in {settling:.2f} s"
+        criteria.append(Criterion(f"settling (2 %) within {spec.max_settling_time:g} s",
+                                  bool(settling <= spec.max_settling_time), settling, spec.max_settling_time, shown))
+    else:
+        errors = [p["peak_error"] for p in plateaus(recording, "z") if p["level"] != 0]
+        error = max(errors, default=math.nan)
+        criteria.append(Criterion(f"speed error of a load step at most {spec.max_load_error:g} rad/s",
+                                  bool(error <= spec.max_load_error), error, spec.max_load_error,
+                                  f"largest error during a load step {error:.1f} rad/s"))
+    return criteria
+
+
 def fastest_design(params=None, spec=None, resolution=0.01):
     """The PI whose first gain crossover is the highest the specification allows.
 
@@ -671,7 +797,7 @@ def _fastest_design(params, spec, resolution):
                 ranked.append((peak, Kp, Ki))
         for _, Kp, Ki in sorted(ranked)[:3]:  # the whole check on the most promising few
             candidate = PI(Kp, Ki)
-            if check_design(candidate, params, spec).passed:
+            if _check_specification(candidate, params, spec).passed:
                 return candidate
         return None
 

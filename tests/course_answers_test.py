@@ -78,16 +78,26 @@ def make_recordings():
     forged = Recording(closed.t, closed.r, closed.u, closed.z, np.where(closed.t > 1.0, closed.r, closed.y),
                        dict(closed.metadata))
     simulated_closed = closed_loop_recording(design.discrete(), r, rz, metadata={"plant": "virtual rig"})
+    bad = PI(1.0, 1.0)
+    failing = run_closed_loop(rig, bad.discrete(), r, rz)
+    no_windup = run_closed_loop(rig, design.discrete(anti_windup=False), r, rz)
+    zeros_real = Recording(on_rig.t, on_rig.r, on_rig.u, on_rig.z, np.zeros_like(on_rig.y),
+                           {**on_rig.metadata, "plant": "real rig"})
+    spaced = Recording(on_rig.t, on_rig.r, on_rig.u, on_rig.z, on_rig.y, {**on_rig.metadata, "plant": "virtual rig "})
+    closed_zeros = Recording(closed.t, closed.r, closed.u, closed.z, np.zeros_like(closed.y),
+                             {**closed.metadata, "plant": "real rig"})
     return {
         "steps": steps, "steps_J804": run_open_loop(LinearPlant(ShaftParams(J=804e-6)), u, z),
         "steps_short": run_open_loop(simulator, *input_steps(hold=2.0)), "steps_edited": edited,
         "steps_disturbance": run_open_loop(simulator, *disturbance_steps()), "steps_on_rig": on_rig,
         "relabelled": relabelled, "on_rig": on_rig, "closed": closed, "forged": forged,
-        "simulated_closed": simulated_closed,
+        "simulated_closed": simulated_closed, "failing": failing, "no_windup": no_windup, "zeros_real": zeros_real,
+        "spaced": spaced, "closed_zeros": closed_zeros, "design": design, "bad": bad,
     }
 
 
 RECORDINGS = make_recordings()
+DESIGN = {"Kp": RECORDINGS["design"].Kp, "Ki": RECORDINGS["design"].Ki}
 OMEGAS = sweep_frequencies(16)
 RIG_SWEEP = measure_frequency_response(VirtualLab(), OMEGAS, progress=False)
 SIM_SWEEP = measure_frequency_response(LinearPlant(), OMEGAS, progress=False)
@@ -159,9 +169,16 @@ CORPUS = [
     (9, {"measured": RECORDINGS["on_rig"]}, {"measured": 1}),
     (9, {"measured": RECORDINGS["relabelled"]}, {"measured": 0}),
     (9, {"measured": (RECORDINGS["on_rig"].t, RECORDINGS["on_rig"].y)}, {"measured": 0}),
-    (10, {"rig_reference": RECORDINGS["closed"]}, {"rig_reference": 1}),
-    (10, {"rig_reference": RECORDINGS["forged"]}, {"rig_reference": 0}),
-    (10, {"rig_reference": RECORDINGS["simulated_closed"]}, {"rig_reference": 0}),
+    (9, {"measured": RECORDINGS["zeros_real"]}, {"measured": 0}),  # "real rig", all speeds zero
+    (9, {"measured": RECORDINGS["spaced"]}, {"measured": 0}),  # "virtual rig " is not the virtual rig's label
+    (10, {"rig_reference": RECORDINGS["closed"], **DESIGN}, {"rig_reference": 1}),
+    (10, {"rig_reference": RECORDINGS["forged"], **DESIGN}, {"rig_reference": 0}),
+    (10, {"rig_reference": RECORDINGS["simulated_closed"], **DESIGN}, {"rig_reference": 0}),
+    (10, {"rig_reference": RECORDINGS["closed"]}, {"rig_reference": 0}),  # no design named: not verifiable as theirs
+    (10, {"rig_reference": RECORDINGS["failing"], **DESIGN}, {"rig_reference": 0}),  # another design than named
+    (10, {"rig_reference": RECORDINGS["failing"], "Kp": 1.0, "Ki": 1.0}, {"rig_reference": 1 / 3}),  # fails on the rig
+    (10, {"rig_reference": RECORDINGS["no_windup"], **DESIGN}, {"rig_reference": 0}),
+    (10, {"rig_reference": RECORDINGS["closed_zeros"], **DESIGN}, {"rig_reference": 0}),
     # task 8: re-measured on the rig
     (8, {"measured": RIG_SWEEP}, {"measured": 1}),
     (8, {"measured": SIM_SWEEP}, {"measured": 0}),
@@ -377,3 +394,76 @@ def test_every_exact_realisation_of_the_right_answer_passes(J, capsys):
             context = default_context(1) if context_params is None else Context(params)
             [result] = [r for r in evaluate(1, forms, context) if r.answer.name == name]
             assert result.correct, (name, form, result.message)
+
+
+# ---------------------------------------------------------------------------- no unverified claim paid (issue 19.2, 19.3)
+
+def forms_of(task, values):
+    return json.loads(json.dumps(encode_answers(values, task)))
+
+
+def test_a_real_rigs_recordings_count_only_when_allowed_and_plausible():
+    rig_run = RECORDINGS["on_rig"]
+    real = Recording(rig_run.t, rig_run.r, rig_run.u, rig_run.z, rig_run.y * 1.05, {**rig_run.metadata,
+                                                                                     "plant": "real rig"})
+    [refused, _] = evaluate(9, forms_of(9, {"measured": real}))
+    assert refused.score == 0 and "--allow-real-rig" in refused.message
+    [plausible, _] = evaluate(9, forms_of(9, {"measured": real}), allow_real_rig=True)
+    assert plausible.score == 2 and plausible.unverified and "not verified by replay" in " ".join(plausible.notes)
+    other = record_profile("disturbance_steps", VirtualLab())
+    n = rig_run.t.size
+    borrowed = Recording(rig_run.t, rig_run.r, rig_run.u, rig_run.z, np.resize(other.y, n), {"plant": "real rig"})
+    noise = Recording(rig_run.t, rig_run.r, rig_run.u, rig_run.z,
+                      np.random.default_rng(0).normal(0, 50, n), {"plant": "real rig"})
+    for fake in (RECORDINGS["zeros_real"], borrowed, noise):
+        [result, _] = evaluate(9, forms_of(9, {"measured": fake}), allow_real_rig=True)
+        assert result.score == 0 and result.criterion == "implausible", result.message
+
+
+def test_task_10_takes_the_design_from_the_results_file_first():
+    closed = RECORDINGS["closed"]
+    design = RECORDINGS["design"]
+    saved = {"task07": {"Kp": design.Kp, "Ki": design.Ki}}
+    [right, _, _, _] = evaluate(10, forms_of(10, {"rig_reference": closed, "Kp": 1.0, "Ki": 1.0}), results=saved)
+    assert right.score == 2, right.message  # the results file's design, whatever the notebook names
+    other = {"task07": {"Kp": 0.1, "Ki": 1.0}}
+    [wrong, _, _, _] = evaluate(10, forms_of(10, {"rig_reference": closed, **DESIGN}), results=other)
+    assert wrong.score == 0 and "not your task-7 design" in wrong.message
+    [partial, _, _, _] = evaluate(10, forms_of(10, {"rig_reference": RECORDINGS["failing"]}),
+                                  results={"task07": {"Kp": 1.0, "Ki": 1.0}})
+    assert partial.score == pytest.approx(2 / 3) and "clamp" in partial.message and "settling" in partial.message
+
+
+# ---------------------------------------------------------------------------- hints that point the right way (19.6)
+
+def without_kv_in_one_coefficient(p):
+    c1 = p.Kv + p.Kt * p.Ku / p.R
+    P = [p.J**2, p.J * c1, c1 * p.Kv + 2 * p.J * p.f, p.f * (c1 + p.Kv)]  # Kv left out of the s² coefficient
+    den = control.tf([1], [p.T1, 1]) * control.tf([1], P)
+    return control.tf([p.Kt / p.R * p.J, p.Kt / p.R * p.Kv, p.Kt / p.R * p.f], [1]) * den
+
+
+def in_hertz(T):
+    num, den = T.num[0][0], T.den[0][0]
+    k = 2 * np.pi
+    return control.tf(num * k ** np.arange(num.size - 1, -1, -1), den * k ** np.arange(den.size - 1, -1, -1))
+
+
+@pytest.mark.parametrize("task, values, name, phrase, criterion", [
+    (1, {"G": without_kv_in_one_coefficient(ShaftParams())}, "G", "the s^2 coefficient of the denominator",
+     "a term missing"),
+    (1, {"G": control.tf([NUM[0], 0.0, NUM[2]], DEN)}, "G", "the s coefficient of the numerator", "a term missing"),
+    (1, {"G": in_hertz(G)}, "G", "not Hz", "Hz for rad/s"),
+    (4, {"zeros_Gz": None}, "zeros_Gz", "is None", "form"),
+    (4, {"zeros_G": ZEROS_G.imag * 1j}, "zeros_G", "the damping", "damping dropped"),
+    (4, {"eigenvalues_A": [str(e) for e in EIGENVALUES]}, "eigenvalues_A", "not text", "form"),
+    (4, {"zeros_G": ["-0.02488+4.98748j", "-0.02488-4.98748j"]}, "zeros_G", "not text", "form"),
+    (8, {"measured": measure_frequency_response(VirtualLab(), sweep_frequencies(16) / (2 * np.pi), progress=False)},
+     "measured", "look like Hz", "Hz for rad/s"),
+])
+def test_each_mistake_gets_its_own_hint(task, values, name, phrase, criterion, capsys):
+    [graded] = [r for r in evaluate(task, forms_of(task, values)) if r.answer.name == name]
+    [checked] = self_check(task, **values)
+    assert graded.score == 0 and graded.criterion == criterion and phrase in graded.message, graded.message
+    assert (checked.score, checked.message) == (graded.score, graded.message)
+    assert "NaN" not in graded.message and "more significant figures" not in graded.message

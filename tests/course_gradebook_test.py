@@ -168,3 +168,24 @@ def test_merged_shards_give_the_same_gradebook(graded, tmp_path):
     make_gradebook(tmp_path / "m", [filled], tmp_path / "bm")
     make_gradebook(graded["out"], [filled], tmp_path / "bu")
     assert (tmp_path / "bm" / "gradebook.csv").read_text() == (tmp_path / "bu" / "gradebook.csv").read_text()
+
+
+def test_answers_accepted_without_a_replay_are_listed(tmp_path):
+    """A real rig's recording earns points only when allowed, and the gradebook and report say so (issue 19.3)."""
+    from flexlab.course.gradebook import make_gradebook
+    from flexlab.course.records import Grade, write_csv, write_journal
+
+    result = {"name": "measured", "points": 2, "score": 2.0, "correct": True, "message": "ok", "criterion": "",
+              "notes": [], "unverified": True}
+    grades = [Grade("ann", "/s/ann/09_rig_step_responses.ipynb", 9, 2.0, 4.0, "ok", "fine", "", [result]),
+              Grade("ben", "/s/ben/09_rig_step_responses.ipynb", 9, 2.0, 4.0, "ok", "fine", "",
+                    [{**result, "unverified": False}])]
+    folder = tmp_path / "grades"
+    folder.mkdir()
+    write_journal(folder, grades)
+    write_csv([g.row() for g in grades], folder / "grades.csv")
+    book = make_gradebook(folder, out_dir=tmp_path / "book")
+    rows = {r["student"]: r for r in book.rows}
+    assert rows["ann"]["not_verified"] == "task09:measured" and rows["ben"]["not_verified"] == ""
+    report = (tmp_path / "book" / "report.html").read_text()
+    assert "Answers accepted without a replay" in report and "<td>ann</td><td>task 9</td><td>measured</td>" in report

@@ -183,3 +183,17 @@ def test_check_design_refuses_other_things():
         check_design(control.tf([1], [1]))
     with pytest.raises(TypeError, match="spec must be a DesignSpec"):
         check_design(PI(1, 1), spec={"u_max": 18})
+
+
+@pytest.mark.parametrize("Kp, Ki, grade", [(0.2563, 2.115, "full"), (0.01, 0.1, "half"), (0.3, 0.0, "half"),
+                                           (1.0, 5.0, "fail")])
+def test_check_design_gives_the_graders_verdict(Kp, Ki, grade):
+    """check_design, the tuner, the self-check and the grader: one verdict (issue 19.4)."""
+    from flexlab.course.answers import grade_answers
+
+    report = check_design(PI(Kp, Ki))
+    assert report.grade == grade
+    assert {"full": "full points", "half": "half points", "fail": "no points"}[grade] in str(report)
+    [graded, _] = grade_answers(7, {"Kp": Kp, "Ki": Ki})
+    assert graded.score == report.share * graded.answer.points
+    assert graded.message.startswith(report.verdict)

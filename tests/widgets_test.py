@@ -135,3 +135,17 @@ def test_feedback_form_saves_what_was_entered(tmp_path):
         form.save()
     assert "Hours must be" in form.status.value
     assert json.loads((tmp_path / "fb.json").read_text())["hours"] == 3.5  # the earlier save is kept
+
+
+def test_tuner_says_what_the_grader_gives():
+    """One verdict everywhere (issue 19.4): a slow design that passes the limits gets half points, and says so."""
+    from flexlab import PITuner
+    from flexlab.course.answers import grade_answers
+
+    tuner = PITuner(Kp=0.01, Ki=0.1)
+    assert tuner.report.passed and tuner.report.grade == "half"
+    assert "half points" in tuner.readout.value and "slow" in tuner.readout.value
+    [graded, _] = grade_answers(7, {"Kp": 0.01, "Ki": 0.1})
+    assert graded.score == 0.5 * graded.answer.points and graded.message.startswith(tuner.report.verdict)
+    tuner.kp_slider.value = 1.0
+    assert tuner.report.grade == "fail" and "no points" in tuner.readout.value

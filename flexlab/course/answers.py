@@ -16,6 +16,7 @@ A self-check judges with the constants the notebook runs with (pass
 from __future__ import annotations
 
 import json
+import math
 import os
 import tempfile
 from dataclasses import dataclass, field
@@ -67,6 +68,7 @@ class Result:
     score: float = 0.0
     criterion: str = ""
     notes: list = field(default_factory=list)
+    unverified: bool = False
 
 
 _SIMULATOR, _RIG = "simulator", "virtual rig"
@@ -99,10 +101,13 @@ ANSWERS = {
                ("input_steps", _RIG, False)),
         Answer(9, "measured_load", 2, "recording", "record the disturbance-step profile on the rig",
                ("disturbance_steps", _RIG, False))),
-    10: (Answer(10, "rig_reference", 2, "recording", "run the reference profile on the rig with the digital PI "
-                                                     "(run_closed_loop)", ("reference_steps", _RIG, True)),
-         Answer(10, "rig_disturbance", 2, "recording", "run the closed-loop disturbance profile on the rig with the "
-                                                       "digital PI", ("closed_loop_disturbance", _RIG, True))),
+    10: (Answer(10, "rig_reference", 2, "recording", "run the reference profile on the rig with your task-7 design "
+                                                     "as a digital PI (run_closed_loop)", ("reference_steps", _RIG, True)),
+         Answer(10, "rig_disturbance", 2, "recording", "run the closed-loop disturbance profile on the rig with your "
+                                                       "task-7 design as a digital PI",
+                ("closed_loop_disturbance", _RIG, True)),
+         Answer(10, "Kp", 0, "companion", "the design the notebook names (when the results file has none)"),
+         Answer(10, "Ki", 0, "companion", "the design the notebook names (when the results file has none)")),
 }
 
 
@@ -128,7 +133,31 @@ def _hint(answer):
     return answer.hint if answer.hint.endswith(("?", ".", "!")) else answer.hint + "."
 
 
-def evaluate(task, forms, context=None, budget=None):
+def _positive(value):
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value) and value > 0
+
+
+def task7_design(results=None, forms=None):
+    """The student's task-7 design (Kp, Ki): from their results file, else as their notebook names it; or None.
+
+    Parameters
+    ----------
+    results : dict, optional
+        The parsed results file (``flexlab-results.json``).
+    forms : dict, optional
+        The JSON forms of the notebook's answers (task 10 names ``Kp`` and ``Ki``).
+    """
+    saved = (results or {}).get("task07") if isinstance(results, dict) else None
+    if isinstance(saved, dict) and _positive(saved.get("Kp")) and isinstance(saved.get("Ki"), (int, float)):
+        return float(saved["Kp"]), float(saved["Ki"])
+    forms = forms or {}
+    named = [forms.get(k, {}).get("value") if isinstance(forms.get(k), dict) else None for k in ("Kp", "Ki")]
+    if _positive(named[0]) and isinstance(named[1], (int, float)) and not isinstance(named[1], bool):
+        return float(named[0]), float(named[1])
+    return None
+
+
+def evaluate(task, forms, context=None, budget=None, results=None, allow_real_rig=False):
     """Judge the JSON forms of a task's answers; one :class:`Result` per answer of the task.
 
     Parameters
@@ -141,12 +170,20 @@ def evaluate(task, forms, context=None, budget=None):
     budget : float, optional
         Seconds the replays of all these answers may take together (default: the context's,
         :data:`flexlab.course.checks.VERIFY_BUDGET`).
+    results : dict, optional
+        The student's results file: task 10 is judged against the task-7 design saved in it.
+    allow_real_rig : bool, optional
+        Let plausible recordings of a real rig earn points (``flexlab grade --allow-real-rig``).
     """
     from dataclasses import replace
 
     context = default_context(task) if context is None else context
     if budget is not None:
         context = replace(context, budget=float(budget))
+    if allow_real_rig:
+        context = replace(context, allow_real_rig=True)
+    if task == 10 and context.design is None:
+        context = replace(context, design=task7_design(results, forms))
     context = context.started()  # one budget for the whole submission
     results = []
     for answer in _task(task):
@@ -158,17 +195,27 @@ def evaluate(task, forms, context=None, budget=None):
         if not verdict.correct:
             message += f" Hint: {_hint(answer)}"
         results.append(Result(answer, verdict.correct, message, answer.points * verdict.share, verdict.criterion,
-                              list(verdict.notes)))
+                              list(verdict.notes), verdict.unverified))
     return results
 
 
-def grade_answers(task, values, context=None):
+def grade_answers(task, values, context=None, results=None):
     """Check live values of a task's answers (name -> value) as the grader would; return the Results."""
     forms = json.loads(json.dumps(encode_answers(values, task)))  # through JSON, as from the grader's kernel
-    return evaluate(task, forms, context)
+    return evaluate(task, forms, context, results=results)
 
 
-def self_check(task, params=None, **values):
+def _results_of(results_file):
+    """The results file the self-check reads (as the grader reads the student's): {} if there is none."""
+    from ..results import DEFAULT_RESULTS_FILE, load_results
+
+    try:
+        return load_results(DEFAULT_RESULTS_FILE if results_file is None else results_file)
+    except (OSError, ValueError):
+        return {}
+
+
+def self_check(task, params=None, results_file=None, **values):
     """The verdicts of the self-check, without printing: one :class:`Result` per value given.
 
     Parameters are those of :func:`check`.
@@ -179,11 +226,11 @@ def self_check(task, params=None, **values):
         raise ValueError(f"task {task} has no answer called {unknown}; its answers are {sorted(answers)}")
     graded = default_context(task)
     context = graded if params is None else Context(params, graded.spec)
-    results = {r.answer.name: r for r in grade_answers(task, values, context)}
+    results = {r.answer.name: r for r in grade_answers(task, values, context, _results_of(results_file))}
     return [results[name] for name in values]
 
 
-def check(task, params=None, **values):
+def check(task, params=None, results_file=None, **values):
     """The students' self-check: say what is right and what is wrong, with hints, never the answer.
 
     Parameters
@@ -193,6 +240,9 @@ def check(task, params=None, **values):
     params : ShaftParams, optional
         The constants the notebook runs with; the check says so when they are not the ones the
         grader uses.
+    results_file : str, optional
+        The results file (default ``flexlab-results.json``): task 10 is checked against the task-7
+        design saved there, as the grader does with the student's file.
     **values
         The answers to check, by their names in the notebook.
 
@@ -204,7 +254,7 @@ def check(task, params=None, **values):
     ✔ G is right: its frequency response matches the model's.
     ✘ Gz has the right magnitude but the opposite sign: check the sign of the input where it acts. Hint: Gz goes from the load current z to y: the second input.
     """
-    results = self_check(task, params, **values)
+    results = self_check(task, params, results_file, **values)
     graded = default_context(task)
     if params is not None and params != graded.params:
         print(f"(checked for this notebook's J = {params.J * 1e6:g}e-6 kg m²; the grader checks the "

@@ -49,10 +49,11 @@ from functools import lru_cache
 
 import numpy as np
 
+from ..pi import FAST_DESIGN_SHARE
 from .encoding import PARAMETER_SETS, unpack_array
 
 __all__ = ["Context", "Verdict", "MAGNITUDE_TOLERANCE", "PHASE_TOLERANCE", "EXTRA_DAMPING", "BAND",
-           "FAST_DESIGN_SHARE", "REPLAY_BOUNDS", "VERIFY_BUDGET", "judge"]
+           "FAST_DESIGN_SHARE", "REPLAY_BOUNDS", "VERIFY_BUDGET", "judge", "same_roots", "same_response"]
 
 #: Relative magnitude error accepted for a transfer function.
 MAGNITUDE_TOLERANCE = 0.005
@@ -62,8 +63,6 @@ PHASE_TOLERANCE = 0.5
 EXTRA_DAMPING = 0.05
 #: Band over which transfer functions are compared, rad/s.
 BAND = (0.05, 500.0)
-#: Share of the fastest crossover a design needs for full points.
-FAST_DESIGN_SHARE = 0.8
 
 #: Seconds of the grader's time spent verifying one submission's answers by replay, by default.
 VERIFY_BUDGET = 60.0
@@ -90,6 +89,11 @@ class Context:
         Seconds the verification of one submission's answers may take (replays, re-measurements).
     deadline : float or None
         The ``time.monotonic()`` at which that budget runs out (set by :meth:`started`).
+    design : (float, float) or None
+        The student's task-7 design (Kp, Ki): task 10's recordings must be of it.
+    allow_real_rig : bool
+        Whether recordings of a real rig (any plant label but the simulator's and the virtual rig's)
+        may earn points, when plausible (``flexlab grade --allow-real-rig``; off by default).
     """
 
     def started(self):
@@ -105,6 +109,8 @@ class Context:
     spec: object = None
     budget: float = VERIFY_BUDGET
     deadline: float = None
+    design: tuple = None
+    allow_real_rig: bool = False
 
     def __post_init__(self):
         from ..params import ShaftParams
@@ -145,6 +151,7 @@ class Verdict:
     share: float = None
     criterion: str = ""
     notes: tuple = field(default=())
+    unverified: bool = False  # accepted without a replay (a real rig's recording, judged for plausibility)
 
     def __post_init__(self):
         if self.share is None:
@@ -298,15 +305,55 @@ def _judge_tf(name, data, context, reference_name):
     diagnoses.append((_mismatch(got, _reference_responses(other_params)[reference_name]),
                       f"{name} is the transfer function for {_inertia_text(other_params.J)}; this notebook runs with "
                       f"{_inertia_text(context.params.J)}.", "J"))
+    reference = _transfer_functions(context.params)[0 if reference_name == "G" else 1]
+    num, den = reference.num[0][0], reference.den[0][0]
+    for factor in (2 * np.pi, 1 / (2 * np.pi)):  # s in Hz: G(2π s) or G(s / 2π)
+        diagnoses.append((_mismatch(got, np.polyval(num, factor * _RAY) / np.polyval(den, factor * _RAY)),
+                          f"{name} has its frequency scaled by 2π: s is in rad/s, not Hz (ω = 2π f).", "Hz for rad/s"))
     for candidate, message, criterion in diagnoses:
         if _close(candidate):
             return _wrong(message, criterion)
+    term = _coefficient_diagnosis(name, data, num, den)
+    if term:
+        return _wrong(term, "a term missing")
     if fit[0] < 0.05 and fit[1] < 5:
         return _wrong(f"{name} nearly matches: its frequency response is within {100 * fit[0]:.1f} % and "
                       f"{fit[1]:.1f}°, and {100 * MAGNITUDE_TOLERANCE:g} % and {PHASE_TOLERANCE:g}° are needed. "
                       "Use more significant figures (or the exact constants).", "precision")
     off = "by more than 100 %" if fit[0] > 1 else f"by up to {100 * fit[0]:.0f} %"
     return _wrong(f"{name} does not match the model's frequency response (its magnitude is off {off}).", "wrong")
+
+
+def _coefficient_diagnosis(name, data, num, den):
+    """A hint when a polynomial answer matches the model's coefficients but one or two (a term left out).
+
+    None when the answer is not in polynomial form, has another structure, or differs in every
+    coefficient alike (then the precision hint says more).
+    """
+    if data.get("form") == "ss":
+        return None
+    got_num, got_den = (np.trim_zeros(np.asarray(data.get(k), dtype=float), "f") for k in ("num", "den"))
+    want_num, want_den = (np.trim_zeros(np.asarray(c, dtype=float), "f") for c in (num, den))
+    if got_num.size != want_num.size or got_den.size != want_den.size or not got_den.size or got_den[0] == 0:
+        return None
+    scale = want_den[0] / got_den[0]
+    off, worst_fine = [], 0.0
+    for which, got_c, want_c in (("numerator", got_num * scale, want_num), ("denominator", got_den * scale, want_den)):
+        degree = want_c.size - 1
+        for k, (g, w) in enumerate(zip(got_c, want_c)):
+            error = abs(g / w - 1) if w != 0 else (math.inf if g != 0 else 0.0)
+            if error > 0.01:
+                power = degree - k
+                off.append((f"the {'constant' if power == 0 else 's' if power == 1 else f's^{power}'} coefficient of "
+                            f"the {which}", error))
+            else:
+                worst_fine = max(worst_fine, error)
+    if not off or len(off) > 2 or worst_fine > 2e-3:
+        return None
+    listed = " and ".join(f"{where} (off by {100 * error:.0f} %)" if math.isfinite(error) else
+                          f"{where} (zero in the model, not in yours)" for where, error in off)
+    return (f"{name} has the model's coefficients except {listed}: a term is missing or wrong there (look at each "
+            "constant that enters it, e.g. the bearings' viscous friction Kv, or the damping of the zeros).")
 
 
 def _judge_tf_function(name, data, context):
@@ -415,6 +462,9 @@ def _judge_roots(name, data, context, reference):
         return _wrong(f"{name} lacks the pole of the measurement low-pass.", "filter pole missing")
     if got.size != want.size:
         return _wrong(f"{name} is not right ({plural}; the model has another number).", "count")
+    if np.any(want.real != 0) and np.all(got.real == 0) and _match_roots(got, want.imag * 1j):
+        return _wrong(f"{name} has the right imaginary parts but no real parts: the damping (the real part of each "
+                      "pair) was dropped.", "damping dropped")
     if _near(got, want):
         return _wrong(f"{name} is close but not within three significant figures in every part (real and "
                       "imaginary) of every value: use more digits.", "precision")
@@ -445,7 +495,7 @@ def _judge_whole_number(name, data, want):
 # ---------------------------------------------------------------------------- the PI design
 
 def _judge_design(name, data, others, context):
-    from ..pi import PI, check_design, fastest_design, loop_margins
+    from ..pi import PI, check_design
 
     Kp, bad = _number("Kp", data)
     if bad:
@@ -457,23 +507,10 @@ def _judge_design(name, data, others, context):
         design = PI(Kp, Ki)
     except (TypeError, ValueError) as exc:
         return _wrong(f"Kp and Ki are not a valid PI: {exc}.", "invalid gains")
-    report = check_design(design, context.params, context.spec)
-    if not report.passed:
-        failed = [c.name for c in report.criteria if not c.passed]
-        return _wrong(f"the design fails: {'; '.join(failed)}.", failed[0])
-    G, _ = _transfer_functions(context.params)
-    crossover = loop_margins(G, design).first_crossover
-    if Ki == 0:
-        return Verdict(False, "with Ki = 0 this is a P controller: it meets the specification's limits, but without "
-                              "integral action the speed settles short of every reference. The task asks for a PI.",
-                       0.5, "no integral action")
-    fastest = loop_margins(G, fastest_design(context.params, context.spec)).first_crossover
-    if crossover >= FAST_DESIGN_SHARE * fastest:
-        return _right(f"the design meets every criterion of the specification, with its first crossover at "
-                      f"{crossover:.3g} rad/s, close to the fastest the limits allow.")
-    return Verdict(False, f"the design meets the specification, but its first crossover ({crossover:.3g} rad/s) is "
-                          "slow: the limits allow a clearly faster loop, and the task asks for the crossover as high "
-                          "as possible.", 0.5, "slow design")
+    report = check_design(design, context.params, context.spec)  # its grade is the one verdict everywhere
+    criterion = {"full": "", "half": "no integral action" if Ki == 0 else "slow design"}.get(
+        report.grade, next((c.name for c in report.criteria if not c.passed), "fails"))
+    return Verdict(report.grade == "full", report.verdict, report.share, criterion)
 
 
 # ---------------------------------------------------------------------------- recordings
@@ -605,13 +642,20 @@ def _judge_recording(name, data, context, profile, plant, closed):
         if _same(simulated, y):
             return _wrong(f"{name} holds the simulator's speeds (whatever its metadata says); the task asks for the "
                           "rig.", "relabelled")
-        if claimed == "virtual rig":
+        if claimed == "virtual rig":  # the label exactly: "virtual rig " is another plant's
             if not _same(_replay("virtual rig", columns, metadata, context), y):
                 return _wrong(f"{name} is not the virtual rig's response to its own inputs (replayed with seed "
                               f"{metadata.get('seed', 0)}, the speeds differ).", "not genuine")
+        elif claimed == "simulator":
+            return _wrong(f"{name} says it was made on the simulator; the task asks for the rig.", "plant")
         else:
-            notes.append(f"{name} was recorded on {claimed or 'an unnamed plant'!s}, which the grader cannot replay: "
-                         "it was checked for its shape and profile only.")
+            real = _judge_real_rig(name, claimed, simulated, y, context)
+            if real is not None:
+                return real
+            notes.append(f"{name} was recorded on {claimed!r}, which the grader cannot replay: it was accepted as "
+                         f"plausible (within {100 * REAL_RIG_TOLERANCE:g} % of the model's prediction for its inputs), "
+                         "not verified by replay.")
+    unverified = bool(notes)
     if closed:
         commands = _pi_commands(columns, metadata, context)
         if commands is None:
@@ -620,9 +664,67 @@ def _judge_recording(name, data, context, profile, plant, closed):
         if not _same(commands, columns["u"]):
             return _wrong(f"{name}'s voltages are not the commands of the digital PI (Kp = {metadata['Kp']:g}, "
                           f"Ki = {metadata['Ki']:g}) for its reference and speeds.", "not genuine")
-    where = "the simulator" if plant == "simulator" else ("the virtual rig" if claimed == "virtual rig" else claimed)
-    return _right(f"{name} is a recording of the {profile} profile on {where}"
-                  + (", with the digital PI" if closed else "") + ".", notes=notes)
+        if plant != "simulator":
+            verdict = _judge_design_on_rig(name, columns, metadata, context, profile)
+            if verdict is not None:
+                return replace(verdict, notes=tuple(notes) + verdict.notes, unverified=unverified)
+    where = "the simulator" if plant == "simulator" else ("the virtual rig" if claimed == "virtual rig" else
+                                                           repr(claimed))
+    return replace(_right(f"{name} is a recording of the {profile} profile on {where}"
+                          + (", with your design and the digital PI" if closed else "") + ".", notes=notes),
+                   unverified=unverified)
+
+
+#: How far a real rig's recording may lie from the model's prediction for its inputs (RMS of the speed
+#: difference / RMS of the predicted speed) to count as plausible; the virtual rig, which the model does not
+#: know exactly either, lies within 3 % (input steps) to 17 % (load steps at standstill).
+REAL_RIG_TOLERANCE = 0.3
+
+
+def _judge_real_rig(name, claimed, predicted, y, context):
+    """None if a real rig's recording may count (allowed, and plausible); else the verdict that says why not."""
+    if not context.allow_real_rig:
+        return _wrong(f"{name} says it was recorded on {claimed!r}, which the grader cannot replay; a real rig's "
+                      "recordings count only where the instructor allows them for the class (flexlab grade "
+                      "--allow-real-rig). Record the virtual rig.", "not verified")
+    if predicted is None:
+        return _wrong(f"{name} could not be compared with the model's prediction for its inputs.", "not verified")
+    scale = float(np.sqrt(np.mean(predicted**2)))
+    mismatch = float(np.sqrt(np.mean((y - predicted) ** 2))) / scale if scale > 0 else math.inf
+    if not mismatch <= REAL_RIG_TOLERANCE:
+        return _wrong(f"{name} is not plausible as a recording of this rig: its speeds differ from the model's "
+                      f"prediction for the same inputs by {100 * mismatch:.0f} % (RMS; a real rig lies within "
+                      f"{100 * REAL_RIG_TOLERANCE:g} %).", "implausible")
+    return None
+
+
+def _judge_design_on_rig(name, columns, metadata, context, profile):
+    """None if a closed-loop rig recording is of the student's design and meets the specification on the rig."""
+    from ..pi import check_on_rig
+    from ..recording import Recording
+
+    design = context.design
+    if design is None:
+        return _wrong(f"{name} cannot be matched with your task-7 design: run notebook 07 to its last cell (it saves "
+                      "Kp and Ki in the results file), or name Kp and Ki in this notebook.", "no design")
+    Kp, Ki = metadata.get("Kp"), metadata.get("Ki")
+    if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isclose(v, w, rel_tol=1e-9, abs_tol=0)
+               for v, w in ((Kp, design[0]), (Ki, design[1]))):
+        return _wrong(f"{name} was run with Kp = {Kp:g}, Ki = {Ki:g}: not your task-7 design (the one in your results "
+                      "file, or named in this notebook). Task 10 verifies your own controller.", "another design")
+    spec = context.spec
+    if metadata.get("anti_windup", True) is not True or not math.isclose(float(metadata.get("u_max", spec.u_max)),
+                                                                         spec.u_max):
+        return _wrong(f"{name} ran the PI without the pack's anti-windup and ±{spec.u_max:g} V clamp "
+                      "(use controller.discrete()).", "anti-windup")
+    recording = Recording(columns["t"], columns["r"], columns["u"], columns["z"], columns["y"], {})
+    criteria = check_on_rig(recording, profile, spec)
+    missed = [c for c in criteria if not c.passed]
+    if not missed:
+        return None
+    share = 1 - len(missed) / len(criteria)
+    return Verdict(False, f"{name} is your design on the rig, but it misses the specification there: "
+                          + "; ".join(f"{c.name} ({c.reason})" for c in missed) + ".", share, "response on the rig")
 
 
 # ---------------------------------------------------------------------------- the frequency response
@@ -704,10 +806,51 @@ def _judge_frequency_response(name, data, context):
     except (ValueError, np.linalg.LinAlgError):
         w_ar = w_r = math.nan
     ar, r = _rig_features()
+    near = np.count_nonzero((requested >= 4) & (requested <= 8))
+    near_in_hz = np.count_nonzero((2 * np.pi * requested >= 4) & (2 * np.pi * requested <= 8))
+    if not (abs(w_ar / ar - 1) < 0.03 and abs(w_r / r - 1) < 0.03) and near_in_hz >= max(5, 3 * near):
+        return _wrong(f"{name} was measured at frequencies that look like Hz (dense around 4-8 rad/s only once "
+                      "multiplied by 2π): measure_frequency_response takes rad/s, ω = 2π f.", "Hz for rad/s")
     if not (abs(w_ar / ar - 1) < 0.03 and abs(w_r / r - 1) < 0.03):
         return _wrong(f"{name} is a genuine measurement of the rig, but its frequencies are too sparse around "
                       "4-8 rad/s to show the antiresonance and the resonance.", "too few frequencies")
     return _right(f"{name} is a measurement of the virtual rig that shows its antiresonance and resonance.")
+
+
+# ---------------------------------------------------------------------------- the policy, for the notebooks' given cells
+
+def same_roots(a, b):
+    """Whether two sets of roots agree as the checks compare them (three significant figures per part).
+
+    A notebook's given cell compares with this, so that it never contradicts the check.
+
+    Examples
+    --------
+    >>> same_roots([-50, -0.55], [-0.5504, -50.02]), same_roots([-50], [-51])
+    (True, False)
+    """
+    got, want = (np.asarray(x, dtype=complex).reshape(-1) for x in (a, b))
+    return bool(_match_roots(got, want))
+
+
+def same_response(a, b):
+    """Whether two SISO LTI systems (any form) agree as the checks compare them (0.5 %, 0.5° on the ray).
+
+    Examples
+    --------
+    >>> import control
+    >>> same_response(control.tf([2], [1, 1]), control.ss(-1, 1, 2.004, 0)), same_response(control.tf([2], [1, 1]), control.tf([2.1], [1, 1]))
+    (True, False)
+    """
+    from .encoding import encode
+
+    responses = []
+    for value in (a, b):
+        response, bad = _lti_response("the system", encode("tf", value))
+        if bad:
+            raise ValueError(bad.message)
+        responses.append(response)
+    return _close(_mismatch(*responses))
 
 
 # ---------------------------------------------------------------------------- dispatch

@@ -138,8 +138,16 @@ def _encode_tf_function(value):
 
 
 def _encode_roots(value):
+    if value is None:
+        return error("is None: assign the array of poles or zeros (an empty list, [], if there are none)")
     if isinstance(value, (str, bytes, dict)):
         return error(f"must be numbers (an array of poles or zeros), got {_describe(value)}")
+    try:
+        raw = np.asarray(value, dtype=object).reshape(-1)
+    except (TypeError, ValueError):
+        raw = np.array([], dtype=object)
+    if any(isinstance(v, (str, bytes, bool, np.bool_)) or v is None for v in raw.tolist()):
+        return error("must hold numbers, not text, booleans or None (write -50, not \"-50\")")
     try:
         array = np.asarray(value, dtype=complex).reshape(-1)  # any orientation: a column is as good as a row
     except (TypeError, ValueError):

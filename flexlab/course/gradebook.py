@@ -208,6 +208,11 @@ def _load_grades(folder):
     return [details.get(row["file"]) or Grade.from_journal({"row": row}) for row in read_grades(folder)]
 
 
+def _unverified(grades):
+    """``task09:measured`` for every answer accepted without a replay (a real rig's recording)."""
+    return [f"task{g.task:02d}:{r['name']}" for g in grades for r in g.results if r.get("unverified") and r["score"]]
+
+
 def _figure_png(figure):
     buffer = io.BytesIO()
     figure.savefig(buffer, format="png", dpi=80)
@@ -263,6 +268,9 @@ def _report(grades, book_rows, marks, out_dir):
     reason_rows = "".join(f"<tr><td>{html.escape(r)}</td><td>{k}</td></tr>" for r, k in reasons.most_common(10))
     share_rows = "".join(f"<tr><td>task {t}</td><td>{html.escape(n)}</td><td>{right} of {count}</td></tr>"
                          for (t, n), (right, count) in ordered)
+    unverified_rows = "".join(f"<tr><td>{html.escape(printable(g.student))}</td><td>task {g.task}</td>"
+                              f"<td>{html.escape(answer.split(':', 1)[1])}</td></tr>"
+                              for g in grades if g.counted for answer in _unverified([g]))
     page = (
         "<!DOCTYPE html><html><head><meta charset='utf-8'><title>Class report</title><style>"
         "body{font-family:sans-serif;max-width:60em;margin:auto} td,th{padding:2px 8px;text-align:left}</style>"
@@ -273,6 +281,9 @@ def _report(grades, book_rows, marks, out_dir):
         f"{share_rows}</table>"
         f"<h2>The most frequent mistakes</h2><table><tr><th>task</th><th>answer</th><th>criterion</th>"
         f"<th>students</th></tr>{failing or '<tr><td colspan=4>(none)</td></tr>'}</table>"
+        f"<h2>Answers accepted without a replay</h2><p>Recordings of a real rig (allowed with --allow-real-rig) are "
+        f"judged for plausibility only.</p><table><tr><th>student</th><th>task</th><th>answer</th></tr>"
+        f"{unverified_rows or '<tr><td colspan=3>(none: every answer was verified by replay)</td></tr>'}</table>"
         f"<h2>The runs</h2><table><tr><th>status</th><th>submissions</th></tr>{status_rows}</table>"
         f"<table><tr><th>reason (other than ok)</th><th>submissions</th></tr>{reason_rows}</table></body></html>")
     (Path(out_dir) / "report.html").write_text(page, encoding="utf-8")
@@ -355,12 +366,14 @@ def make_gradebook(grades_dir, sheets=None, out_dir=None):
             total_auto += auto
             total_written += written
             total_max += sum(g.max_score for g in mine) + available
+        unverified = _unverified(g for g in by_student[student] if g.counted)
         row.update({"auto": f"{total_auto:g}", "written": f"{total_written:g}", "total": f"{total_auto + total_written:g}",
-                    "max": f"{total_max:g}", "runs_flagged": " ".join(problems), "written_unmarked": str(unmarked)})
+                    "max": f"{total_max:g}", "runs_flagged": " ".join(problems), "written_unmarked": str(unmarked),
+                    "not_verified": " ".join(unverified)})
         flags += len(problems)
         rows.append(row)
     columns = ["student", *[f"task{t:02d}_{part}" for t in tasks for part in ("auto", "written")], "auto", "written",
-               "total", "max", "runs_flagged", "written_unmarked"]
+               "total", "max", "runs_flagged", "written_unmarked", "not_verified"]
     write_csv(rows, out_dir / "gradebook.csv", columns)
     for grade in grades:
         points = {}

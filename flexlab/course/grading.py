@@ -300,7 +300,8 @@ def _claimed_task(nb):
 
 def _result_records(results):
     return [{"name": r.answer.name, "points": r.answer.points, "score": r.score, "correct": r.correct,
-             "message": r.message, "criterion": r.criterion, "notes": r.notes} for r in results if r.answer.points]
+             "message": r.message, "criterion": r.criterion, "notes": r.notes, "unverified": r.unverified}
+            for r in results if r.answer.points]
 
 
 def _written_records(nb, task):
@@ -329,6 +330,15 @@ def _load_answers(sandbox):
     return forms, ""
 
 
+def _parsed_results(data):
+    """The student's results file as a dict ({} if absent or not a JSON object): task 10 reads task 7's design."""
+    try:
+        parsed = json.loads(data.decode("utf-8")) if data else {}
+    except (ValueError, UnicodeDecodeError):
+        return {}
+    return parsed if isinstance(parsed, dict) else {}
+
+
 def _results_file(submission):
     """The student's results file for their runs: (bytes or None, note or "") -- never through a link."""
     if not submission.student:
@@ -344,11 +354,12 @@ class _Batch:
     """The state of one grading run: options, journal, CSV and feedback pages."""
 
     def __init__(self, out_dir, timeout, jobs, output_limit, limits, sandboxed, progress, notebook_timeout,
-                 verify_budget, uid_base):
+                 verify_budget, uid_base, allow_real_rig=False):
         self.out_dir = Path(out_dir)
         self.timeout, self.jobs, self.output_limit = timeout, jobs, output_limit
         self.limits, self.sandboxed, self.progress = limits, sandboxed, progress
         self.notebook_timeout, self.verify_budget, self.uid_base = notebook_timeout, verify_budget, uid_base
+        self.allow_real_rig = allow_real_rig
         self.grades = {}
         self.scratch_root = None
         self.interrupted = False
@@ -412,7 +423,8 @@ class _Batch:
         self.runs.add(run)
         run.start()
         max_score = float(sum(a.points for a in ANSWERS.get(submission.task, ())))
-        return None, {"nb": nb, "sha": sha, "sandbox": sandbox, "run": run, "notes": notes, "max": max_score}
+        return None, {"nb": nb, "sha": sha, "sandbox": sandbox, "run": run, "notes": notes, "max": max_score,
+                      "results": _parsed_results(results)}
 
     def prepare_safely(self, submission, slot):
         """:meth:`prepare`, with a failure of the grader's own becoming that submission's error."""
@@ -441,7 +453,8 @@ class _Batch:
             results = []
             if ANSWERS.get(submission.task):
                 loop = asyncio.get_running_loop()
-                results = await loop.run_in_executor(None, evaluate, submission.task, forms, None, self.verify_budget)
+                results = await loop.run_in_executor(None, evaluate, submission.task, forms, None, self.verify_budget,
+                                                     state["results"], self.allow_real_rig)
         finally:
             await run.stop()
             self.runs.discard(run)
@@ -539,7 +552,7 @@ def cleanup(scratch=None):
 
 def grade_submissions(submissions, out_dir, timeout=300.0, jobs=None, output_limit=5_000_000, progress=True,
                       limits=None, sandbox=True, resume=False, shard=None, scratch=None,
-                      notebook_timeout=NOTEBOOK_TIMEOUT, verify_budget=None):
+                      notebook_timeout=NOTEBOOK_TIMEOUT, verify_budget=None, allow_real_rig=False):
     """Grade submissions, ``jobs`` at a time; keep ``grades.csv`` and the feedback pages up to date.
 
     Parameters
@@ -569,6 +582,9 @@ def grade_submissions(submissions, out_dir, timeout=300.0, jobs=None, output_lim
     verify_budget : float, optional
         Seconds the grader may spend replaying one submission's recordings and measurements
         (default :data:`flexlab.course.checks.VERIFY_BUDGET`).
+    allow_real_rig : bool
+        Let recordings of a real rig earn points when they are plausible (they cannot be replayed);
+        off by default, since the pack's rig is the virtual one.
 
     Returns
     -------
@@ -606,7 +622,7 @@ def grade_submissions(submissions, out_dir, timeout=300.0, jobs=None, output_lim
     with OutputLock(out_dir), (UidRange() if separate_uids else contextlib.nullcontext()) as uids:
         hold_alive_lock()
         batch = _Batch(out_dir, timeout, jobs, output_limit, limits or Limits(), sandbox, progress, notebook_timeout,
-                       verify_budget, uids.base if uids else 60000)
+                       verify_budget, uids.base if uids else 60000, bool(allow_real_rig))
         keys = {s.key for s in submissions}
         done = set()
         if resume:
