@@ -48,10 +48,10 @@ class PI:
 
     Examples
     --------
-    >>> pi = PI(0.256, 2.12)
+    >>> pi = PI(0.12, 1.5)
     >>> value = complex(pi.tf()(1j * 3.0))     # Kp (1 - j Ki / ω) at 3 rad/s
     >>> round(value.real, 6), round(value.imag, 6)
-    (0.256, -0.180907)
+    (0.12, -0.06)
     """
 
     def __init__(self, Kp, Ki):
@@ -204,9 +204,9 @@ def loop_margins(G, controller):
     Examples
     --------
     >>> G, _ = transfer_functions()
-    >>> m = loop_margins(G, PI(0.2563, 2.115))
+    >>> m = loop_margins(G, PI(0.12, 1.5))
     >>> np.round(m.crossovers, 2), np.round(m.phase_margins, 0)
-    (array([3.  , 6.07, 9.76]), array([ 60., 127.,  76.]))
+    (array([1.76, 6.5 , 7.96]), array([ 64., 133.,  91.]))
     """
     L = G * _gr(controller)
     gm, _, _, wpc, wgc, _ = control.stability_margins(L, returnall=True)
@@ -249,8 +249,8 @@ def design_pi(G, wc, pm):
     Examples
     --------
     >>> G, _ = transfer_functions()
-    >>> design_pi(G, wc=3.0, pm=60)
-    PI(Kp=0.256323, Ki=2.11504)
+    >>> design_pi(G, wc=2.0, pm=55)
+    PI(Kp=0.124121, Ki=2.14382)
     """
     wc = check_number("wc", wc, unit="rad/s")
     pm = check_number("pm", pm, unit="degrees")
@@ -531,7 +531,7 @@ def check_design(controller, params=None, spec=None):
     Examples
     --------
     >>> G, _ = transfer_functions()
-    >>> check_design(design_pi(G, wc=3.0, pm=60)).passed
+    >>> check_design(PI(0.12, 1.5)).passed
     True
     >>> check_design(PI(1, 5)).passed
     False

@@ -194,9 +194,9 @@ class InertiaExplorer(widgets.VBox):
     Examples
     --------
     >>> explorer = InertiaExplorer()
-    >>> explorer.slider.value = 804          # J = 804e-6 kg m²
+    >>> explorer.slider.value = 600          # J = 600e-6 kg m²
     >>> round(explorer.antiresonance, 2)
-    3.53
+    4.08
     """
 
     def __init__(self, params=None, J_min=None, J_max=None, dpi=72):
@@ -300,16 +300,17 @@ class InertiaExplorer(widgets.VBox):
                 line.set_xdata([w, w])
             label = self._labels[feature]
             label.set_x(w)
-            label.set_text(f" {feature} \n {w:.2f} rad/s ")
+            label.set_text(f" {feature} \n ≈ {w:.1f} rad/s ")
         p, zG = poles(self.G), zeros(self.G)
         self._pz["G poles"].set_data(p.real, p.imag)
         self._pz["G zeros"].set_data(zG.real, zG.imag)
         pGz = poles(self.Gz)
         self._pz["Gz poles"].set_data(pGz.real, pGz.imag)
+        # no pole or zero in numbers (tasks 4 and 6 ask for them), and the features to one decimal only: their
+        # imaginary parts to 3 figures are graded answers; the map shows where the poles and zeros lie
         self.readout.value = (
-            f"<b>J = {params.J * 1e6:.0f}·10⁻⁶ kg m²</b>: antiresonance {self.antiresonance:.3f} rad/s, "
-            f"resonance {self.resonance:.3f} rad/s<br>poles of G and Gz: {format_roots(p, 4)}"
-            f"<br>zeros of G: {format_roots(zG, 4)}; zeros of Gz: {format_roots(zeros(self.Gz), 4)}"
+            f"<b>J = {params.J * 1e6:.0f}·10⁻⁶ kg m²</b>: antiresonance ≈ {self.antiresonance:.1f} rad/s, "
+            f"resonance ≈ {self.resonance:.1f} rad/s; the poles (×) and zeros (○) of G and Gz are on the map"
         )
         self.image.value = self.live.render()
         return self
@@ -356,7 +357,7 @@ class PITuner(widgets.VBox):
 
     CROSSOVER_MARKS = 8
 
-    def __init__(self, Kp=0.2563, Ki=2.115, params=None, spec=None, step=50.0, dpi=72):
+    def __init__(self, Kp=0.1, Ki=1.0, params=None, spec=None, step=50.0, dpi=72):
         from .pi import DesignSpec
         from .profiles import staircase
 

@@ -51,6 +51,25 @@ def derived(p):
         control.tf([-p.f * p.Kt], [1]) * den
 
 
+def through_state_space(p):
+    sys = state_space(p)
+    return control.tf(sys[0, 0]), control.tf(sys[0, 1])
+
+
+def through_ss2tf(p):
+    sys = state_space(p)
+    return control.ss2tf(sys[0, 0]), control.ss2tf(sys[0, 1])
+
+
+def own_matrices_converted(p):
+    """The student's own A, B, C, D, handed to a converter: the formula question asks for G and Gz themselves."""
+    c = p.Kv + p.Kt * p.Ku / p.R
+    A = [[-1 / p.T1, 1 / p.T1, 0, 0], [0, -c / p.J, 0, -p.f / p.J], [0, 0, -p.Kv / p.J, p.f / p.J], [0, 1, -1, 0]]
+    B = [[0, 0], [p.Kt / (p.R * p.J), 0], [0, -p.Kt / p.J], [0, 0]]
+    sys = control.ss(A, B, [[1, 0, 0, 0]], [[0, 0]])
+    return control.ss2tf(sys[0, 0]), control.ss2tf(sys[0, 1])
+
+
 def forgot_J(p):
     return derived(replace(p, J=402e-6))
 
@@ -124,7 +143,10 @@ CORPUS = [
     (1, {"G": control.tf([np.nan], [1, 1])}, {"G": 0}),
     (1, {"G": "the transfer function from u to y"}, {"G": 0}),
     (1, {"shaft_transfer_functions": derived}, {"shaft_transfer_functions": 1}),
-    (1, {"shaft_transfer_functions": transfer_functions}, {"shaft_transfer_functions": 1}),  # the pack's, as a function
+    (1, {"shaft_transfer_functions": transfer_functions}, {"shaft_transfer_functions": 0}),  # the pack's: not theirs
+    (1, {"shaft_transfer_functions": through_state_space}, {"shaft_transfer_functions": 0}),
+    (1, {"shaft_transfer_functions": through_ss2tf}, {"shaft_transfer_functions": 0}),
+    (1, {"shaft_transfer_functions": own_matrices_converted}, {"shaft_transfer_functions": 0}),
     (1, {"shaft_transfer_functions": forgot_J}, {"shaft_transfer_functions": 0}),  # right only at the nominal J
     (1, {"shaft_transfer_functions": no_filter}, {"shaft_transfer_functions": 0}),
     (1, {"shaft_transfer_functions": raises}, {"shaft_transfer_functions": 0}),
@@ -467,3 +489,16 @@ def test_each_mistake_gets_its_own_hint(task, values, name, phrase, criterion, c
     assert graded.score == 0 and graded.criterion == criterion and phrase in graded.message, graded.message
     assert (checked.score, checked.message) == (graded.score, graded.message)
     assert "NaN" not in graded.message and "more significant figures" not in graded.message
+
+
+def test_a_derivation_that_delegates_is_told_why(capsys):
+    for function, called in ((transfer_functions, "flexlab's transfer_functions"),
+                             (through_state_space, "flexlab's state_space"), (through_ss2tf, "flexlab's state_space"),
+                             (own_matrices_converted, "control.ss2tf")):
+        [result] = self_check(1, shaft_transfer_functions=function)
+        assert result.score == 0 and result.criterion == "delegates" and called in result.message, result.message
+    [own] = self_check(1, shaft_transfer_functions=derived)  # control.tf on the student's own polynomials is fine
+    assert own.score == 4
+    import sys
+
+    assert sys.gettrace() is None  # the hook is gone again

@@ -140,6 +140,29 @@ def test_bad_sheets_are_refused_naming_row_and_column(graded, tmp_path, capsys, 
     assert exit_info.value.code == 2 and "bad.csv" in capsys.readouterr().err
 
 
+def test_every_mistake_of_a_sheet_is_named(graded, tmp_path):
+    """Not only the first: every bad row and column, up to a limit (issue 19.9)."""
+    frame = sheet(graded["out"])
+    frame = frame.assign(points=["many" if i == 0 else "99" if i == 1 else p for i, p in enumerate(frame.points)],
+                         student=["zoe" if i == 2 else s for i, s in enumerate(frame.student)])
+    frame.to_csv(tmp_path / "bad.csv", index=False)
+    with pytest.raises(GradebookError) as info:
+        make_gradebook(graded["out"], [tmp_path / "bad.csv"], tmp_path / "out")
+    message = str(info.value)
+    assert "row 2, column points: 'many' is not a number" in message
+    assert "row 3, column points: 99 is outside" in message
+    assert "row 4, column student: 'zoe' is not a graded student" in message
+    assert "(3 mistakes in the grading sheets)" in message
+
+
+def test_written_answers_are_rendered_and_escaped(graded):
+    from flexlab.course.feedback import render_markdown
+
+    page = render_markdown("*slow*: $\\omega_c < \\omega_{ar}$ <img src=x onerror=alert(1)> ![t](http://x/p.png)")
+    assert "<em>slow</em>" in page and "&lt;img src=x" in page and "<img" not in page and "[image: t]" in page
+    assert "\\(\\omega_c &lt; \\omega_{ar}\\)" in page  # math as its source
+
+
 def test_two_sheets_that_disagree_are_refused(graded, tmp_path):
     one = fill(graded["out"], tmp_path / "one.csv", points=lambda row: 1.0)
     two = fill(graded["out"], tmp_path / "two.csv", points=lambda row: 2.0)

@@ -647,7 +647,7 @@ def test_one_grader_per_output_folder(tmp_path, capsys):
             assert exit_info.value.code == 2 and f"another grader (PID {holder.pid}) is writing into" in err
     finally:
         holder.kill()
-        holder.wait()
+        holder.communicate()  # waits, and closes its pipe
     with OutputLock(tmp_path / "out"):  # free again once its holder is gone
         pass
 
@@ -680,11 +680,11 @@ def test_what_a_killed_grader_leaves_is_removed(tmp_path):
 
     sub = write(tmp_path / "s" / "sleeper" / "03_bode_analysis.ipynb",
                 ["relative_degree_G = 2", "import time\ntime.sleep(120)"], 3)
-    scratch = tmp_path / "scratch"
-    scratch.mkdir()
+    scratch = Path(tempfile.mkdtemp(prefix="fk-", dir="/tmp"))  # short: the kernels' socket paths must stay short
     grader = subprocess.Popen([sys.executable, "-c", "import sys\nfrom flexlab.course.grading import *\n"
                                f"grade_submissions(collect_submissions([{str(sub)!r}]), {str(tmp_path / 'out')!r}, "
-                               f"timeout=100, jobs=1, progress=False, scratch={str(scratch)!r})"])
+                               f"timeout=100, jobs=1, progress=False, scratch={str(scratch)!r})"],
+                              stdin=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     mine = f"flexlab-grade-{grader.pid}-"
 
     def left():
@@ -692,15 +692,18 @@ def test_what_a_killed_grader_leaves_is_removed(tmp_path):
         cgroups = [f for f in _cgroup_folders() if f.name.startswith(f"flexlab-{grader.pid}-")]
         return mounts, cgroups, list(scratch.glob(mine + "*"))
 
-    deadline = time.monotonic() + 60
-    while time.monotonic() < deadline and not ((tmp_path / "out" / "grades.csv").exists() and left()[0]):
+    deadline = time.monotonic() + 90
+    while time.monotonic() < deadline and not list(scratch.glob(mine + "*/000/kernel.json")):
         time.sleep(0.2)
     time.sleep(3)  # the kernel runs its sleep
     mounts, cgroups, folders = left()
-    assert mounts and folders  # what kill -9 would leave behind (another grader of the test run may remove it first)
-    grader.send_signal(signal.SIGKILL)
-    grader.wait()
+    try:
+        assert folders, "the grader made no scratch folder"  # and, as root, a tmpfs and cgroups
+    finally:
+        grader.send_signal(signal.SIGKILL)
+        grader.wait()
     done = subprocess.run([sys.executable, "-m", "flexlab", "grade", "--cleanup"], capture_output=True, text=True)
     assert done.returncode == 0 and "removed what killed graders left" in done.stdout
     assert left() == ([], [], [])
     assert subprocess.run(["pgrep", "-f", str(tmp_path / "s")], capture_output=True).stdout == b""
+    scratch.rmdir()

@@ -181,12 +181,12 @@ def test_inertia_slider_in_jupyterlab(browser, lab):
         readout = page.locator(".widget-html-content", has_text="antiresonance")
         readout.wait_for(state="attached", timeout=60_000)
         assert readout.count() == 1
-        assert "J = 402·10⁻⁶ kg m²" in readout.text_content() and "antiresonance 4.987 rad/s" in readout.text_content()
+        assert "J = 402·10⁻⁶ kg m²" in readout.text_content() and "antiresonance ≈ 5.0 rad/s" in readout.text_content()
         screenshot(page, "inertia-before.png")
         released = move_slider_to_its_maximum(page, "J [10⁻⁶ kg m²]", "1600")
         page.locator(".widget-html-content", has_text="J = 1600·10⁻⁶ kg m²").wait_for(state="attached", timeout=60_000)
         report_latency("inertia explorer (J)", time.monotonic() - released)
-        assert "antiresonance 2.500 rad/s" in readout.text_content()  # sqrt(f/J) falls by 2 for 4 times J
+        assert "antiresonance ≈ 2.5 rad/s" in readout.text_content()  # sqrt(f/J) falls by 2 for 4 times J
         screenshot(page, "inertia-after.png")
     finally:
         page.close()

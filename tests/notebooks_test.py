@@ -382,3 +382,58 @@ def test_run_names_a_failing_notebook_with_its_cell_and_error(tmp_path, capsys):
     out = capsys.readouterr()
     assert "FAILED 03_bode_analysis.ipynb: cell" in out.out and "RuntimeError: a broken cell" in out.out
     assert "Traceback" not in out.out + out.err
+
+
+def imported_names(nb):
+    """The names a notebook imports from flexlab."""
+    import ast
+
+    names = set()
+    for cell in code_cells(nb):
+        try:
+            tree = ast.parse(cell.source)
+        except SyntaxError:
+            continue
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and node.module == "flexlab":
+                names |= {alias.name for alias in node.names}
+    return names
+
+
+def secrets_of(task):
+    """What would give a graded answer of ``task`` away, in numbers or (task 3) in words."""
+    return graded_values(task) | ({"(2, 4)", "relative degree 2", "relative degree 4", "relative degrees 2 and 4"}
+                                  if task == 3 else set())
+
+
+def shown_secrets(text, secrets):
+    return sorted(s for s in secrets if re.search(rf"(?<![\d.]){re.escape(s)}(?![\d])", text))
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=IDS)
+def test_no_graded_answer_in_the_help_or_the_widgets_of_a_notebook(path):
+    """help() of every name a notebook imports, and the readouts of its widgets, show no graded value of its task."""
+    import pydoc
+
+    import flexlab
+
+    task = int(path.name[:2])
+    secrets = secrets_of(task)
+    nb = load(path)
+    names = imported_names(nb)
+    assert names, f"{path.name} imports nothing from flexlab"
+    for name in sorted(names):
+        text = pydoc.render_doc(getattr(flexlab, name), renderer=pydoc.plaintext)
+        assert not shown_secrets(text, secrets), f"help({name}) in {path.name} shows {shown_secrets(text, secrets)}"
+    J = float(re.search(r"^J: float = ([0-9.e-]+)", next(
+        c.source for c in code_cells(nb) if "parameters" in c.metadata.get("tags", [])) + "\nJ: float = 402e-6",
+        re.M).group(1))
+    if "InertiaExplorer" in names:
+        explorer = flexlab.InertiaExplorer(ShaftParams(J=J))
+        labels = " ".join(t.get_text() for t in explorer.figure.texts + [
+            t for ax in explorer.figure.axes for t in ax.texts])
+        text = explorer.readout.value + labels
+        assert not shown_secrets(text, secrets), f"the InertiaExplorer of {path.name} shows {shown_secrets(text, secrets)}"
+    if "PITuner" in names:
+        text = flexlab.PITuner().readout.value
+        assert not shown_secrets(text, secrets), f"the default PITuner of {path.name} shows {shown_secrets(text, secrets)}"

@@ -42,7 +42,7 @@ def test_moving_the_slider_follows_the_physics():
     assert png(explorer) != before_png and png(explorer).startswith(PNG_SIGNATURE)
     # ... and the readout says so
     assert "J = 804·10⁻⁶ kg m²" in explorer.readout.value
-    assert f"antiresonance {antiresonance(params):.3f} rad/s" in explorer.readout.value
+    assert f"antiresonance ≈ {antiresonance(params):.1f} rad/s" in explorer.readout.value
 
 
 def test_redraw_does_not_pile_up_lines():

@@ -368,6 +368,10 @@ def _judge_tf_function(name, data, context):
     for changes, case in zip(PARAMETER_SETS, cases):
         where = ("at the nominal constants" if not changes else
                  "for " + ", ".join(f"{k} = {v:g}" for k, v in changes.items()) + " (the other constants nominal)")
+        if "delegated" in case:
+            return _wrong(f"{name} calls {case['delegated']}: the question asks for your own formula for G and Gz in "
+                          "the constants (p.J, p.R, ...), so a function that hands the work to the pack's model or to a "
+                          "realisation converter earns no points.", "delegates")
         if "error" in case:
             return _wrong(f"{name} raised {case['error']} {where}.", "raises")
         params = replace(ShaftParams(), **changes)

@@ -33,6 +33,7 @@ import base64
 import math
 import numbers
 import zlib
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -113,6 +114,65 @@ def _encode_lti(value):
     return {"type": "lti", "num": _real_list(num), "den": _real_list(den), "dt": dt}
 
 
+class Delegated(Exception):
+    """A student's formula called one of the pack's model functions or a realisation converter."""
+
+
+def _delegations():
+    """Code object -> what it is, for the functions a student's own formula may not call."""
+    import control
+    import scipy.signal
+
+    from .. import model
+
+    named = {model.transfer_functions: "flexlab's transfer_functions", model.state_space: "flexlab's state_space",
+             model.clean_transfer_function: "flexlab's clean_transfer_function",
+             control.ss2tf: "control.ss2tf", control.tf2ss: "control.tf2ss",
+             scipy.signal.ss2tf: "scipy.signal.ss2tf", scipy.signal.tf2ss: "scipy.signal.tf2ss"}
+    return {getattr(f, "__code__", None): label for f, label in named.items() if hasattr(f, "__code__")}
+
+
+def _converting(frame):
+    """What a call of control.tf or control.ss converts (a realisation of the other form), or None."""
+    import control
+
+    if frame.f_code is getattr(control.tf, "__code__", None) or frame.f_code is getattr(control.ss, "__code__", None):
+        args = frame.f_locals.get("args") or ()
+        converted = control.StateSpace if frame.f_code is control.tf.__code__ else control.TransferFunction
+        if args and isinstance(args[0], converted):
+            return "control.tf of a state-space model" if converted is control.StateSpace else \
+                "control.ss of a transfer function"
+    return None
+
+
+@contextmanager
+def refusing_delegation():
+    """While a student's formula runs: the pack's model functions and the realisation converters refuse.
+
+    The question asks for the student's own formula, so a function that calls ``transfer_functions``,
+    ``state_space``, ``control.ss2tf`` or ``control.tf(state_space)`` raises :class:`Delegated`, the
+    same in the self-check and in the grader's kernel (a trace hook sees every call, whatever name
+    the student imported it under).
+    """
+    import sys
+
+    forbidden = _delegations()
+
+    def tracer(frame, event, arg):
+        if event == "call":
+            label = forbidden.get(frame.f_code) or _converting(frame)
+            if label:
+                raise Delegated(label)
+        return None
+
+    previous = sys.gettrace()
+    sys.settrace(tracer)
+    try:
+        yield
+    finally:
+        sys.settrace(previous)
+
+
 def _encode_tf_function(value):
     from dataclasses import replace
 
@@ -125,10 +185,13 @@ def _encode_tf_function(value):
         params = replace(ShaftParams(), **changes)
         case = {"params": changes}
         try:
-            result = value(params)
+            with refusing_delegation():
+                result = value(params)
             if isinstance(result, dict):
                 result = (result.get("G"), result.get("Gz"))
             G, Gz = result
+        except Delegated as exc:
+            case["delegated"] = str(exc)
         except Exception as exc:  # the student's function: whatever it raises becomes the verdict
             case["error"] = f"{type(exc).__name__}: {exc}"[:300]
         else:

@@ -11,11 +11,45 @@ from pathlib import Path
 
 from .records import printable
 
-__all__ = ["feedback_page"]
+__all__ = ["feedback_page", "render_markdown"]
+
+
+def _markdown_renderer():
+    """Markdown to HTML with every tag of the student's escaped, no image or script link loaded, math as source."""
+    import mistune
+
+    class Renderer(mistune.HTMLRenderer):
+        def image(self, text, url, title=None):  # no request leaves the page (a tracking pixel, a large file)
+            return f"<span class='image'>[image: {html.escape(text or url)}]</span>"
+
+    return mistune.create_markdown(renderer=Renderer(escape=True), plugins=["math", "table", "strikethrough"])
+
+
+_RENDER = []
+
+
+def render_markdown(text):
+    r"""A written answer (Markdown, perhaps with LaTeX) as safe HTML.
+
+    Raw HTML in the answer is shown as text, links to ``javascript:`` are disarmed, images are shown
+    as their description, and math stays as its source (``\(x^2\)``), which reads well without
+    a typesetting library.
+
+    Examples
+    --------
+    >>> print(render_markdown("**slow** <script>x</script> $a^2$"), end="")
+    <p><strong>slow</strong> &lt;script&gt;x&lt;/script&gt; <span class="math">\(a^2\)</span></p>
+    """
+    try:
+        if not _RENDER:
+            _RENDER.append(_markdown_renderer())
+        return _RENDER[0](text)
+    except ImportError:  # mistune comes with nbconvert; without it, the text as it is
+        return f"<div class='text'>{html.escape(text)}</div>"
 
 
 def _markdown_text(text):
-    return f"<div class='text'>{html.escape(text)}</div>"
+    return f"<div class='answer'>{render_markdown(printable(text))}</div>"
 
 
 def feedback_page(grade, written_points=None):
@@ -53,7 +87,8 @@ def feedback_page(grade, written_points=None):
         written.append(f"<h3>{header}</h3>{prompt}<h4>Answer</h4>{body}{verdict}")
     return (f"<!DOCTYPE html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
             "<style>body{font-family:sans-serif;max-width:60em;margin:auto} .text{white-space:pre-wrap;"
-            "border-left:3px solid #ccc;padding-left:0.8em} td{vertical-align:top}</style></head><body>"
+            "border-left:3px solid #ccc;padding-left:0.8em} .answer{border-left:3px solid #ccc;padding-left:0.8em} "
+            ".math{font-family:monospace;color:#333} td{vertical-align:top}</style></head><body>"
             f"<h1>{who}{html.escape(title)}</h1>"
             f"<p><b>{grade.score:g} of {grade.max_score:g}</b> points from the automatic checks; status "
             f"<b>{html.escape(grade.status)}</b> ({html.escape(printable(grade.reason))})</p>"

@@ -121,6 +121,31 @@ def _number(text, sheet, line, column):
     return value
 
 
+#: How many mistakes of the grading sheets one error message lists.
+MAX_PROBLEMS_SHOWN = 20
+
+
+def _read_mark(row, name, line, known, students, questions, seen):
+    """(Mark or None if not marked, key) of one sheet row; raises GradebookError naming the row and column."""
+    key = (row["student"], str(row["task"]).strip(), str(row["question"]).strip(), row["file"])
+    if key[0] not in students:
+        raise GradebookError(f"{name}, row {line}, column student: {key[0]!r} is not a graded student")
+    if (key[1], key[2]) not in questions:
+        raise GradebookError(f"{name}, row {line}, column question: task {key[1]} has no written question {key[2]!r}")
+    if key not in known:
+        raise GradebookError(f"{name}, row {line}: {key[0]} handed in no {key[3]!r} with question {key[2]}")
+    if key in seen:
+        raise GradebookError(f"{name}, rows {seen[key]} and {line}: the same answer twice ({key[0]}, question "
+                             f"{key[2]})")
+    seen[key] = line
+    available = known[key]
+    points = _number(row.get("points", ""), name, line, "points")
+    if points is not None and not 0 <= points <= available:
+        raise GradebookError(f"{name}, row {line}, column points: {points:g} is outside 0 to {available:g}")
+    mark = Mark(points, available, (row.get("comment") or "").strip(), name, line)
+    return (None if points is None and not mark.comment else mark), key
+
+
 def read_sheets(paths, known):
     """The marks of one or more sheets, merged: (student, task, question, file) -> Mark.
 
@@ -136,47 +161,45 @@ def read_sheets(paths, known):
         For a missing column, a value that is not a number, points below 0 or above the maximum, an
         unknown student or question, a row twice in a sheet, or two sheets marking a row differently.
     """
-    marks = {}
+    marks, problems = {}, []
     students = {key[0] for key in known}
     questions = {(key[1], key[2]) for key in known}
     for path in map(Path, paths):
         name = path.name
         if not path.is_file():
-            raise GradebookError(f"grading sheet {path} does not exist")
+            problems.append(f"grading sheet {path} does not exist")
+            continue
         try:
             fieldnames, sheet = read_csv(path, encoding="utf-8-sig")
         except (UnicodeDecodeError, csv.Error) as exc:
-            raise GradebookError(f"{name}: not a CSV file in UTF-8 ({type(exc).__name__}: {exc})") from None
+            problems.append(f"{name}: not a CSV file in UTF-8 ({type(exc).__name__}: {exc})")
+            continue
         missing = [c for c in ("student", "task", "question", "file", "points", "comment") if c not in fieldnames]
         if missing:
-            raise GradebookError(f"{name}: the columns {', '.join(missing)} are missing (a sheet written by "
-                                 "flexlab grade has them)")
+            problems.append(f"{name}: the columns {', '.join(missing)} are missing (a sheet written by flexlab grade "
+                            "has them)")
+            continue
         seen = {}
         for line, row in enumerate(sheet, start=2):
-            key = (row["student"], str(row["task"]).strip(), str(row["question"]).strip(), row["file"])
-            if key[0] not in students:
-                raise GradebookError(f"{name}, row {line}, column student: {key[0]!r} is not a graded student")
-            if (key[1], key[2]) not in questions:
-                raise GradebookError(f"{name}, row {line}, column question: task {key[1]} has no written "
-                                     f"question {key[2]!r}")
-            if key not in known:
-                raise GradebookError(f"{name}, row {line}: {key[0]} handed in no {key[3]!r} with question {key[2]}")
-            if key in seen:
-                raise GradebookError(f"{name}, rows {seen[key]} and {line}: the same answer twice "
-                                     f"({key[0]}, question {key[2]})")
-            seen[key] = line
-            available = known[key]
-            points = _number(row.get("points", ""), name, line, "points")
-            if points is not None and not 0 <= points <= available:
-                raise GradebookError(f"{name}, row {line}, column points: {points:g} is outside 0 to {available:g}")
-            mark = Mark(points, available, (row.get("comment") or "").strip(), name, line)
-            if points is None and not mark.comment:
+            try:
+                mark, key = _read_mark(row, name, line, known, students, questions, seen)
+            except GradebookError as exc:
+                problems.append(str(exc))
+                continue
+            if mark is None:
                 continue  # not marked in this sheet
             earlier = marks.get(key)
             if earlier is not None and (earlier.points, earlier.comment) != (mark.points, mark.comment):
-                raise GradebookError(f"{earlier.sheet} row {earlier.line} and {name} row {line} mark "
-                                     f"{key[0]}'s answer to question {key[2]} differently")
+                problems.append(f"{earlier.sheet} row {earlier.line} and {name} row {line} mark {key[0]}'s answer to "
+                                f"question {key[2]} differently")
+                continue
             marks[key] = mark
+    if problems:
+        shown = problems[:MAX_PROBLEMS_SHOWN]
+        more = len(problems) - len(shown)
+        raise GradebookError("\n".join(shown) + (f"\n... and {more} more" if more else "")
+                             + f"\n({len(problems)} mistake{'s' if len(problems) != 1 else ''} in the grading sheets)"
+                             if len(problems) > 1 else shown[0])
     return marks
 
 

@@ -618,6 +618,10 @@ def grade_submissions(submissions, out_dir, timeout=300.0, jobs=None, output_lim
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
         raise NotADirectoryError(f"--out {out_dir} is a file; it must be a folder")
+    scratch_parent = Path(scratch or tempfile.gettempdir())
+    if len(os.fsencode(os.path.realpath(scratch_parent))) > 60:  # + /flexlab-grade-PID-xxxxxxxx/NNN/k-N < 108
+        raise ValueError(f"the scratch folder {scratch_parent} has too long a path for the kernels' Unix sockets "
+                         "(at most 60 bytes): choose a shorter one")
     (out_dir / "feedback").mkdir(parents=True, exist_ok=True)
     with OutputLock(out_dir), (UidRange() if separate_uids else contextlib.nullcontext()) as uids:
         hold_alive_lock()
@@ -644,7 +648,6 @@ def grade_submissions(submissions, out_dir, timeout=300.0, jobs=None, output_lim
                                                  "submissions": sorted(printable(k) for k in keys)}, indent=1) + "\n",
                                      encoding="utf-8")
         batch.write_csv()
-        scratch_parent = Path(scratch or tempfile.gettempdir())
         remove_stale_runs(scratch_parent)
         batch.scratch_root = Path(tempfile.mkdtemp(prefix=f"flexlab-grade-{os.getpid()}-", dir=scratch_parent))
         os.chmod(batch.scratch_root, 0o711)
