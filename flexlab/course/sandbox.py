@@ -131,7 +131,7 @@ def _system_binds():
 
 
 def _environment(scratch):
-    python_bin = os.path.join(sys.prefix, "bin")
+    python_bin = os.path.join(os.path.realpath(sys.prefix), "bin")  # the view holds the real path only
     return {
         "HOME": scratch, "PATH": f"{python_bin}:/usr/bin:/bin", "LANG": "C.UTF-8", "TMPDIR": "/tmp",
         "MPLCONFIGDIR": f"{scratch}/.config/matplotlib", "IPYTHONDIR": f"{scratch}/.ipython",
@@ -187,7 +187,7 @@ def kernel_argv(scratch, limits, uid=None, cgroup_wrapper=()):
                f"--nofile={limits.open_files}", f"--cpu={limits.cpu_seconds}:{limits.cpu_seconds + 5}"]
     if os.geteuid() == 0:
         rlimits.append(f"--nproc={limits.processes}")
-    python = os.path.join(sys.prefix, "bin", "python")
+    python = os.path.join(os.path.realpath(sys.prefix), "bin", "python")
     return (_die_with_grader() + list(cgroup_wrapper) + rlimits + ["--"] + args + inner
             + [python, "-m", "ipykernel_launcher", "-f", "{connection_file}"])
 
