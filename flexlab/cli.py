@@ -39,8 +39,13 @@ Statuses in grades.csv:
   invalid  not a readable notebook, a symbolic link or special file, no task number, or a
            second notebook of a task by one student (not counted)
 
-grades.csv (student, file, task, score, max_score, status, reason, feedback, counted) is rewritten as
-submissions finish; after Ctrl-C (or a crash) it holds every finished row, and --resume grades
+A course: --roster class.csv (id, name, email) matches each folder to a student by id or email
+and refuses folders on no roster (--allow-unknown grades them too); --deadline with --times (the
+LMS's submission times; default: the files' times) records how late each came, and
+--late-penalty takes that fraction per day started, up to --late-cap. Nothing late is dropped.
+
+grades.csv (student, file, task, score, max_score, status, reason, feedback, counted, submitted,
+late_days, penalty) is rewritten as submissions finish; after Ctrl-C (or a crash) it holds every finished row, and --resume grades
 only what is missing or has changed. written.csv lists every written answer for marking by hand
 (ordered by question, then student; marks already entered are kept when grading again);
 flexlab gradebook joins it with grades.csv.
@@ -100,6 +105,16 @@ def _parser():
     grade.add_argument("--allow-real-rig", action="store_true",
                        help="let plausible recordings of a real rig earn points (they cannot be replayed; off by "
                             "default: the pack's rig is the virtual one)")
+    grade.add_argument("--roster", default=None, metavar="CSV",
+                       help="the class (columns id, name, email): folders are matched by id or email; others refused")
+    grade.add_argument("--allow-unknown", action="store_true", help="grade folders that are on no roster too")
+    grade.add_argument("--deadline", default=None, metavar="ISO-TIME",
+                       help="e.g. 2026-12-20T23:59:00+01:00: later submissions are late by the days started")
+    grade.add_argument("--times", default=None, metavar="CSV",
+                       help="submission times (columns student, file, time), as an LMS download gives them; "
+                            "default: the files' modification times")
+    grade.add_argument("--late-penalty", default="0", help="fraction of the points taken per day late (default 0)")
+    grade.add_argument("--late-cap", default="1", help="the most the late penalty takes, a fraction (default 1)")
     grade.add_argument("--cleanup", action="store_true",
                        help="instead of grading: remove the mounts, cgroups and scratch folders of killed graders")
     grade.add_argument("--no-sandbox", action="store_true",
@@ -111,6 +126,14 @@ def _parser():
     book.add_argument("--written", nargs="*", default=None, metavar="SHEET",
                       help="filled-in grading sheets (default: GRADES/written.csv); several are merged")
     book.add_argument("--out", required=True, help="output folder (gradebook.csv, report.html, feedback/)")
+    book.add_argument("--roster", default=None, metavar="CSV",
+                      help="the class (columns id, name, email): every rostered student gets a row")
+    book.add_argument("--allow-unknown", action="store_true", help="keep graded students who are on no roster")
+    book.add_argument("--export", default=None, choices=("canvas", "moodle"),
+                      help="also write the LMS's import file (needs --roster)")
+    book.add_argument("--export-columns", default="total", choices=("total", "tasks"),
+                      help="the export's grade columns: the total (default) or one per task")
+    book.add_argument("--assignment", default="flexlab", help="the assignment's name in the LMS (default flexlab)")
 
     refresh = sub.add_parser("refresh", help="re-execute committed notebooks in place (maintainers)")
     refresh.add_argument("notebook", nargs="*", help="notebooks to refresh (default: all)")
@@ -134,10 +157,21 @@ def _shown(text):
     return "".join(c if c.isprintable() else repr(c)[1:-1] for c in printable(text))
 
 
+def _fraction(value, name):
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a fraction from 0 to 1, got {value!r}") from None
+    if not 0 <= number <= 1:
+        raise ValueError(f"{name} must be a fraction from 0 to 1, got {value!r}")
+    return number
+
+
 def _grade(args, fail):
     from .course.grading import (GradingInterrupted, cleanup, collect_submissions, grade_submissions, merge_grades,
                                  parse_shard, select_shard, validate_timeout)
     from .course.locks import GraderBusy
+    from .course.roster import LatePolicy, parse_time, read_roster, read_times
     from .course.sandbox import Limits, SandboxUnavailable, describe_limits, parse_size
 
     if args.cleanup:
@@ -167,7 +201,16 @@ def _grade(args, fail):
             raise ValueError(f"--task must be a task number from 1 to 11, got {args.task!r}")
         limits = Limits(memory=parse_size(args.memory))
         shard = parse_shard(args.shard) if args.shard else None
-        submissions = collect_submissions(args.submissions, task)
+        roster = read_roster(args.roster) if args.roster else None
+        late = times = None
+        if args.deadline:
+            late = LatePolicy(parse_time(args.deadline), _fraction(args.late_penalty, "--late-penalty"),
+                              _fraction(args.late_cap, "--late-cap"))
+        elif args.late_penalty not in ("0", "0.0"):
+            raise ValueError("--late-penalty needs --deadline")
+        if args.times:
+            times = read_times(args.times)
+        submissions = collect_submissions(args.submissions, task, roster, args.allow_unknown)
     except (ValueError, FileNotFoundError) as exc:
         fail(str(exc))
     if os.path.exists(args.out) and not os.path.isdir(args.out):
@@ -182,7 +225,7 @@ def _grade(args, fail):
     try:
         options = {k: v for k, v in (("notebook_timeout", notebook_timeout), ("verify_budget", verify_budget))
                    if v is not None}
-        options["allow_real_rig"] = args.allow_real_rig
+        options.update(allow_real_rig=args.allow_real_rig, late=late, times=times)
         grades = grade_submissions(submissions, args.out, timeout=timeout, jobs=jobs, progress=not args.no_progress,
                                    limits=limits, sandbox=not args.no_sandbox, resume=args.resume, shard=shard,
                                    **options)
@@ -269,10 +312,14 @@ def main(argv=None):
 
         from .course.locks import GraderBusy, OutputLock
 
+        from .course.roster import read_roster
+
         try:
+            roster = read_roster(args.roster) if args.roster else None
             with OutputLock(args.out):
-                book = make_gradebook(args.grades, args.written, args.out)
-        except (GradebookError, GraderBusy, OSError) as exc:
+                book = make_gradebook(args.grades, args.written, args.out, roster, args.allow_unknown, args.export,
+                                      args.export_columns, args.assignment)
+        except (GradebookError, GraderBusy, OSError, ValueError) as exc:
             fail(str(exc))
         print(book.summary())
         return 0

@@ -358,7 +358,7 @@ def test_grades_csv_links_the_feedback_pages(batch):
     with open(out / "grades.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
     assert list(rows[0]) == ["student", "file", "task", "score", "max_score", "status", "reason", "feedback",
-                             "counted"]
+                             "counted", "submitted", "late_days", "penalty"]
     assert len(rows) == len(batch["submissions"]) == len({s.path for s in batch["submissions"]})
     for row in rows:
         page = out / row["feedback"]

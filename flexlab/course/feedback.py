@@ -52,6 +52,18 @@ def _markdown_text(text):
     return f"<div class='answer'>{render_markdown(printable(text))}</div>"
 
 
+def _lateness(grade):
+    """When it came, and what lateness cost (empty when no deadline or times were given)."""
+    if not grade.submitted:
+        return ""
+    if grade.late_days:
+        late = (f"{grade.late_days} day{'s' if grade.late_days != 1 else ''} late: {100 * grade.penalty:g} % of its "
+                "points are taken (automatic and written)")
+    else:
+        late = "on time"
+    return f"<p>Handed in {html.escape(grade.submitted)}, {late}.</p>"
+
+
 def feedback_page(grade, written_points=None):
     """The student's feedback page: the verdicts, the notes, the written answers with their questions.
 
@@ -93,5 +105,6 @@ def feedback_page(grade, written_points=None):
             f"<p><b>{grade.score:g} of {grade.max_score:g}</b> points from the automatic checks; status "
             f"<b>{html.escape(grade.status)}</b> ({html.escape(printable(grade.reason))})</p>"
             + ("" if grade.counted else "<p><b>This notebook is not counted</b>: another one of the task is.</p>")
+            + _lateness(grade)
             + 
             f"{table}<h2>Written answers</h2>{''.join(written) or '<p>(none)</p>'}</body></html>")

@@ -213,6 +213,8 @@ class Gradebook:
     written_marked: int
     flags: int
     rows: list = field(default_factory=list)
+    exported: Path = None
+    missing: int = 0
 
     @property
     def partial(self):
@@ -221,8 +223,10 @@ class Gradebook:
     def summary(self):
         state = (f"{self.written_marked} of {self.written_total} written answers marked"
                  + (" (partial: the gradebook flags the rest)" if self.partial else ""))
-        return (f"gradebook of {self.students} students in {self.out_dir}/gradebook.csv; {state}; "
-                f"{self.flags} runs flagged; report in {self.out_dir}/report.html")
+        return (f"gradebook of {self.students} students in {self.out_dir}/gradebook.csv"
+                + (f" ({self.missing} handed in nothing)" if self.missing else "") + f"; {state}; "
+                f"{self.flags} runs flagged; report in {self.out_dir}/report.html"
+                + (f"; LMS import file {self.exported}" if self.exported else ""))
 
 
 def _load_grades(folder):
@@ -291,6 +295,10 @@ def _report(grades, book_rows, marks, out_dir):
     reason_rows = "".join(f"<tr><td>{html.escape(r)}</td><td>{k}</td></tr>" for r, k in reasons.most_common(10))
     share_rows = "".join(f"<tr><td>task {t}</td><td>{html.escape(n)}</td><td>{right} of {count}</td></tr>"
                          for (t, n), (right, count) in ordered)
+    class_rows = "".join(f"<tr><td>{html.escape(k)}</td><td>{n}</td></tr>"
+                         for k, n in sorted(Counter(r.get("status", "ok") for r in book_rows).items()))
+    missing_names = html.escape(", ".join(printable(r.get("name") or r["student"]) for r in book_rows
+                                          if r.get("status") == "missing") or "(nobody)")
     unverified_rows = "".join(f"<tr><td>{html.escape(printable(g.student))}</td><td>task {g.task}</td>"
                               f"<td>{html.escape(answer.split(':', 1)[1])}</td></tr>"
                               for g in grades if g.counted for answer in _unverified([g]))
@@ -304,6 +312,8 @@ def _report(grades, book_rows, marks, out_dir):
         f"{share_rows}</table>"
         f"<h2>The most frequent mistakes</h2><table><tr><th>task</th><th>answer</th><th>criterion</th>"
         f"<th>students</th></tr>{failing or '<tr><td colspan=4>(none)</td></tr>'}</table>"
+        f"<h2>The class</h2><table><tr><th>status</th><th>students</th></tr>{class_rows}</table>"
+        f"<p>Handed in nothing: {missing_names}</p>"
         f"<h2>Answers accepted without a replay</h2><p>Recordings of a real rig (allowed with --allow-real-rig) are "
         f"judged for plausibility only.</p><table><tr><th>student</th><th>task</th><th>answer</th></tr>"
         f"{unverified_rows or '<tr><td colspan=3>(none: every answer was verified by replay)</td></tr>'}</table>"
@@ -312,7 +322,8 @@ def _report(grades, book_rows, marks, out_dir):
     (Path(out_dir) / "report.html").write_text(page, encoding="utf-8")
 
 
-def make_gradebook(grades_dir, sheets=None, out_dir=None):
+def make_gradebook(grades_dir, sheets=None, out_dir=None, roster=None, allow_unknown=False, export=None,
+                   export_columns="total", assignment="flexlab"):
     """Join the automatic grades and the written marks; write gradebook.csv, the feedback pages and the report.
 
     Parameters
@@ -323,6 +334,17 @@ def make_gradebook(grades_dir, sheets=None, out_dir=None):
         Filled-in grading sheets; by default ``grades_dir/written.csv``.
     out_dir : str or Path, optional
         Default: ``grades_dir``.
+    roster : Roster, optional
+        The class: every rostered student gets a row (those who handed in nothing: 0, status
+        "missing"); graded students not on it are refused, unless ``allow_unknown``.
+    allow_unknown : bool
+        Keep graded students who are on no roster (status "not on the roster"; in no LMS export).
+    export : {"canvas", "moodle"}, optional
+        Also write the LMS's import file (``canvas.csv`` or ``moodle.csv``); needs the roster.
+    export_columns : {"total", "tasks"}
+        The export's grade columns: the total, or one per task.
+    assignment : str
+        The assignment's (grade item's) name in the LMS.
 
     Returns
     -------
@@ -331,16 +353,25 @@ def make_gradebook(grades_dir, sheets=None, out_dir=None):
     Raises
     ------
     GradebookError
-        For a sheet with a mistake (naming the sheet, the row and the column) or a folder without grades.
+        For a sheet with a mistake (naming the sheet, the row and the column), a folder without
+        grades, graded students not on the roster, or an export without a roster.
     """
     grades_dir = Path(grades_dir)
     out_dir = Path(out_dir or grades_dir)
     if out_dir.exists() and not out_dir.is_dir():
         raise GradebookError(f"--out {out_dir} is a file; it must be a folder")
+    if export is not None and roster is None:
+        raise GradebookError("--export needs --roster: the LMS matches its students by the roster's ids and emails")
     try:
         grades = _load_grades(grades_dir)
     except (OSError, ValueError) as exc:
         raise GradebookError(str(exc)) from None
+    if roster is not None:
+        unknown = sorted({printable(g.student) for g in grades if g.student not in roster.by_id})
+        if unknown and not allow_unknown:
+            raise GradebookError(f"{len(unknown)} graded student{'s are' if len(unknown) != 1 else ' is'} not on the "
+                                 f"roster: {', '.join(unknown[:20])}{' ...' if len(unknown) > 20 else ''}; pass "
+                                 "--allow-unknown to keep them (they are in no LMS export)")
     known = {}
     for grade in grades:
         for answer in grade.written:
@@ -356,16 +387,24 @@ def make_gradebook(grades_dir, sheets=None, out_dir=None):
     by_student = {}
     for grade in grades:
         by_student.setdefault(grade.student, []).append(grade)
+    people = {}
+    if roster is not None:
+        people = {s.id: s for s in roster}
+        order = [s.id for s in roster] + sorted(set(by_student) - set(people))
+    else:
+        order = sorted(by_student)
     rows, flags, marked_total = [], 0, 0
-    for student in sorted(by_student):
-        row = {"student": student}
-        total_auto = total_written = total_max = 0.0
-        problems, unmarked = [], 0
-        for grade in by_student[student]:
+    for student in order:
+        mine_all = by_student.get(student, [])
+        person = people.get(student)
+        row = {"student": student, "name": person.name if person else "", "email": person.email if person else ""}
+        total_auto = total_written = total_max = total_taken = 0.0
+        problems, unmarked, late = [], 0, []
+        for grade in mine_all:
             if not grade.counted:
                 problems.append(f"{grade.task:02d}:not counted {printable(Path(grade.file).name)}")
         for task in tasks:
-            mine = [g for g in by_student[student] if g.task == task and g.counted]
+            mine = [g for g in mine_all if g.task == task and g.counted]
             auto = sum(g.score for g in mine)
             written = 0.0
             available = 0.0
@@ -382,21 +421,36 @@ def make_gradebook(grades_dir, sheets=None, out_dir=None):
                     else:
                         unmarked += 1
                 problems += [f"{task:02d}:{g.status}" for g in mine if g.status != "ok"]
+            penalty = max((g.penalty for g in mine), default=0.0)
+            taken = penalty * (auto + written)
+            for g in mine:
+                if g.late_days:
+                    late.append(f"{task:02d}: {g.late_days} day{'s' if g.late_days != 1 else ''} (-{100 * g.penalty:g} %)")
             if len(mine) > 1:
                 problems.append(f"{task:02d}:{len(mine)} files")
+            task_max = sum(g.max_score for g in mine) + available
             row[f"task{task:02d}_auto"] = f"{auto:g}" if mine else ""
             row[f"task{task:02d}_written"] = f"{written:g}" if mine and available else ""
+            row[f"task{task:02d}_total"] = f"{auto + written - taken:g}" if mine else ""
+            row[f"task{task:02d}_max"] = f"{_task_maximum(grades, task):g}"
             total_auto += auto
             total_written += written
-            total_max += sum(g.max_score for g in mine) + available
-        unverified = _unverified(g for g in by_student[student] if g.counted)
-        row.update({"auto": f"{total_auto:g}", "written": f"{total_written:g}", "total": f"{total_auto + total_written:g}",
-                    "max": f"{total_max:g}", "runs_flagged": " ".join(problems), "written_unmarked": str(unmarked),
+            total_taken += taken
+            total_max += task_max
+        status = ("missing" if not mine_all else "ok") if person or roster is None else "not on the roster"
+        unverified = _unverified(g for g in mine_all if g.counted)
+        course_max = sum(_task_maximum(grades, t) for t in tasks)
+        row.update({"auto": f"{total_auto:g}", "written": f"{total_written:g}", "late_penalty": f"{total_taken:g}",
+                    "total": f"{total_auto + total_written - total_taken:g}",
+                    "max": f"{course_max if roster is not None else total_max:g}", "status": status,
+                    "late": "; ".join(late), "runs_flagged": " ".join(problems), "written_unmarked": str(unmarked),
                     "not_verified": " ".join(unverified)})
         flags += len(problems)
         rows.append(row)
-    columns = ["student", *[f"task{t:02d}_{part}" for t in tasks for part in ("auto", "written")], "auto", "written",
-               "total", "max", "runs_flagged", "written_unmarked", "not_verified"]
+    columns = ["student", "name", "email",
+               *[f"task{t:02d}_{part}" for t in tasks for part in ("auto", "written", "total", "max")], "auto",
+               "written", "late_penalty", "total", "max", "status", "late", "runs_flagged", "written_unmarked",
+               "not_verified"]
     write_csv(rows, out_dir / "gradebook.csv", columns)
     for grade in grades:
         points = {}
@@ -408,4 +462,23 @@ def make_gradebook(grades_dir, sheets=None, out_dir=None):
             (out_dir / grade.feedback).parent.mkdir(parents=True, exist_ok=True)
             (out_dir / grade.feedback).write_text(feedback_page(grade, points), encoding="utf-8")
     _report(grades, rows, marks, out_dir)
-    return Gradebook(out_dir, len(rows), len(known), marked_total, flags, rows)
+    exported = None
+    if export is not None:
+        from .lms import write_export
+
+        try:
+            exported = write_export(export, rows, roster, tasks, out_dir, assignment, export_columns)
+        except ValueError as exc:
+            raise GradebookError(str(exc)) from None
+    return Gradebook(out_dir, len(rows), len(known), marked_total, flags, rows, exported,
+                     sum(r["status"] == "missing" for r in rows))
+
+
+def _task_maximum(grades, task):
+    """The points a task is worth: automatic and written, as its counted notebooks show them."""
+    best = 0.0
+    for g in grades:
+        if g.task == task and g.counted:
+            written = sum(float(a["points"]) for a in g.written if a.get("question") is not None)
+            best = max(best, g.max_score + written)
+    return best

@@ -134,7 +134,7 @@ def _student_of(path):
     return path.parent.name if path.parent != Path(".") else ""
 
 
-def collect_submissions(paths, task=None):
+def collect_submissions(paths, task=None, roster=None, allow_unknown=False):
     """The submissions named by ``paths`` (files, or folders searched for ``*.ipynb``), each once.
 
     No link is followed: a symbolic link among them (to a notebook, or to a folder) and anything
@@ -148,6 +148,11 @@ def collect_submissions(paths, task=None):
     paths : sequence of str or Path
     task : int, optional
         Grade every file as this task (``--task``); by default the file name's ``NN_`` prefix.
+    roster : Roster, optional
+        The class: each student folder is matched to a rostered student by id, else by email, and
+        the submission carries the student's id.
+    allow_unknown : bool
+        Grade folders that are on no roster too (under their folder's name); by default they are refused.
 
     Returns
     -------
@@ -158,6 +163,8 @@ def collect_submissions(paths, task=None):
     ------
     FileNotFoundError
         For a path that does not exist.
+    RosterError
+        For student folders that match no one on the roster (naming them), unless ``allow_unknown``.
     """
     found, seen = [], set()
 
@@ -214,7 +221,32 @@ def collect_submissions(paths, task=None):
                         add(path)
                     else:
                         refuse(path, kind)
+    if roster is not None:
+        found = _assign_students(found, roster, allow_unknown)
     return _mark_not_counted(sorted(found, key=lambda s: _order(s.student, s.path)))
+
+
+def _assign_students(submissions, roster, allow_unknown):
+    """The submissions with each folder's rostered student id (matched by id or email)."""
+    from dataclasses import replace
+
+    from .roster import RosterError
+
+    assigned, unknown = [], []
+    for s in submissions:
+        match = roster.match(s.student) if s.student else None
+        if match is not None:
+            assigned.append(replace(s, student=match.id))
+        else:
+            unknown.append(s)
+            assigned.append(s)
+    if unknown and not allow_unknown:
+        folders = sorted({printable(s.student or Path(s.path).name) for s in unknown})
+        raise RosterError(f"{len(folders)} submission folder{'s' if len(folders) != 1 else ''} match no one on the "
+                          f"roster (by id or email): {', '.join(folders[:20])}"
+                          + (f" and {len(folders) - 20} more" if len(folders) > 20 else "")
+                          + "; correct the roster or the folders, or pass --allow-unknown to grade them too")
+    return assigned
 
 
 def _mark_not_counted(submissions):
@@ -354,12 +386,13 @@ class _Batch:
     """The state of one grading run: options, journal, CSV and feedback pages."""
 
     def __init__(self, out_dir, timeout, jobs, output_limit, limits, sandboxed, progress, notebook_timeout,
-                 verify_budget, uid_base, allow_real_rig=False):
+                 verify_budget, uid_base, allow_real_rig=False, late=None, times=None):
         self.out_dir = Path(out_dir)
         self.timeout, self.jobs, self.output_limit = timeout, jobs, output_limit
         self.limits, self.sandboxed, self.progress = limits, sandboxed, progress
         self.notebook_timeout, self.verify_budget, self.uid_base = notebook_timeout, verify_budget, uid_base
         self.allow_real_rig = allow_real_rig
+        self.late, self.times = late, times
         self.grades = {}
         self.scratch_root = None
         self.interrupted = False
@@ -370,8 +403,21 @@ class _Batch:
         rows = [g.row() for g in sorted(self.grades.values(), key=lambda g: _order(g.student, g.file))]
         write_csv(rows, self.out_dir / "grades.csv")
 
+    def dated(self, grade):
+        """The grade with its submission time, lateness and penalty (when a deadline or a manifest is given)."""
+        if self.late is None and self.times is None:
+            return grade
+        from .roster import shown, submission_time
+
+        when, source = submission_time(grade.file, grade.student, self.times)
+        grade.submitted = f"{shown(when)} ({source})" if when else ""
+        if self.late is not None:
+            grade.late_days, grade.penalty = self.late.lateness(when)
+        return grade
+
     def record(self, grade):
         """Write a grade's page, journal entry and row; a page that cannot be written is that row's error."""
+        grade = self.dated(grade)
         try:
             (self.out_dir / grade.feedback).write_text(feedback_page(grade), encoding="utf-8")
         except (OSError, ValueError) as exc:
@@ -552,7 +598,8 @@ def cleanup(scratch=None):
 
 def grade_submissions(submissions, out_dir, timeout=300.0, jobs=None, output_limit=5_000_000, progress=True,
                       limits=None, sandbox=True, resume=False, shard=None, scratch=None,
-                      notebook_timeout=NOTEBOOK_TIMEOUT, verify_budget=None, allow_real_rig=False):
+                      notebook_timeout=NOTEBOOK_TIMEOUT, verify_budget=None, allow_real_rig=False, late=None,
+                      times=None):
     """Grade submissions, ``jobs`` at a time; keep ``grades.csv`` and the feedback pages up to date.
 
     Parameters
@@ -585,6 +632,11 @@ def grade_submissions(submissions, out_dir, timeout=300.0, jobs=None, output_lim
     allow_real_rig : bool
         Let recordings of a real rig earn points when they are plausible (they cannot be replayed);
         off by default, since the pack's rig is the virtual one.
+    late : LatePolicy, optional
+        The deadline and the late penalty (:mod:`flexlab.course.roster`): each grade records how
+        late it came and the fraction of its points taken.
+    times : dict, optional
+        (student, file name) -> submission time, from an LMS's manifest; else the files' times.
 
     Returns
     -------
@@ -626,7 +678,7 @@ def grade_submissions(submissions, out_dir, timeout=300.0, jobs=None, output_lim
     with OutputLock(out_dir), (UidRange() if separate_uids else contextlib.nullcontext()) as uids:
         hold_alive_lock()
         batch = _Batch(out_dir, timeout, jobs, output_limit, limits or Limits(), sandbox, progress, notebook_timeout,
-                       verify_budget, uids.base if uids else 60000, bool(allow_real_rig))
+                       verify_budget, uids.base if uids else 60000, bool(allow_real_rig), late, times)
         keys = {s.key for s in submissions}
         done = set()
         if resume:

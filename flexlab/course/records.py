@@ -32,7 +32,8 @@ __all__ = ["CSV_COLUMNS", "JOURNAL", "Grade", "neutralise", "restore", "printabl
            "read_journal", "append_journal", "write_journal", "read_grades"]
 
 #: The columns of ``grades.csv``.
-CSV_COLUMNS = ("student", "file", "task", "score", "max_score", "status", "reason", "feedback", "counted")
+CSV_COLUMNS = ("student", "file", "task", "score", "max_score", "status", "reason", "feedback", "counted", "submitted",
+               "late_days", "penalty")
 #: The journal of a grading run, in its ``--out`` folder: one JSON line per graded submission.
 JOURNAL = ".flexlab-journal.jsonl"
 
@@ -108,7 +109,9 @@ class Grade:
     """The grade of one submission, with what its feedback page shows.
 
     ``counted`` is False for a second notebook of the same task by the same student (the one with the
-    released name counts; ``reason`` says which).
+    released name counts; ``reason`` says which). ``submitted`` is when it came (ISO 8601, with where the
+    time is from), ``late_days`` the days started after the deadline, ``penalty`` the fraction of its
+    points the late policy takes (the gradebook applies it).
     """
 
     student: str
@@ -124,12 +127,16 @@ class Grade:
     notes: list = field(default_factory=list)
     sha256: str = ""
     counted: bool = True
+    submitted: str = ""
+    late_days: int = 0
+    penalty: float = 0.0
 
     def row(self):
         """The row of ``grades.csv``."""
         return {"student": self.student, "file": self.file, "task": "" if self.task is None else self.task,
                 "score": f"{self.score:g}", "max_score": f"{self.max_score:g}", "status": self.status,
-                "reason": self.reason, "feedback": self.feedback, "counted": "yes" if self.counted else "no"}
+                "reason": self.reason, "feedback": self.feedback, "counted": "yes" if self.counted else "no",
+                "submitted": self.submitted, "late_days": str(self.late_days), "penalty": f"{self.penalty:g}"}
 
     def to_journal(self):
         return {"row": self.row(), "sha256": self.sha256, "results": self.results, "written": self.written,
@@ -141,7 +148,8 @@ class Grade:
         return cls(row["student"], row["file"], int(row["task"]) if str(row["task"]).strip() else None,
                    float(row["score"]), float(row["max_score"]), row["status"], row["reason"], row["feedback"],
                    entry.get("results", []), entry.get("written", []), entry.get("notes", []),
-                   entry.get("sha256", ""), row.get("counted", "yes") != "no")
+                   entry.get("sha256", ""), row.get("counted", "yes") != "no", row.get("submitted", ""),
+                   int(row.get("late_days") or 0), float(row.get("penalty") or 0.0))
 
 
 def read_journal(out_dir):

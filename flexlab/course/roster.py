@@ -1,0 +1,187 @@
+"""A course's people and its deadline: the class roster, the submission times, the late policy.
+
+The roster is a CSV file with the columns ``id``, ``name`` and ``email`` (an LMS's class list, saved as
+CSV; other columns are ignored). A submission folder is matched to a student by their id, or else by
+their email (case-insensitive), so that an LMS download whose folders are named either way works.
+
+Submission times come from a manifest (``--times times.csv``: ``student``, ``file``, ``time`` in ISO
+8601, as an LMS download provides it) or, without one, from the files' modification times. With
+``--deadline`` a submission after it is late by the days started since (a minute late is one day),
+and ``--late-penalty`` takes that fraction of its points per day, up to ``--late-cap``. Nothing late
+is dropped: the grade says when it came, how late, and what was taken.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+
+from .records import read_csv
+
+__all__ = ["RosterError", "Student", "Roster", "read_roster", "parse_time", "LatePolicy", "read_times",
+           "submission_time"]
+
+
+class RosterError(ValueError):
+    """A roster, a times manifest or a deadline that cannot be used; the message names the place."""
+
+
+@dataclass(frozen=True)
+class Student:
+    """One enrolled student."""
+
+    id: str
+    name: str
+    email: str
+
+
+class Roster:
+    """The enrolled students, in the roster's order, found by id or by email."""
+
+    def __init__(self, students):
+        self.students = list(students)
+        self.by_id = {s.id: s for s in self.students}
+        self.by_email = {s.email.lower(): s for s in self.students if s.email}
+
+    def __len__(self):
+        return len(self.students)
+
+    def __iter__(self):
+        return iter(self.students)
+
+    def match(self, folder):
+        """The student a submission folder belongs to (by id, else by email), or None."""
+        return self.by_id.get(folder) or self.by_email.get(str(folder).strip().lower())
+
+
+def read_roster(path):
+    """Read a roster CSV (columns id, name, email).
+
+    Raises
+    ------
+    RosterError
+        For a missing file or column, an empty id, or an id or email given twice (naming the rows).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise RosterError(f"roster {path} does not exist")
+    try:
+        columns, rows = read_csv(path, encoding="utf-8-sig")
+    except (UnicodeDecodeError, ValueError) as exc:
+        raise RosterError(f"roster {path.name} is not a CSV file in UTF-8 ({exc})") from None
+    missing = [c for c in ("id", "name", "email") if c not in columns]
+    if missing:
+        raise RosterError(f"roster {path.name}: the columns {', '.join(missing)} are missing (it needs id, name, "
+                          "email)")
+    students, problems, ids, emails = [], [], {}, {}
+    for line, row in enumerate(rows, start=2):
+        student = Student(*(str(row.get(c) or "").strip() for c in ("id", "name", "email")))
+        if not student.id:
+            problems.append(f"roster {path.name}, row {line}, column id: empty")
+            continue
+        if student.id in ids:
+            problems.append(f"roster {path.name}, rows {ids[student.id]} and {line}: the id {student.id!r} twice")
+            continue
+        key = student.email.lower()
+        if key and key in emails:
+            problems.append(f"roster {path.name}, rows {emails[key]} and {line}: the email {student.email!r} twice")
+            continue
+        ids[student.id] = line
+        if key:
+            emails[key] = line
+        students.append(student)
+    if problems:
+        raise RosterError("\n".join(problems[:20]) + (f"\n... and {len(problems) - 20} more" if len(problems) > 20
+                                                      else ""))
+    return Roster(students)
+
+
+def parse_time(text, name="--deadline"):
+    """An ISO 8601 time as an aware datetime (a time without a zone is taken as this machine's local time).
+
+    Raises
+    ------
+    RosterError
+        Naming ``name`` and the form it needs.
+    """
+    try:
+        value = datetime.fromisoformat(str(text).strip().replace("Z", "+00:00"))
+    except ValueError:
+        raise RosterError(f"{name} must be an ISO 8601 time such as 2026-12-20T23:59:00+01:00, got {text!r}") from None
+    return value.astimezone() if value.tzinfo is None else value
+
+
+@dataclass(frozen=True)
+class LatePolicy:
+    """The deadline and what lateness costs: ``penalty`` of the points per day started, at most ``cap``.
+
+    Examples
+    --------
+    >>> policy = LatePolicy(parse_time("2026-12-20T23:59:00+00:00"), 0.1, 0.5)
+    >>> policy.lateness(parse_time("2026-12-21T00:05:00+00:00"))
+    (1, 0.1)
+    >>> policy.lateness(parse_time("2026-12-30T00:00:00+00:00"))
+    (10, 0.5)
+    """
+
+    deadline: datetime
+    penalty: float = 0.0
+    cap: float = 1.0
+
+    def __post_init__(self):
+        for name, value in (("--late-penalty", self.penalty), ("--late-cap", self.cap)):
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0 <= value <= 1:
+                raise RosterError(f"{name} must be a fraction from 0 to 1, got {value!r}")
+
+    def lateness(self, submitted):
+        """(days late, started days counted; the fraction of the points taken) for a submission time."""
+        if submitted is None or submitted <= self.deadline:
+            return 0, 0.0
+        days = math.ceil((submitted - self.deadline).total_seconds() / 86400)
+        return days, round(min(self.cap, days * self.penalty), 6)
+
+
+def read_times(path):
+    """A times manifest (columns student, file, time): (student, file name) -> aware datetime.
+
+    Raises
+    ------
+    RosterError
+        For a missing file or column, or a time that is not ISO 8601 (naming the row).
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise RosterError(f"times manifest {path} does not exist")
+    columns, rows = read_csv(path, encoding="utf-8-sig")
+    missing = [c for c in ("student", "file", "time") if c not in columns]
+    if missing:
+        raise RosterError(f"times manifest {path.name}: the columns {', '.join(missing)} are missing (it needs "
+                          "student, file, time)")
+    times = {}
+    for line, row in enumerate(rows, start=2):
+        times[(row["student"].strip(), Path(row["file"].strip()).name)] = parse_time(
+            row["time"], f"times manifest {path.name}, row {line}, column time")
+    return times
+
+
+def submission_time(path, student, times=None):
+    """When a submission came: from the manifest if it names it (by the student's id or their folder's
+    name), else the file's modification time; with where the time is from."""
+    if times is not None:
+        for who in (student, Path(path).parent.name):
+            found = times.get((who, Path(path).name))
+            if found is not None:
+                return found, "manifest"
+    try:
+        return datetime.fromtimestamp(os.lstat(path).st_mtime, timezone.utc), "file time"
+    except OSError:
+        return None, ""
+
+
+def shown(value):
+    """A time as grades.csv shows it (ISO 8601, seconds, its zone)."""
+    return value.isoformat(timespec="seconds") if value is not None else ""
+
