@@ -5,6 +5,7 @@
 #   make test       set up the environment, then run the whole test suite (notebooks included)
 #   make run        execute every notebook headlessly into build/run, with HTML copies
 #   make bench      run the benchmarks (full size); exits non-zero naming every missed goal
+#   make edition    write the student edition into build/edition (and build/edition.zip): what students get
 # Maintainers: make refresh (re-execute the committed notebooks in place), make lock (re-pin constraints.txt).
 
 PYTHON ?= python3
@@ -14,7 +15,7 @@ STAMP := $(VENV)/.flexlab-installed
 
 WORKSPACE ?= work
 
-.PHONY: lab solutions test run bench refresh lock clean
+.PHONY: lab solutions test run bench edition refresh lock clean
 
 $(STAMP): pyproject.toml constraints.txt
 	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else "flexlab needs Python 3.11 or newer: run make with PYTHON=python3.11 (or newer)")'
@@ -40,6 +41,9 @@ run: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/run.py
+
+edition: $(STAMP)
+	$(BIN)/flexlab edition --out build/edition
 
 refresh: $(STAMP)
 	$(BIN)/flexlab refresh

@@ -20,6 +20,7 @@ dependencies:
   - nbformat>=5.10
   - nbclient>=0.10
   - nbconvert>=7.16
+  # course: the instructor's tools
   - papermill>=2.6
   # test
   - pytest>=8

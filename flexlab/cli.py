@@ -4,6 +4,7 @@
   overwriting a file in it;
 * ``flexlab run [--out DIR] [--jobs N]``: execute every notebook headlessly into DIR (with HTML copies);
 * ``flexlab release [--out DIR]``: write the student version of every notebook;
+* ``flexlab edition [--out DIR]``: write the student edition (and its zip) to hand the class;
 * ``flexlab grade SUBMISSION... --out DIR``: grade submissions in sandboxed kernels;
   ``flexlab grade --merge DIR... --out DIR`` joins the results of shards;
 * ``flexlab gradebook GRADES_DIR [--written SHEET...] --out DIR``: join automatic and written points;
@@ -79,6 +80,12 @@ def _parser():
     run.add_argument("--notebooks", default=None, help="folder of the task notebooks (default: the pack's)")
     run.add_argument("--jobs", type=int, default=None, help="notebooks run at once (default: the number of cores)")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    edition = sub.add_parser("edition", help="write the student edition (notebooks, data, package, README, "
+                                             "Makefile) and its zip, to hand the class")
+    edition.add_argument("--out", default="build/edition", help="output folder (default: build/edition; also "
+                                                                "FOLDER.zip)")
+    edition.add_argument("--no-zip", action="store_true", help="do not write the zip")
 
     release = sub.add_parser("release", help="write the student version of every notebook")
     release.add_argument("--out", default="build/release", help="output folder (default: build/release)")
@@ -294,6 +301,16 @@ def main(argv=None):
         for r in failed:
             print(f"FAILED {r.notebook.name}: {r.reason}")
         return 1 if failed else 0
+    if args.command == "edition":
+        from .course.edition import EditionError, build_edition
+
+        try:
+            folder = build_edition(args.out, make_zip=not args.no_zip)
+        except (EditionError, OSError) as exc:
+            fail(str(exc))
+        print(f"student edition in {folder}/" + ("" if args.no_zip else f" and {folder}.zip")
+              + ": hand it to the class (git, zip, or a JupyterHub through nbgitpuller; see the README)")
+        return 0
     if args.command == "release":
         from .course.notebooks import find_notebooks
         from .course.release import release_notebooks
