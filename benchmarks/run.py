@@ -12,6 +12,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _common  # noqa: E402  (pins the BLAS threads before numpy)
+import edition_benchmark  # noqa: E402
 
 import frequency_benchmark  # noqa: E402
 import grading_benchmark  # noqa: E402
@@ -21,7 +22,7 @@ import tuner_benchmark  # noqa: E402
 
 BENCHMARKS = [("rig", rig_benchmark), ("frequency", frequency_benchmark), ("tuner", tuner_benchmark),
               ("grading", grading_benchmark),
-              ("run", run_benchmark)]
+              ("run", run_benchmark), ("edition", edition_benchmark)]
 
 
 def main():

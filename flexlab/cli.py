@@ -295,6 +295,10 @@ def main(argv=None):
             notebooks = find_notebooks(args.notebooks) if args.notebooks else None
         except (ValueError, FileNotFoundError) as exc:
             fail(str(exc))
+        try:
+            import papermill  # noqa: F401  (the instructor's tool: not in the student edition)
+        except ImportError:
+            fail("flexlab run needs papermill, an instructor's tool: pip install 'flexlab[course]'")
         runs = run_notebooks(args.out, notebooks, progress=not args.no_progress, jobs=jobs)
         failed = [r for r in runs if not r.ok]
         print(f"{len(runs) - len(failed)} of {len(runs)} notebooks ran; outputs in {args.out}")

@@ -24,7 +24,7 @@ def load(name):
 def test_every_goal_names_a_benchmark_and_a_figure_it_reports():
     import _common
 
-    names = {"rig", "frequency", "tuner", "grading", "run"}
+    names = {"rig", "frequency", "tuner", "grading", "run", "edition"}
     for goal in _common.goals():
         assert goal["benchmark"] in names and goal["what"] and ("at_least" in goal) != ("at_most" in goal)
     assert _common.verdicts("tuner", {"update_vs_draw": 2.0})[0][2] is False  # a goal can fail
