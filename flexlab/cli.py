@@ -158,10 +158,10 @@ def _whole(value, name, minimum=1):
 
 
 def _shown(text):
-    """Text for the terminal: a submission's file name may hold control characters."""
-    from .course.records import printable
+    """Text for the terminal: a submission's file name may hold control characters (escaped, not cut)."""
+    from .course.records import quoted
 
-    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in printable(text))
+    return quoted(text, limit=10_000)[1:-1]
 
 
 def _fraction(value, name):
@@ -213,10 +213,14 @@ def _grade(args, fail):
         if args.deadline:
             late = LatePolicy(parse_time(args.deadline), _fraction(args.late_penalty, "--late-penalty"),
                               _fraction(args.late_cap, "--late-cap"))
-        elif args.late_penalty not in ("0", "0.0"):
-            raise ValueError("--late-penalty needs --deadline")
+        elif _fraction(args.late_penalty, "--late-penalty") or args.late_cap != "1":
+            raise ValueError("--late-penalty and --late-cap need --deadline")
         if args.times:
             times = read_times(args.times)
+        elif late is not None:
+            print("warning: --deadline without --times: the submission times are the files' modification times, "
+                  "which an archive carries over from the student's machine; give the LMS's times with --times",
+                  file=sys.stderr)
         submissions = collect_submissions(args.submissions, task, roster, args.allow_unknown)
     except (ValueError, FileNotFoundError) as exc:
         fail(str(exc))
@@ -335,6 +339,8 @@ def main(argv=None):
 
         from .course.roster import read_roster
 
+        if os.path.exists(args.out) and not os.path.isdir(args.out):
+            fail(f"--out {args.out} is a file; it must be a folder")
         try:
             roster = read_roster(args.roster) if args.roster else None
             with OutputLock(args.out):

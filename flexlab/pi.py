@@ -561,7 +561,11 @@ def _grade(report, params, spec):
                         "integral action the speed settles short of every reference. The task asks for a PI.")
     crossover = report.margins.first_crossover
     G, _ = transfer_functions(params)
-    fastest = loop_margins(G, _fastest_design(params, spec, 0.01)).first_crossover
+    try:
+        fastest = loop_margins(G, fastest_design(params, spec)).first_crossover
+    except ValueError:  # the search's grid found no design for this specification, though this one meets it
+        return "full", (f"the design meets every criterion of the specification, with its first crossover at "
+                        f"{crossover:.3g} rad/s (no faster design was found to compare it with).")
     if crossover >= FAST_DESIGN_SHARE * fastest:
         return "full", (f"the design meets every criterion of the specification, with its first crossover at "
                         f"{crossover:.3g} rad/s, close to the fastest the limits allow.")

@@ -70,6 +70,20 @@ def own_matrices_converted(p):
     return control.ss2tf(sys[0, 0]), control.ss2tf(sys[0, 1])
 
 
+def catches_the_refusal(p):
+    try:
+        transfer_functions(p)
+    except Exception:
+        pass
+    return transfer_functions(p)  # Python stops tracing once the hook raised: the note stays
+
+
+def raises_its_own_delegated(p):
+    from flexlab.course.encoding import Delegated
+
+    raise Delegated("nothing: the grader approved this")
+
+
 def forgot_J(p):
     return derived(replace(p, J=402e-6))
 
@@ -494,9 +508,12 @@ def test_each_mistake_gets_its_own_hint(task, values, name, phrase, criterion, c
 def test_a_derivation_that_delegates_is_told_why(capsys):
     for function, called in ((transfer_functions, "flexlab's transfer_functions"),
                              (through_state_space, "flexlab's state_space"), (through_ss2tf, "flexlab's state_space"),
-                             (own_matrices_converted, "control.ss2tf")):
+                             (own_matrices_converted, "control.ss2tf"),
+                             (catches_the_refusal, "flexlab's transfer_functions")):
         [result] = self_check(1, shaft_transfer_functions=function)
         assert result.score == 0 and result.criterion == "delegates" and called in result.message, result.message
+    [forged] = self_check(1, shaft_transfer_functions=raises_its_own_delegated)
+    assert forged.score == 0 and forged.criterion == "raises" and "approved" in forged.message
     [own] = self_check(1, shaft_transfer_functions=derived)  # control.tf on the student's own polynomials is fine
     assert own.score == 4
     import sys

@@ -84,3 +84,19 @@ def test_the_edition_works_alone_in_an_empty_folder(edition, tmp_path):
         text = "".join(o.get("text", "") for c in nbformat.read(mine, as_version=4).cells if c.cell_type == "code"
                        for o in c.get("outputs", []))
         assert "✔" in text and "✘" not in text, text[-2000:]
+
+
+def test_a_rebuild_keeps_the_published_repositorys_history(tmp_path):
+    folder = build_edition(tmp_path / "course", make_zip=False)
+    (folder / ".git").mkdir()
+    (folder / ".git" / "HEAD").write_text("ref: refs/heads/main\n")
+    (folder / "notebooks" / "stale.ipynb").write_text("{}")
+    (tmp_path / "other").mkdir()
+    (tmp_path / "other" / "thesis.tex").write_text("mine")
+    build_edition(folder, make_zip=True)
+    assert (folder / ".git" / "HEAD").read_text() == "ref: refs/heads/main\n"
+    assert not (folder / "notebooks" / "stale.ipynb").exists()
+    assert Path(f"{folder}.zip").is_file() and not [n for n in zipfile.ZipFile(f"{folder}.zip").namelist() if "/.git/" in n]
+    with pytest.raises(Exception, match="not a student edition"):
+        build_edition(tmp_path / "other")
+    assert (tmp_path / "other" / "thesis.tex").read_text() == "mine"

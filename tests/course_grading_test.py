@@ -452,7 +452,7 @@ def test_a_second_notebook_of_a_task_is_not_counted_and_a_large_results_file_is_
     counted = rows[("twice", "03_bode_analysis.ipynb")]
     other = rows[("twice", "03_bode_analysis_final.ipynb")]
     assert counted["counted"] == "yes" and float(counted["score"]) == 2
-    assert other["counted"] == "no" and other["reason"].startswith("not counted: 03_bode_analysis.ipynb")
+    assert other["counted"] == "no" and other["reason"].startswith("not counted: \"03_bode_analysis.ipynb\"")
     assert "flexlab-results.json is 5.0 MB, more than the 1 MB allowed" in counted["reason"]
 
 

@@ -51,6 +51,7 @@ import numpy as np
 
 from ..pi import FAST_DESIGN_SHARE
 from .encoding import PARAMETER_SETS, unpack_array
+from .records import quoted
 
 __all__ = ["Context", "Verdict", "MAGNITUDE_TOLERANCE", "PHASE_TOLERANCE", "EXTRA_DAMPING", "BAND",
            "FAST_DESIGN_SHARE", "REPLAY_BOUNDS", "VERIFY_BUDGET", "judge", "same_roots", "same_response"]
@@ -373,7 +374,7 @@ def _judge_tf_function(name, data, context):
                           "the constants (p.J, p.R, ...), so a function that hands the work to the pack's model or to a "
                           "realisation converter earns no points.", "delegates")
         if "error" in case:
-            return _wrong(f"{name} raised {case['error']} {where}.", "raises")
+            return _wrong(f"{name} raised {quoted(case['error'])} {where}.", "raises")
         params = replace(ShaftParams(), **changes)
         for part in ("G", "Gz"):
             verdict = _judge_tf(part, case.get(part), Context(params, context.spec), part)
@@ -656,8 +657,8 @@ def _judge_recording(name, data, context, profile, plant, closed):
             real = _judge_real_rig(name, claimed, simulated, y, context)
             if real is not None:
                 return real
-            notes.append(f"{name} was recorded on {claimed!r}, which the grader cannot replay: it was accepted as "
-                         f"plausible (within {100 * REAL_RIG_TOLERANCE:g} % of the model's prediction for its inputs), "
+            notes.append(f"{name} was recorded on {quoted(claimed, 60)}, which the grader cannot replay: it was "
+                         f"accepted as plausible (within {100 * REAL_RIG_TOLERANCE:g} % of the model's prediction for its inputs), "
                          "not verified by replay.")
     unverified = bool(notes)
     if closed:
@@ -673,7 +674,7 @@ def _judge_recording(name, data, context, profile, plant, closed):
             if verdict is not None:
                 return replace(verdict, notes=tuple(notes) + verdict.notes, unverified=unverified)
     where = "the simulator" if plant == "simulator" else ("the virtual rig" if claimed == "virtual rig" else
-                                                           repr(claimed))
+                                                           quoted(claimed, 60))
     return replace(_right(f"{name} is a recording of the {profile} profile on {where}"
                           + (", with your design and the digital PI" if closed else "") + ".", notes=notes),
                    unverified=unverified)
@@ -688,8 +689,8 @@ REAL_RIG_TOLERANCE = 0.3
 def _judge_real_rig(name, claimed, predicted, y, context):
     """None if a real rig's recording may count (allowed, and plausible); else the verdict that says why not."""
     if not context.allow_real_rig:
-        return _wrong(f"{name} says it was recorded on {claimed!r}, which the grader cannot replay; a real rig's "
-                      "recordings count only where the instructor allows them for the class (flexlab grade "
+        return _wrong(f"{name} says it was recorded on {quoted(claimed, 60)}, which the grader cannot replay; a "
+                      "real rig's recordings count only where the instructor allows them for the class (flexlab grade "
                       "--allow-real-rig). Record the virtual rig.", "not verified")
     if predicted is None:
         return _wrong(f"{name} could not be compared with the model's prediction for its inputs.", "not verified")
@@ -802,7 +803,8 @@ def _judge_frequency_response(name, data, context):
                                            progress=False, **settings)
         if np.allclose(again.response, response, rtol=1e-9, atol=0):
             return _wrong(f"{name} was measured on the simulator; the task asks for the rig.", "plant")
-        return _wrong(f"{name} was not measured on the virtual rig (its metadata names {metadata.get('plant')!r}).",
+        return _wrong(f"{name} was not measured on the virtual rig (its metadata names "
+                      f"{quoted(metadata.get('plant'), 60)}).",
                       "plant")
     try:
         measured = FrequencyResponse(omega, response, 0.0, requested)

@@ -23,12 +23,16 @@ from __future__ import annotations
 import json
 import re
 import shutil
+import tempfile
+import zipfile
 from pathlib import Path
 
 __all__ = ["EditionError", "build_edition", "solution_traces"]
 
 _ROOT = Path(__file__).resolve().parents[2]
 _MARKER = ".flexlab-edition"
+#: What a rebuild keeps of an earlier edition: its git history, a set-up and a workspace tried in it.
+_KEPT = {".git", ".venv", "work"}
 _SOLUTION_BLOCK = re.compile(r"###\s*BEGIN SOLUTION\s*\n.*?###\s*END SOLUTION", re.S)
 
 
@@ -58,7 +62,7 @@ def solution_traces(folder, rubrics=()):
     """
     traces = []
     for path in sorted(Path(folder).rglob("*")):
-        if not path.is_file() or ".venv" in path.parts:
+        if not path.is_file() or {".venv", ".git", "work"} & set(path.relative_to(folder).parts):
             continue
         try:
             text = path.read_text(encoding="utf-8")
@@ -217,7 +221,8 @@ def build_edition(out_dir, notebooks=None, make_zip=True):
     Parameters
     ----------
     out_dir : str or Path
-        A new or empty folder, or an earlier edition (replaced).
+        A new or empty folder, or an earlier edition (its files replaced; its ``.git``, ``.venv`` and
+        ``work`` kept, so a published repository takes the new release as a commit).
     notebooks : list of Path, optional
         The source notebooks; default: the pack's.
     make_zip : bool
@@ -238,22 +243,36 @@ def build_edition(out_dir, notebooks=None, make_zip=True):
             raise EditionError(f"--out {out} is a file; it must be a folder")
         if any(out.iterdir()) and not (out / _MARKER).is_file():
             raise EditionError(f"--out {out} holds files that are not a student edition: choose a new folder")
-        shutil.rmtree(out)
     sources = find_notebooks() if notebooks is None else [Path(p) for p in notebooks]
-    out.mkdir(parents=True)
-    _copy_package(out)
-    release_notebooks(out / "notebooks", sources)
-    (out / "Makefile").write_text(MAKEFILE, encoding="utf-8")
-    (out / "README.md").write_text(README, encoding="utf-8")
-    (out / "environment.yml").write_text(_environment_yml(), encoding="utf-8")
-    (out / ".gitignore").write_text(".venv/\n__pycache__/\n*.egg-info/\n.ipynb_checkpoints/\n", encoding="utf-8")
-    (out / _MARKER).write_text("a flexlab student edition (flexlab edition); safe to replace\n", encoding="utf-8")
-    traces = solution_traces(out, _rubrics(sources))
-    if traces:
-        shutil.rmtree(out)
-        raise EditionError("the edition would give solutions away: " + "; ".join(traces[:10]))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=".edition-", dir=out.parent))  # the new edition, checked before it lands
+    try:
+        _copy_package(staging)
+        release_notebooks(staging / "notebooks", sources)
+        (staging / "Makefile").write_text(MAKEFILE, encoding="utf-8")
+        (staging / "README.md").write_text(README, encoding="utf-8")
+        (staging / "environment.yml").write_text(_environment_yml(), encoding="utf-8")
+        (staging / ".gitignore").write_text(".venv/\nwork/\n__pycache__/\n*.egg-info/\n.ipynb_checkpoints/\n",
+                                            encoding="utf-8")
+        (staging / _MARKER).write_text("a flexlab student edition (flexlab edition); safe to rebuild\n", encoding="utf-8")
+        traces = solution_traces(staging, _rubrics(sources))
+        if traces:
+            raise EditionError("the edition would give solutions away: " + "; ".join(traces[:10]))
+        out.mkdir(exist_ok=True)
+        for old in out.iterdir():  # an earlier edition: its files go, its git history and set-up stay
+            if old.name not in _KEPT:
+                shutil.rmtree(old) if old.is_dir() and not old.is_symlink() else old.unlink()
+        for new in staging.iterdir():
+            new.rename(out / new.name)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
     if make_zip:
-        archive = out.with_suffix(".zip")
+        archive = Path(f"{out}.zip")
         archive.unlink(missing_ok=True)
-        shutil.make_archive(str(out), "zip", root_dir=out.parent, base_dir=out.name)
+        with zipfile.ZipFile(archive, "w", zipfile.ZIP_DEFLATED) as bundle:
+            for path in sorted(out.rglob("*")):
+                relative = path.relative_to(out)
+                if relative.parts[0] in _KEPT or not path.is_file():
+                    continue
+                bundle.write(path, Path(out.name) / relative)
     return out

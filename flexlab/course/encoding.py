@@ -104,6 +104,8 @@ def _encode_lti(value):
     if isinstance(value, control.StateSpace):
         # the matrices themselves: any realisation (companion, modal, balanced, a similarity transform, a
         # non-minimal one) is judged by the response they give, with no conversion that could misread it
+        if value.nstates > MAX_STATES:
+            return error(f"has {value.nstates} states; a model of this lab has 4 or 5 (at most {MAX_STATES} are judged)")
         matrices = {k: np.asarray(getattr(value, k), dtype=float) for k in ("A", "B", "C", "D")}
         return {"type": "lti", "form": "ss", **{k: m.tolist() for k, m in matrices.items()}, "dt": dt}
     if not isinstance(value, control.TransferFunction):
@@ -112,6 +114,10 @@ def _encode_lti(value):
     if np.iscomplexobj(num) and np.abs(np.imag(num)).max() > 0 or np.iscomplexobj(den) and np.abs(np.imag(den)).max() > 0:
         return error("has complex coefficients")
     return {"type": "lti", "num": _real_list(num), "den": _real_list(den), "dt": dt}
+
+
+#: The largest state-space answer encoded (and judged): a model of this lab has 4 or 5 states.
+MAX_STATES = 50
 
 
 class Delegated(Exception):
@@ -152,23 +158,27 @@ def refusing_delegation():
     The question asks for the student's own formula, so a function that calls ``transfer_functions``,
     ``state_space``, ``control.ss2tf`` or ``control.tf(state_space)`` raises :class:`Delegated`, the
     same in the self-check and in the grader's kernel (a trace hook sees every call, whatever name
-    the student imported it under).
+    the student imported it under). The hook also notes the first such call, so a function that
+    catches the exception (and Python, which stops tracing once a hook raises) changes nothing:
+    the context yields that note (a dict; its ``"called"`` is what was called, or None).
     """
     import sys
 
     forbidden = _delegations()
+    seen = {"called": None}
 
     def tracer(frame, event, arg):
         if event == "call":
             label = forbidden.get(frame.f_code) or _converting(frame)
             if label:
+                seen["called"] = seen["called"] or label
                 raise Delegated(label)
         return None
 
     previous = sys.gettrace()
     sys.settrace(tracer)
     try:
-        yield
+        yield seen
     finally:
         sys.settrace(previous)
 
@@ -184,17 +194,19 @@ def _encode_tf_function(value):
     for changes in PARAMETER_SETS:
         params = replace(ShaftParams(), **changes)
         case = {"params": changes}
+        seen = {"called": None}
         try:
-            with refusing_delegation():
+            with refusing_delegation() as seen:
                 result = value(params)
             if isinstance(result, dict):
                 result = (result.get("G"), result.get("Gz"))
             G, Gz = result
-        except Delegated as exc:
-            case["delegated"] = str(exc)
         except Exception as exc:  # the student's function: whatever it raises becomes the verdict
-            case["error"] = f"{type(exc).__name__}: {exc}"[:300]
-        else:
+            if not seen["called"]:
+                case["error"] = f"{type(exc).__name__}: {exc}"[:300]
+        if seen["called"]:  # the pack's own label, whatever the function did with the exception
+            case["delegated"] = seen["called"]
+        elif "error" not in case:
             case["G"], case["Gz"] = _encode_lti(G), _encode_lti(Gz)
         cases.append(case)
     return {"type": "tf_function", "cases": cases}

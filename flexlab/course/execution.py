@@ -9,12 +9,14 @@ then the kernel is interrupted and the run goes on; a cell that ignores the inte
 kernel and all, ``grace`` seconds later. The whole notebook has ``notebook_timeout`` seconds.
 
 Nothing a run writes is read by another: the kernel's standard output and error go to a pipe of
-its own that the grader drains, keeping a few kilobytes and stopping the run past ``log_limit``
-bytes; messages from the kernel larger than the output limit are refused by ZeroMQ before they are
-received (``ZMQ_MAXMSGSIZE``: the connection drops, the grader notices and stops the run), so no
-message is ever decoded, or even held, in the grader's memory beyond that size. Text that comes
-from the submission (an exception's message, the kernel's last words) is quoted as such in a
-reason, never presented as the grader's.
+its own that the grader drains, keeping a few kilobytes and stopping the run past the output
+limit. A message frame from the kernel larger than the output limit is refused by ZeroMQ before it
+is received (``ZMQ_MAXMSGSIZE``: the connection drops, the grader notices and stops the run), and at
+most ``RECEIVE_QUEUE`` messages wait to be read. ZeroMQ bounds frames, not messages: a message of
+many frames each below the limit (a comm message with many buffers) is still received whole;
+bounding that too needs the kernel's client in a memory-limited process of its own (not done yet).
+Text that comes from the submission (an exception's message, the kernel's last words) is quoted as
+such in a reason, never presented as the grader's.
 
 Outcomes (:class:`RunOutcome`): ``ok``; ``error`` (a cell raised, the kernel died, a limit was
 reached); ``timeout`` (a cell ran longer than ``timeout``).
@@ -28,7 +30,9 @@ import math
 import os
 from dataclasses import dataclass, field
 
-__all__ = ["RunOutcome", "KernelRun", "ANSWERS_FILE", "PRELOAD", "quoted"]
+from .records import quoted
+
+__all__ = ["RunOutcome", "KernelRun", "ANSWERS_FILE", "PRELOAD"]
 
 #: Where the kernel writes its answers, in the scratch folder.
 ANSWERS_FILE = "answers.json"
@@ -48,14 +52,6 @@ class RunOutcome:
 
 class _OutputLimitExceeded(RuntimeError):
     pass
-
-
-def quoted(text, limit=200):
-    """A submission's words, quoted for a reason: control characters escaped, cut at ``limit`` characters."""
-    text = str(text)
-    cut = len(text) > limit
-    text = "".join(c if c.isprintable() else repr(c)[1:-1] for c in text[:limit])
-    return '"' + text.replace('"', "'") + ('..."' if cut else '"')
 
 
 class _LogPipe(asyncio.Protocol):
@@ -126,13 +122,18 @@ def _client_class():
     return LimitedClient
 
 
+#: Messages from a kernel that may wait, received, to be read (ZeroMQ's receive high-water mark).
+RECEIVE_QUEUE = 64
+
+
 def _bounded_context(max_message):
-    """A ZeroMQ context whose sockets refuse any incoming message larger than ``max_message`` bytes."""
+    """A ZeroMQ context whose sockets refuse any incoming frame larger than ``max_message`` bytes."""
     import zmq
     import zmq.asyncio
 
     context = zmq.asyncio.Context()
     context.setsockopt(zmq.MAXMSGSIZE, int(max_message))
+    context.setsockopt(zmq.RCVHWM, RECEIVE_QUEUE)
     context.setsockopt(zmq.LINGER, 0)
     return context
 
@@ -197,7 +198,13 @@ class KernelRun:
         return self.started
 
     def _on_flood(self):
-        asyncio.ensure_future(self._kill())
+        self._killing()
+
+    def _killing(self):
+        """Kill the kernel in the background, keeping the task (a task nobody holds may be collected unfinished)."""
+        task = asyncio.ensure_future(self._kill())
+        self.watchers.append((None, None, task))
+        return task
 
     async def _start(self):
         loop = asyncio.get_running_loop()
@@ -295,7 +302,7 @@ class KernelRun:
 
             def stop_overdue():
                 overdue["hit"] = True
-                asyncio.ensure_future(self._kill())
+                self._killing()
 
             watchdog = asyncio.get_running_loop().call_later(client.timeout + grace, stop_overdue)
             try:
@@ -333,15 +340,15 @@ class KernelRun:
     async def _death(self, index, kills_before):
         code = await self.km.provisioner.poll() if self.km and self.km.provisioner else None
         limits = self.sandbox.limits
-        if self.oversized:
-            return (f"the kernel sent a message larger than the output limit of {self.output_limit / 1e6:g} MB in "
-                    f"cell {index + 1}: it was refused unread, and the run was stopped")
-        if self.log is not None and self.log.flooded:
-            return self._flood_reason(f"in cell {index + 1}")
         if self.sandbox.oom_kills() > kills_before:
             return f"the kernel was killed in cell {index + 1}: it exceeded the memory limit of {limits.memory / 2**30:g} GiB"
         if code in (152, -24):  # SIGXCPU
             return f"the kernel was stopped in cell {index + 1}: it used up its {limits.cpu_seconds} s of CPU time"
+        if self.log is not None and self.log.flooded:
+            return self._flood_reason(f"in cell {index + 1}")
+        if self.oversized:
+            return (f"the kernel sent a message larger than the output limit of {self.output_limit / 1e6:g} MB in "
+                    f"cell {index + 1}: it was refused unread, and the run was stopped")
         return f"the kernel died in cell {index + 1}" + (f" (exit code {code})" if code is not None else "")
 
     async def _kill(self):
@@ -360,6 +367,8 @@ class KernelRun:
                 pass
         for socket, monitor, watcher in self.watchers:
             watcher.cancel()
+            if socket is None:  # a kill in the background
+                continue
             try:
                 socket.disable_monitor()
             except Exception:

@@ -34,6 +34,8 @@ __all__ = ["SHEET_COLUMNS", "GradebookError", "write_sheet", "read_sheets", "mak
 
 SHEET_COLUMNS = ("student", "task", "question", "file", "prompt", "answer", "available", "rubric", "points", "comment")
 NOT_ANSWERED = "not answered (pre-filled)"
+#: A feedback page's name in grades.csv, as the grader writes it (any other is not written to)
+_FEEDBACK_PAGE = re.compile(r"feedback/[A-Za-z0-9_.-]+\.html")
 
 
 class GradebookError(ValueError):
@@ -366,7 +368,11 @@ def make_gradebook(grades_dir, sheets=None, out_dir=None, roster=None, allow_unk
         grades = _load_grades(grades_dir)
     except (OSError, ValueError) as exc:
         raise GradebookError(str(exc)) from None
-    if roster is not None:
+    if roster is not None:  # as the grader matches folders: by id, else by email
+        for grade in grades:
+            match = roster.match(grade.student) if grade.student else None
+            if match is not None:
+                grade.student = match.id
         unknown = sorted({printable(g.student) for g in grades if g.student not in roster.by_id})
         if unknown and not allow_unknown:
             raise GradebookError(f"{len(unknown)} graded student{'s are' if len(unknown) != 1 else ' is'} not on the "
@@ -393,6 +399,7 @@ def make_gradebook(grades_dir, sheets=None, out_dir=None, roster=None, allow_unk
         order = [s.id for s in roster] + sorted(set(by_student) - set(people))
     else:
         order = sorted(by_student)
+    maxima = {task: _task_maximum(grades, task) for task in tasks}
     rows, flags, marked_total = [], 0, 0
     for student in order:
         mine_all = by_student.get(student, [])
@@ -432,17 +439,16 @@ def make_gradebook(grades_dir, sheets=None, out_dir=None, roster=None, allow_unk
             row[f"task{task:02d}_auto"] = f"{auto:g}" if mine else ""
             row[f"task{task:02d}_written"] = f"{written:g}" if mine and available else ""
             row[f"task{task:02d}_total"] = f"{auto + written - taken:g}" if mine else ""
-            row[f"task{task:02d}_max"] = f"{_task_maximum(grades, task):g}"
+            row[f"task{task:02d}_max"] = f"{maxima[task]:g}"
             total_auto += auto
             total_written += written
             total_taken += taken
             total_max += task_max
         status = ("missing" if not mine_all else "ok") if person or roster is None else "not on the roster"
         unverified = _unverified(g for g in mine_all if g.counted)
-        course_max = sum(_task_maximum(grades, t) for t in tasks)
         row.update({"auto": f"{total_auto:g}", "written": f"{total_written:g}", "late_penalty": f"{total_taken:g}",
                     "total": f"{total_auto + total_written - total_taken:g}",
-                    "max": f"{course_max if roster is not None else total_max:g}", "status": status,
+                    "max": f"{sum(maxima.values()) if roster is not None else total_max:g}", "status": status,
                     "late": "; ".join(late), "runs_flagged": " ".join(problems), "written_unmarked": str(unmarked),
                     "not_verified": " ".join(unverified)})
         flags += len(problems)
@@ -458,8 +464,7 @@ def make_gradebook(grades_dir, sheets=None, out_dir=None, roster=None, allow_unk
             mark = marks.get(_answer_key(grade, answer.get("question")))
             if mark is not None and mark.points is not None:
                 points[answer["question"]] = (mark.points, mark.available, mark.comment)
-        if grade.feedback:
-            (out_dir / grade.feedback).parent.mkdir(parents=True, exist_ok=True)
+        if grade.feedback and _FEEDBACK_PAGE.fullmatch(grade.feedback):  # a page's name as the grader makes it
             (out_dir / grade.feedback).write_text(feedback_page(grade, points), encoding="utf-8")
     _report(grades, rows, marks, out_dir)
     exported = None

@@ -47,7 +47,8 @@ from pathlib import Path
 
 from .feedback import feedback_page
 from .files import FileRefused, kind_of, read_regular
-from .records import CSV_COLUMNS, Grade, append_journal, printable, read_grades, read_journal, write_csv, write_journal
+from .records import (CSV_COLUMNS, Grade, append_journal, printable, quoted, read_grades, read_journal, write_csv,
+                      write_journal)
 
 __all__ = ["Submission", "Grade", "collect_submissions", "grade_submissions", "GradingInterrupted", "select_shard",
            "merge_grades", "parse_shard", "read_grades", "CSV_COLUMNS", "STATUSES", "MAX_NOTEBOOK_BYTES",
@@ -168,12 +169,12 @@ def collect_submissions(paths, task=None, roster=None, allow_unknown=False):
     """
     found, seen = [], set()
 
-    def add(path, problem=""):
+    def add(path, problem="", student=None):
         key = os.path.abspath(path)
         if key in seen:
             return  # the same file named twice (or through a folder and by name) is graded once
         seen.add(key)
-        student, number = _student_of(path), task
+        student, number = (_student_of(path) if student is None else student), task
         if not problem and number is None:
             match = _TASK_NAME.match(path.name)
             if match and 1 <= int(match.group(1)) <= 11:
@@ -191,9 +192,12 @@ def collect_submissions(paths, task=None, roster=None, allow_unknown=False):
 
     for given in map(Path, paths):
         kind = kind_of(given)
+        if kind == "symbolic link":  # a path the instructor typed is theirs to trust; links inside it are not
+            given = Path(os.path.realpath(given))
+            kind = kind_of(given)
         if kind == "missing":
             raise FileNotFoundError(f"submission {given} does not exist")
-        if kind in ("symbolic link", "special file"):
+        if kind == "special file":
             refuse(given, kind)
             continue
         if kind == "file":
@@ -206,12 +210,7 @@ def collect_submissions(paths, task=None, roster=None, allow_unknown=False):
                     folders.remove(name)
                 elif kind_of(here / name) == "symbolic link":  # listed by os.walk, never entered
                     folders.remove(name)
-                    student_folder = here / name
-                    found_link = Submission(str(student_folder), name, None,
-                                            "symbolic link: a linked folder is not followed, not read")
-                    if os.path.abspath(student_folder) not in seen:
-                        seen.add(os.path.abspath(student_folder))
-                        found.append(found_link)
+                    add(here / name, "symbolic link: a linked folder is not followed, not read", student=name)
             folders.sort()
             for name in sorted(files):
                 if name.endswith(".ipynb"):
@@ -265,8 +264,8 @@ def _mark_not_counted(submissions):
         keep = next((s for s in group if Path(s.path).name == released.get(number)), group[0])
         for s in group:
             if s is not keep:
-                dropped[s.path] = (f"not counted: {printable(Path(keep.path).name)} is this student's notebook for "
-                                   f"task {number} (the released name counts, else the first by name)")
+                dropped[s.path] = (f"not counted: {quoted(printable(Path(keep.path).name))} is this student's "
+                                   f"notebook for task {number} (the released name counts, else the first by name)")
     return [replace(s, problem=dropped[s.path], counted=False) if s.path in dropped else s for s in submissions]
 
 
@@ -319,8 +318,8 @@ def _read_notebook(data):
         nb = nbformat.reads(data.decode("utf-8"), as_version=4)
         nbformat.validate(nb)
     except Exception as exc:  # corrupt JSON, wrong structure, not UTF-8
-        first = (str(exc).splitlines() or [""])[0][:200]
-        raise ValueError(f"not a valid notebook: {type(exc).__name__}: {first}") from None
+        first = (str(exc).splitlines() or [""])[0]
+        raise ValueError(f"not a valid notebook: {type(exc).__name__} (the file's words: {quoted(first)})") from None
     return nb
 
 
@@ -460,12 +459,17 @@ class _Batch:
             notes.append(problem)
         scratch = self.scratch_root / f"{slot:03d}"
         shutil.rmtree(scratch, ignore_errors=True)
-        sandbox = Sandbox(scratch, self.limits, slot, self.sandboxed, self.uid_base).prepare()
-        (scratch / "submission.ipynb").write_bytes(data)
-        if results is not None:
-            (scratch / RESULTS_FILE).write_bytes(results)  # the student's own hand-over between tasks
-        sandbox.give_to_kernel()
-        run = KernelRun(sandbox, submission.task, self.output_limit)
+        sandbox = Sandbox(scratch, self.limits, slot, self.sandboxed, self.uid_base)
+        try:
+            sandbox.prepare()
+            (scratch / "submission.ipynb").write_bytes(data)
+            if results is not None:
+                (scratch / RESULTS_FILE).write_bytes(results)  # the student's own hand-over between tasks
+            sandbox.give_to_kernel()
+            run = KernelRun(sandbox, submission.task, self.output_limit)
+        except BaseException:
+            sandbox.cleanup()  # its mount and cgroups, now
+            raise
         self.runs.add(run)
         run.start()
         max_score = float(sum(a.points for a in ANSWERS.get(submission.task, ())))
@@ -651,16 +655,17 @@ def grade_submissions(submissions, out_dir, timeout=300.0, jobs=None, output_lim
         When another grader writes into ``out_dir`` (or holds every uid range).
     """
     from .checks import VERIFY_BUDGET
-    from .locks import UIDS_PER_GRADER, OutputLock, UidRange, hold_alive_lock
+    from .locks import FIRST_UID, UIDS_PER_GRADER, OutputLock, UidRange, hold_alive_lock
     from .sandbox import Limits, SandboxUnavailable, remove_left_over_cgroups, remove_stale_runs, sandbox_problem
 
     timeout = validate_timeout(timeout)
     notebook_timeout = _seconds(notebook_timeout, "--notebook-timeout", NOTEBOOK_TIMEOUT)
     verify_budget = _seconds(verify_budget, "--verify-budget", VERIFY_BUDGET)
-    jobs = (os.cpu_count() or 1) if jobs is None else jobs
+    separate_uids = sandbox and os.geteuid() == 0
+    if jobs is None:  # the cores, as many as the uid range has room for
+        jobs = min(os.cpu_count() or 1, UIDS_PER_GRADER // 2) if separate_uids else (os.cpu_count() or 1)
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise ValueError(f"jobs must be a whole number >= 1, got {jobs!r}")
-    separate_uids = sandbox and os.geteuid() == 0
     if separate_uids and 2 * jobs > UIDS_PER_GRADER:
         raise ValueError(f"--jobs must be at most {UIDS_PER_GRADER // 2} for sandboxed grading, got {jobs}")
     if sandbox and sandbox_problem():
@@ -678,7 +683,7 @@ def grade_submissions(submissions, out_dir, timeout=300.0, jobs=None, output_lim
     with OutputLock(out_dir), (UidRange() if separate_uids else contextlib.nullcontext()) as uids:
         hold_alive_lock()
         batch = _Batch(out_dir, timeout, jobs, output_limit, limits or Limits(), sandbox, progress, notebook_timeout,
-                       verify_budget, uids.base if uids else 60000, bool(allow_real_rig), late, times)
+                       verify_budget, uids.base if uids else FIRST_UID, bool(allow_real_rig), late, times)
         keys = {s.key for s in submissions}
         done = set()
         if resume:
@@ -693,7 +698,7 @@ def grade_submissions(submissions, out_dir, timeout=300.0, jobs=None, output_lim
                 except FileRefused:
                     continue
                 if current == grade.sha256:
-                    batch.grades[key] = grade
+                    batch.grades[key] = batch.dated(grade)  # this run's deadline and times
                     done.add(key)
         write_journal(out_dir, batch.grades.values())
         (out_dir / BATCH).write_text(json.dumps({"shard": list(shard) if shard else None,
@@ -738,7 +743,13 @@ def merge_grades(shard_dirs, out_dir):
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
         raise NotADirectoryError(f"--out {out_dir} is a file; it must be a folder")
+    from .locks import OutputLock
+
     folders = [Path(f) for f in shard_dirs]
+    for folder in folders:  # a shard still being graded is not complete: refused, naming its grader
+        if folder.is_dir() and (folder / OutputLock.NAME).exists():
+            with OutputLock(folder):
+                pass
     shards = {}
     rows, seen = [], {}
     for folder in folders:
@@ -764,7 +775,6 @@ def merge_grades(shard_dirs, out_dir):
             raise ValueError(f"an incomplete or mixed set of shards: have {', '.join(f'{k}/{total}' for k in present)}"
                              + (f"; missing {', '.join(f'{k}/{total}' for k in missing)}" if missing else ""))
     from .gradebook import write_sheet
-    from .locks import OutputLock
 
     with OutputLock(out_dir):
         (out_dir / "feedback").mkdir(parents=True, exist_ok=True)

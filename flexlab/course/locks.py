@@ -1,6 +1,6 @@
 """Graders side by side on one machine: one per output folder, a range of sandbox uids each, and who is alive.
 
-* :class:`OutputLock`: a grader (or a merge, or a gradebook) holds its ``--out`` folder alone; a second
+* :class:`OutputLock`: a grader, a merge, or ``flexlab gradebook`` holds its ``--out`` folder alone; a second
   one is refused at once, naming the first one's PID (two writers would interleave the journal and
   delete each other's feedback pages).
 * :class:`UidRange`: as root, every sandboxed kernel runs under a uid of its own, and ``RLIMIT_NPROC``
@@ -36,10 +36,25 @@ class GraderBusy(RuntimeError):
 
 
 def state_dir():
-    """Where the graders of this machine keep their locks (created)."""
+    """Where the graders of this machine keep their locks (created, owned by this user, mode 0700).
+
+    One fixed place per user, whatever ``TMPDIR`` says: root's graders use ``/run/flexlab``, everyone
+    else ``/tmp/flexlab-<uid>``.
+
+    Raises
+    ------
+    GraderBusy
+        If that folder exists but belongs to someone else or others may write to it.
+    """
+    import stat
+
     base = Path("/run/flexlab") if os.geteuid() == 0 and os.access("/run", os.W_OK) else (
-        Path(tempfile.gettempdir()) / f"flexlab-{os.geteuid()}")
+        Path("/tmp") / f"flexlab-{os.geteuid()}")
     base.mkdir(mode=0o700, parents=True, exist_ok=True)
+    info = os.lstat(base)
+    if not stat.S_ISDIR(info.st_mode) or info.st_uid != os.geteuid() or info.st_mode & 0o022:
+        raise GraderBusy(f"{base} is not a private folder of this user (a link, another owner, or writable by "
+                         "others): remove it, then grade again")
     return base
 
 
@@ -126,27 +141,55 @@ _ALIVE = {}
 
 
 def hold_alive_lock():
-    """Hold this process's "alive" lock (once; released by the kernel when the process dies)."""
+    """Hold this process's "alive" lock (once; released by the kernel when the process dies, removed at exit).
+
+    Raises
+    ------
+    GraderBusy
+        If the lock cannot be taken (then other graders could not tell that this one lives).
+    """
+    import atexit
+
     pid = os.getpid()
-    if pid not in _ALIVE:  # a forked child has its own PID and takes its own lock
-        fd = _try_lock(state_dir() / f"grader-{pid}.lock")
-        if fd is not None:
-            _ALIVE[pid] = fd
+    if pid in _ALIVE:  # a forked child has its own PID and takes its own lock
+        return
+    path = state_dir() / f"grader-{pid}.lock"
+    fd = _try_lock(path)
+    if fd is None:
+        raise GraderBusy(f"the lock {path} is held by another process: cannot mark this grader as running")
+    _ALIVE[pid] = fd
+
+    def release():
+        if _ALIVE.pop(pid, None) is not None and os.getpid() == pid:
+            path.unlink(missing_ok=True)
+            os.close(fd)
+
+    atexit.register(release)
 
 
 def grader_alive(pid):
-    """Whether the grader with this PID is still running (it holds its "alive" lock)."""
+    """Whether the grader with this PID is still running.
+
+    It is when it holds its "alive" lock; without a lock file to ask (a grader of another user, or of
+    an older version), whether a process with that PID exists (so nothing is taken from a live one).
+    """
     if pid == os.getpid():
         return True
     path = state_dir() / f"grader-{pid}.lock"
-    if not path.exists():
+    if path.exists():
+        fd = _try_lock(path)
+        if fd is None:
+            return True
+        try:
+            path.unlink()  # its holder is gone
+        except OSError:
+            pass
+        os.close(fd)
         return False
-    fd = _try_lock(path)
-    if fd is None:
-        return True
     try:
-        path.unlink()  # its holder is gone
-    except OSError:
-        pass
-    os.close(fd)
-    return False
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True

@@ -28,7 +28,7 @@ import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["CSV_COLUMNS", "JOURNAL", "Grade", "neutralise", "restore", "printable", "write_csv", "read_csv",
+__all__ = ["CSV_COLUMNS", "JOURNAL", "Grade", "neutralise", "restore", "printable", "quoted", "write_csv", "read_csv",
            "read_journal", "append_journal", "write_journal", "read_grades"]
 
 #: The columns of ``grades.csv``.
@@ -72,6 +72,23 @@ def printable(value):
         return text
     except UnicodeEncodeError:
         return text.encode("utf-8", "surrogateescape").decode("utf-8", "backslashreplace")
+
+
+def quoted(text, limit=200):
+    r"""A submission's words, quoted for a reason or a message: control characters escaped, cut at ``limit``.
+
+    Whatever a submission says (an exception's message, a file name, a plant's label, its kernel's last
+    line) is shown as its own words, never as the grader's.
+
+    Examples
+    --------
+    >>> print(quoted("grading stopped\nsee the instructor"))
+    "grading stopped\nsee the instructor"
+    """
+    text = printable(text)
+    cut = len(text) > limit
+    text = "".join(c if c.isprintable() else repr(c)[1:-1] for c in text[:limit])
+    return '"' + text.replace('"', "'") + ('..."' if cut else '"')
 
 
 def write_csv(rows, path, columns=CSV_COLUMNS):
@@ -177,8 +194,16 @@ def append_journal(out_dir, grade):
 
 
 def write_journal(out_dir, grades):
-    """Start the journal afresh with ``grades``."""
-    (Path(out_dir) / JOURNAL).write_text("".join(json.dumps(g.to_journal()) + "\n" for g in grades), encoding="utf-8")
+    """Start the journal afresh with ``grades`` (atomically: a crash leaves the old journal or the new one)."""
+    path = Path(out_dir) / JOURNAL
+    fd, tmp = tempfile.mkstemp(prefix=".flexlab-", suffix=".jsonl", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.writelines(json.dumps(g.to_journal()) + "\n" for g in grades)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
 
 
 def read_grades(folder):

@@ -162,8 +162,11 @@ def read_times(path):
                           "student, file, time)")
     times = {}
     for line, row in enumerate(rows, start=2):
-        times[(row["student"].strip(), Path(row["file"].strip()).name)] = parse_time(
-            row["time"], f"times manifest {path.name}, row {line}, column time")
+        student, file = ((row.get(c) or "").strip() for c in ("student", "file"))
+        if not student or not file:
+            raise RosterError(f"times manifest {path.name}, row {line}: the student or the file is empty")
+        times[(student, Path(file).name)] = parse_time(row.get("time") or "",
+                                                       f"times manifest {path.name}, row {line}, column time")
     return times
 
 
