@@ -65,7 +65,7 @@ EXTRA_DAMPING = 0.05
 #: Band over which transfer functions are compared, rad/s.
 BAND = (0.05, 500.0)
 
-#: Seconds of the grader's time spent verifying one submission's answers by replay, by default.
+#: Seconds of the grader's CPU time spent verifying one submission's answers by replay, by default.
 VERIFY_BUDGET = 60.0
 #: The measurement settings the grader re-measures a frequency response with; a claim beyond them is
 #: not re-measured (the default sweep: 30 s of settling at most, 3 s windows, about a quarter of an hour).
@@ -89,7 +89,7 @@ class Context:
     budget : float
         Seconds the verification of one submission's answers may take (replays, re-measurements).
     deadline : float or None
-        The ``time.monotonic()`` at which that budget runs out (set by :meth:`started`).
+        The ``time.thread_time()`` at which that budget runs out (set by :meth:`started`).
     design : (float, float) or None
         The student's task-7 design (Kp, Ki): task 10's recordings must be of it.
     allow_real_rig : bool
@@ -98,12 +98,16 @@ class Context:
     """
 
     def started(self):
-        """This context with its budget's clock started now."""
-        return replace(self, deadline=time.monotonic() + self.budget)
+        """This context with its budget's clock started now.
+
+        The clock is the judging thread's CPU time, so other submissions graded at the same time
+        (``--jobs``) do not eat into this one's budget.
+        """
+        return replace(self, deadline=time.thread_time() + self.budget)
 
     def charge(self):
         """Raise :class:`OutOfTime` if the budget is spent (called before and during every replay)."""
-        if self.deadline is not None and time.monotonic() > self.deadline:
+        if self.deadline is not None and time.thread_time() > self.deadline:
             raise OutOfTime()
 
     params: object = None
