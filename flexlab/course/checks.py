@@ -189,8 +189,9 @@ def _transfer_functions(params):
     return transfer_functions(params)
 
 
-def _ray_response(num, den):
-    return np.polyval(num, _RAY) / np.polyval(den, _RAY)
+def _ray_response(num, den, scale=1.0):
+    """num/den along the comparison ray, its frequency scaled by ``scale`` (2π: a model written in Hz)."""
+    return np.polyval(num, scale * _RAY) / np.polyval(den, scale * _RAY)
 
 
 @lru_cache(maxsize=64)
@@ -313,7 +314,7 @@ def _judge_tf(name, data, context, reference_name):
     reference = _transfer_functions(context.params)[0 if reference_name == "G" else 1]
     num, den = reference.num[0][0], reference.den[0][0]
     for factor in (2 * np.pi, 1 / (2 * np.pi)):  # s in Hz: G(2π s) or G(s / 2π)
-        diagnoses.append((_mismatch(got, np.polyval(num, factor * _RAY) / np.polyval(den, factor * _RAY)),
+        diagnoses.append((_mismatch(got, _ray_response(num, den, factor)),
                           f"{name} has its frequency scaled by 2π: s is in rad/s, not Hz (ω = 2π f).", "Hz for rad/s"))
     for candidate, message, criterion in diagnoses:
         if _close(candidate):

@@ -189,7 +189,8 @@ class KernelRun:
         self.log = None
         self.context = None
         self.oversized = False  # the kernel sent a message above the limit
-        self.watchers = []
+        self.watchers = []  # (socket, its monitor, the task watching it)
+        self.kills = []  # background kills (a flood, an overdue cell)
 
     def start(self):
         """Begin starting the kernel in the background (returns at once)."""
@@ -203,7 +204,7 @@ class KernelRun:
     def _killing(self):
         """Kill the kernel in the background, keeping the task (a task nobody holds may be collected unfinished)."""
         task = asyncio.ensure_future(self._kill())
-        self.watchers.append((None, None, task))
+        self.kills.append(task)
         return task
 
     async def _start(self):
@@ -365,10 +366,11 @@ class KernelRun:
                 await self.started
             except BaseException:
                 pass
+        for task in self.kills:  # kills still under way: stop() kills outright below
+            task.cancel()
+        self.kills = []
         for socket, monitor, watcher in self.watchers:
             watcher.cancel()
-            if socket is None:  # a kill in the background
-                continue
             try:
                 socket.disable_monitor()
             except Exception:
