@@ -619,6 +619,26 @@ def test_the_graders_memory_stays_within_the_output_limit_whatever_the_kernel_se
     assert hostile <= ordinary + 5_000_000 + 100 * 2**20, (ordinary, hostile)
 
 
+COMM = """from comm import create_comm
+channel = create_comm(target_name="flood")
+"""
+
+
+@pytest.mark.parametrize("name, cell, reason", [
+    # 200 buffers of 4 MB in one comm message: every frame below ZeroMQ's frame limit, 800 MB in all
+    ("buffers", COMM + "channel.send({}, buffers=[b'x' * 4_000_000] * 200)", "larger than the output limit"),
+    # comm messages below the limit, one after another: nbclient keeps every widget state it is sent
+    ("states", COMM + "for k in range(300):\n    channel.send({'state': {f'k{k}': 'x' * 4_000_000}})",
+     "the traffic limit"),
+])
+def test_the_graders_memory_is_bounded_per_message_not_per_frame(tmp_path, name, cell, reason):
+    ordinary, _ = grader_peak(tmp_path, "ordinary", ["relative_degree_G = 2"])
+    hostile, row = grader_peak(tmp_path, name, ["relative_degree_G = 2", cell, "print('after')"])
+    assert row["status"] == "error" and reason in row["reason"] and "cell 2" in row["reason"], row
+    assert float(row["score"]) == 1  # what was answered before is kept
+    assert hostile <= ordinary + 5_000_000 + 100 * 2**20, (ordinary, hostile)
+
+
 def test_a_notebooks_total_time_is_bounded_and_its_answers_kept(tmp_path):
     sub = write(tmp_path / "s" / "slowpoke" / "03_bode_analysis.ipynb",
                 ["relative_degree_G = 2"] + ["import time\ntime.sleep(2.5)"] * 20, 3)

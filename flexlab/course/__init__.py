@@ -7,7 +7,8 @@ Layers, each importing only those below it and the lab modules of :mod:`flexlab`
    (the written questions of the source notebooks);
 3. :mod:`.answers` (what each task's answers are; the students' :func:`check`);
 4. :mod:`.notebooks` (headless runs), :mod:`.release` (the student version and workspace);
-5. :mod:`.sandbox`, :mod:`.execution` (one submission in a sandboxed kernel), :mod:`.grading` (a batch);
+5. :mod:`.sandbox`, :mod:`.relay` (what a kernel may send the grader), :mod:`.execution` (one submission in a
+   sandboxed kernel), :mod:`.grading` (a batch);
 6. :mod:`.gradebook` (written points joined with the automatic ones, the class report).
 
 Nothing here is imported by ``import flexlab`` except, on first use, :func:`flexlab.check`.

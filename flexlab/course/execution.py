@@ -10,11 +10,12 @@ kernel and all, ``grace`` seconds later. The whole notebook has ``notebook_timeo
 
 Nothing a run writes is read by another: the kernel's standard output and error go to a pipe of
 its own that the grader drains, keeping a few kilobytes and stopping the run past the output
-limit. A message frame from the kernel larger than the output limit is refused by ZeroMQ before it
-is received (``ZMQ_MAXMSGSIZE``: the connection drops, the grader notices and stops the run), and at
-most ``RECEIVE_QUEUE`` messages wait to be read. ZeroMQ bounds frames, not messages: a message of
-many frames each below the limit (a comm message with many buffers) is still received whole;
-bounding that too needs the kernel's client in a memory-limited process of its own (not done yet).
+limit. The kernel's messages reach the grader through a relay (:mod:`flexlab.course.relay`), a
+process of its own under a memory limit, which passes no message larger than the output limit
+(frames together) and no more than ``traffic_limit`` bytes over the run; past either it exits,
+the grader sees its connections drop while the kernel lives, and stops the run. The grader's own
+sockets refuse any frame above the limit (``ZMQ_MAXMSGSIZE``) and hold at most
+``RECEIVE_QUEUE`` messages received and unread.
 Text that comes from the submission (an exception's message, the kernel's last words) is quoted as
 such in a reason, never presented as the grader's.
 
@@ -124,6 +125,14 @@ def _client_class():
 
 #: Messages from a kernel that may wait, received, to be read (ZeroMQ's receive high-water mark).
 RECEIVE_QUEUE = 64
+#: Address space the relay needs besides the messages it holds (Python, pyzmq, its I/O thread), bytes.
+RELAY_BASE_MEMORY = 128 * 2**20
+
+
+def default_traffic_limit(output_limit):
+    """Bytes a kernel may send over a run: twice the output limit (outputs travel once as messages, and
+    replies, states and widgets ride beside them) and 10 MB for the protocol's own messages."""
+    return 2 * int(output_limit) + 10_000_000
 
 
 def _bounded_context(max_message):
@@ -178,10 +187,16 @@ class KernelRun:
         standard output and error (a pipe of this run's own).
     startup_timeout : float
         Seconds the kernel may take to start.
+    traffic_limit : int, optional
+        Bytes the kernel may send the grader over the whole run, every message counted (default:
+        :func:`default_traffic_limit`; the outputs themselves stop at ``output_limit``).
     """
 
-    def __init__(self, sandbox, task, output_limit=5_000_000, startup_timeout=120.0):
+    def __init__(self, sandbox, task, output_limit=5_000_000, startup_timeout=120.0, traffic_limit=None):
         self.sandbox, self.task, self.output_limit = sandbox, task, output_limit
+        self.traffic_limit = default_traffic_limit(output_limit) if traffic_limit is None else int(traffic_limit)
+        self.relay = None  # the relay's process (asyncio)
+        self.relay_said = ""  # why it ended, in its words (a bound it enforced)
         self.startup_timeout = startup_timeout
         self.km = self.kc = None
         self.started = None  # a task that starts the kernel
@@ -223,8 +238,9 @@ class KernelRun:
                                            stdin=__import__("subprocess").DEVNULL)
             finally:
                 os.close(write_end)  # the kernel holds its own copy
-            self.kc = self.km.client(context=self.context)
-            self.kc.start_channels()
+            front = await self._start_relay()
+            self.kc = self.km.client(context=self.context, ip=front)
+            self.kc.start_channels(hb=False)  # whether the kernel lives, its manager says (nbclient asks it)
             self._watch(self.kc.iopub_channel.socket)
             self._watch(self.kc.shell_channel.socket)
             await self.kc.wait_for_ready(timeout=self.startup_timeout)
@@ -233,6 +249,52 @@ class KernelRun:
                 self.failure = self._flood_reason("while it started")
             else:
                 self.failure = f"the kernel did not start ({type(exc).__name__}: {exc}){self._last_words()}"
+
+    async def _start_relay(self):
+        """Start the relay between kernel and grader; the prefix of its endpoints, for the grader's client."""
+        import sys
+
+        from .relay import CHANNELS
+
+        info = self.km.get_connection_info()
+        front = f"{self.sandbox.scratch}r"  # beside the scratch folder, not in it: outside the kernel's sandbox
+        message = self.output_limit + 65536
+        config = {"kernel": {"ip": info["ip"], "ports": {c: info[f"{c}_port"] for c in CHANNELS}},
+                  "front": front, "max_message": message, "max_traffic": self.traffic_limit,
+                  "memory": RELAY_BASE_MEMORY + self.traffic_limit + 2 * message}
+        environment = dict(os.environ, MALLOC_ARENA_MAX="1")  # one malloc arena: address space is memory
+        # run as a script (-P: its folder not on the path), not with -m: importing flexlab would import numpy
+        script = os.path.join(os.path.dirname(os.path.abspath(__file__)), "relay.py")
+        self.relay = await asyncio.create_subprocess_exec(
+            sys.executable, "-P", script, json.dumps(config), stdin=asyncio.subprocess.PIPE,
+            stdout=asyncio.subprocess.PIPE, stderr=asyncio.subprocess.PIPE, env=environment)
+        line = await asyncio.wait_for(self.relay.stdout.readline(), self.startup_timeout)
+        if line.strip() != b"ready":
+            said = (await self.relay.stderr.read(4000)).decode("utf-8", "replace").strip()
+            raise RuntimeError(f"the relay to the kernel did not start: {said or 'no reason given'}")
+        return front
+
+    async def _relay_reason(self, index):
+        """Why the relay ended, as the run's reason; "" while it runs or if it ended for no bound of its own."""
+        if self.relay is None:
+            return ""
+        try:
+            await asyncio.wait_for(self.relay.wait(), 2.0)
+        except asyncio.TimeoutError:
+            return ""
+        said = (await self.relay.stderr.read(4000)).decode("utf-8", "replace").strip()
+        kind, _, rest = said.partition(":")
+        size = rest.split(":")[0]
+        if kind == "traffic":
+            return (f"the kernel sent more than {self.traffic_limit / 1e6:g} MB of messages in all by cell "
+                    f"{index + 1} (the traffic limit): the run was stopped")
+        if kind == "message":
+            return (f"the kernel sent a message of {int(size) / 1e6:.3g} MB in cell {index + 1}, larger than the "
+                    f"output limit of {self.output_limit / 1e6:g} MB: it was refused, and the run was stopped")
+        if kind == "memory" or self.relay.returncode < 0:  # the relay's memory limit (an allocation failed)
+            return (f"the kernel sent more in cell {index + 1} than the grader's relay may hold at once "
+                    f"({(self.traffic_limit + 2 * self.output_limit) / 1e6:g} MB): the run was stopped")
+        return ""
 
     def _watch(self, socket):
         """Stop the run when ZeroMQ drops the kernel's connection while the kernel lives: an oversized message."""
@@ -348,9 +410,27 @@ class KernelRun:
         if self.log is not None and self.log.flooded:
             return self._flood_reason(f"in cell {index + 1}")
         if self.oversized:
-            return (f"the kernel sent a message larger than the output limit of {self.output_limit / 1e6:g} MB in "
-                    f"cell {index + 1}: it was refused unread, and the run was stopped")
+            said = await self._relay_reason(index)
+            return said or (f"the kernel sent a message larger than the output limit of {self.output_limit / 1e6:g} MB "
+                            f"in cell {index + 1}: it was refused unread, and the run was stopped")
         return f"the kernel died in cell {index + 1}" + (f" (exit code {code})" if code is not None else "")
+
+    async def _stop_relay(self):
+        relay, self.relay = self.relay, None
+        if relay is None:
+            return
+        try:
+            if relay.returncode is None:
+                relay.stdin.close()  # the relay's signal to end
+                try:
+                    await asyncio.wait_for(relay.wait(), 2.0)
+                except asyncio.TimeoutError:
+                    relay.kill()
+                    await relay.wait()
+            for pipe in (relay.stdout, relay.stderr):
+                pipe.feed_eof()
+        except (ProcessLookupError, OSError):
+            pass
 
     async def _kill(self):
         try:
@@ -394,6 +474,7 @@ class KernelRun:
                 await manager.cleanup_resources()
             except Exception:
                 pass
+        await self._stop_relay()
         if self.log is not None:
             self.log.close()
         if self.context is not None:
