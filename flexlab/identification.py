@@ -1,8 +1,18 @@
 """Identification: fit the rig's constants to its measurements (the extension beyond the manual, task 12).
 
-This module holds the first part, the fit to task 8's frequency response; the fit to task 9's step
-recordings (Coulomb friction and stiction), joint fits, the bootstrap check of the intervals and the
-notebook follow.
+Three measurements, fitted in turn (each stage starts from the one before and keeps its constants):
+
+1. **Task 8's frequency response** gives the linear dynamics: J1, J2, f, d, Kv1, Kv2 and T1
+   (:func:`fit_frequency_response`, weighted least squares on the complex response). The sweep turns
+   the shaft one way round (its offset), so Coulomb friction is a constant torque there and does not
+   show; it shows in
+2. **a slow voltage ramp from rest**: the voltage at which the shaft breaks loose gives the stiction
+   ``Ms = Kt u_b / R`` (:func:`breakaway_ramp`, :func:`breakaway_voltage`), and
+3. **task 9's step recordings** give the Coulomb friction Mc (:func:`fit_step_responses`, output error
+   on y, simulated with the rig's own equations: :func:`simulated_speed`).
+
+:func:`fit_rig` does all three and returns one :class:`Fit`; :func:`prediction_errors` compares any
+model with the measurements (the nominal model of tasks 1-6, or fitted constants).
 
 The measured response is modelled as the rig measures it, not as the continuous model: the drive
 voltage is held over each sample (ZOH), the encoder angle of flywheel 1 is differenced over a sample,
@@ -11,8 +21,14 @@ and the speed passes the first-order section ``y[k] = α y[k-1] + (1 - α) speed
 rig without friction and ripple this model and a sweep agree to 0.05 % and 0.05°.
 
 Torques and inertias scale together (a response from u alone cannot tell the inertias in kg m² without a
-torque in N m), so the motor's constants (R, L, Kt, Ku: its data sheet) are taken as given and the
-mechanical ones are fitted: by default J1, J2, f, d, Kv1, Kv2 and T1.
+torque in N m), so the motor's constants (R, L, Kt, Ku: its data sheet) are taken as given.
+
+The intervals are honest about what the data can say. A sweep's points count with their measured
+spread and the sweep's settling tolerance (the transient it may leave), and the intervals widen when
+the residual is larger than that. A step recording's samples are not independent (the ripple is
+filtered by the shaft's slow modes), so its intervals are Newey-West (HAC) estimates over the
+residual's correlation time. On the virtual rig each true constant lies inside its 95 % interval in
+at least 90 % of seeded runs (tested).
 """
 
 from __future__ import annotations
@@ -22,10 +38,17 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-__all__ = ["FREQUENCY_FIT", "measured_response", "Fit", "fit_frequency_response"]
+__all__ = ["FREQUENCY_FIT", "STEP_FIT", "measured_response", "simulated_speed", "breakaway_ramp",
+           "breakaway_voltage", "Fit", "starting_point", "fit_frequency_response", "fit_step_responses", "fit_rig",
+           "prediction_errors"]
 
 #: The constants fitted to a frequency response by default.
 FREQUENCY_FIT = ("J1", "J2", "f", "d", "Kv1", "Kv2", "T1")
+#: The constants fitted to step recordings by default.
+STEP_FIT = ("Mc",)
+#: Encoder counts per revolution of the simulations a fit compares with: fine enough that the
+#: quantisation (a step function of the constants) does not disturb the fit's derivatives.
+FINE_ENCODER = 10**9
 
 
 def measured_response(lab, omega, Ts=None):
@@ -73,26 +96,106 @@ def measured_response(lab, omega, Ts=None):
     return (1 - 1 / z) / Ts * angle * (1 - alpha) / (1 - alpha / z)
 
 
+def simulated_speed(lab, recording):
+    """The speed ``y`` the rig's own equations give for a recording's inputs (no ripple, a fine encoder).
+
+    Parameters
+    ----------
+    lab : LabParams
+        The constants to simulate with.
+    recording : Recording
+        Its ``u`` and ``z`` are applied from rest, as when it was recorded.
+
+    Returns
+    -------
+    numpy.ndarray
+
+    Examples
+    --------
+    >>> from flexlab import LabParams, VirtualLab, run_open_loop
+    >>> run = run_open_loop(VirtualLab(), [6.0] * 3000, [0.0] * 3000)
+    >>> float(abs(simulated_speed(LabParams(), run)[-1] - run.y[-1])) < 1.0
+    True
+    """
+    from .plant import VirtualLab
+
+    quiet = replace(lab, torque_noise=0.0, encoder_counts=FINE_ENCODER)
+    return VirtualLab(quiet).simulate(recording.u, recording.z)
+
+
+def breakaway_ramp(Ts=1e-3, rate=0.05, top=0.5):
+    """A slow voltage ramp from rest, ``(u, z)``: where the shaft breaks loose tells its stiction.
+
+    Parameters
+    ----------
+    Ts : float
+        Sample time, s.
+    rate : float
+        V/s. Slow, so the voltage barely moves while the shaft takes its first encoder count.
+    top : float
+        The last voltage, V (above the breakaway voltage: about 0.14 V on the virtual rig).
+
+    Returns
+    -------
+    tuple of numpy.ndarray
+    """
+    from .params import check_number
+
+    Ts, rate, top = (check_number(n, v) for n, v in (("Ts", Ts), ("rate", rate), ("top", top)))
+    n = int(round(top / rate / Ts)) + 1
+    return rate * Ts * np.arange(n), np.zeros(n)
+
+
+def breakaway_voltage(recording):
+    """The voltage at which a ramp from rest first moved the shaft: ``(u_b, resolution)``, V.
+
+    The resolution is what the voltage rises while the shaft turns through its first encoder
+    count (0.1 s of the ramp): the breakaway happened at most that much earlier.
+
+    Raises
+    ------
+    ValueError
+        If the shaft never moved (the ramp stops below the breakaway voltage) or moved at once.
+    """
+    u, y = np.asarray(recording.u, dtype=float), np.asarray(recording.y, dtype=float)
+    rise = np.diff(u)
+    if u.size < 2 or u[0] != 0 or not rise.mean() > 0 or not np.allclose(rise, rise.mean(), rtol=1e-6, atol=1e-12):
+        raise ValueError("recording must be a ramp that starts at rest, u = 0, and rises steadily (breakaway_ramp)")
+    moved = np.flatnonzero(y != 0.0)
+    if moved.size == 0:
+        raise ValueError(f"recording: the shaft never moved; the ramp stops at {u.max():.3g} V, below the "
+                         "breakaway voltage: ramp higher (breakaway_ramp(top=...))")
+    if moved[0] == 0:
+        raise ValueError("recording: the shaft moved from the first sample; a breakaway ramp starts at rest")
+    rate = (u[moved[0]] - u[0]) / (recording.t[moved[0]] - recording.t[0])
+    return float(u[moved[0]]), float(0.1 * rate)
+
+
 @dataclass
 class Fit:
-    """A fit of the rig's constants: the estimates, their standard errors and the residual.
+    """A fit of the rig's constants: the estimates, their standard errors and the residuals.
 
     Attributes
     ----------
     lab : LabParams
         The constants with the fitted ones replaced.
     names : tuple of str
+        The fitted constants.
     values, errors : dict
-        Name -> estimate, and -> its standard error (from the Jacobian at the optimum).
-    rms : float
-        RMS of the weighted residual (about 1 when the weights are the measurement's spread).
+        Name -> estimate, and -> its standard error.
+    rms : dict
+        Data set -> RMS of its residual: ``"frequency"`` weighted by the points' uncertainty (about
+        1 or less when the model explains the sweep), ``"steps"`` in rad/s.
+    covariance : numpy.ndarray
+        Of the estimates, in the order of ``names`` (their units).
     """
 
     lab: object
     names: tuple
     values: dict
     errors: dict
-    rms: float
+    rms: dict
+    covariance: np.ndarray = None
 
     def interval(self, name, level=0.95):
         """The ``level`` confidence interval of one constant (normal approximation)."""
@@ -102,7 +205,39 @@ class Fit:
         return self.values[name] - half, self.values[name] + half
 
 
-def fit_frequency_response(response, lab=None, names=FREQUENCY_FIT, floor=1e-4):
+def starting_point():
+    """Where a fit starts: the manual's nominal constants, guesses for what it lacks, the rig's motor data.
+
+    J1 = J2 = J, f, Kv1 = Kv2 = Kv and T1 from :class:`flexlab.ShaftParams`; the spring's damping
+    5e-5 N m s/rad, Coulomb friction 1e-3 N m and stiction 2e-3 N m (guesses the nominal model does
+    not have); R, L, Kt, Ku, the sample time and the limits from :class:`flexlab.LabParams`.
+    """
+    from .params import LabParams, ShaftParams
+
+    nominal = ShaftParams()
+    return replace(LabParams(), J1=nominal.J, J2=nominal.J, f=nominal.f, Kv1=nominal.Kv, Kv2=nominal.Kv,
+                   T1=nominal.T1, d=5e-5, Mc=1e-3, Ms=2e-3)
+
+
+def _check_names(names):
+    from .params import LabParams
+
+    names = tuple(names)
+    unknown = [n for n in names if n not in LabParams.__dataclass_fields__]
+    if unknown or not names:
+        raise ValueError(f"names must be fields of LabParams, got {unknown or 'none'}")
+    return names
+
+
+def _solve(residual, names, start):
+    """least_squares on the constants scaled by their starting values (so every unknown is about 1)."""
+    from scipy.optimize import least_squares
+
+    solution = least_squares(residual, np.ones(len(names)), x_scale="jac", bounds=(1e-3, 1e3), diff_step=1e-3)
+    return solution, solution.x * start
+
+
+def fit_frequency_response(response, lab=None, names=FREQUENCY_FIT, tolerance=None):
     """Fit the rig's constants to a measured frequency response (weighted least squares on the complex response).
 
     Parameters
@@ -110,13 +245,13 @@ def fit_frequency_response(response, lab=None, names=FREQUENCY_FIT, floor=1e-4):
     response : FrequencyResponse
         From :func:`flexlab.measure_frequency_response` on the rig (u to y).
     lab : LabParams, optional
-        The starting point and the constants that are not fitted (the motor's); default: the
-        nominal model's values for the mechanical constants and the rig's motor constants.
+        The starting point and the constants that are not fitted; default :func:`starting_point`.
     names : sequence of str
         The constants to fit (fields of :class:`flexlab.LabParams`).
-    floor : float
-        The smallest relative spread used as a weight (a point measured without scatter is not
-        taken as exact).
+    tolerance : float, optional
+        Relative uncertainty of every point besides its measured spread; default the sweep's
+        settling tolerance (``response.metadata["settle_tolerance"]``, else 1e-3): what an
+        adaptive sweep may leave of the transient.
 
     Returns
     -------
@@ -127,39 +262,198 @@ def fit_frequency_response(response, lab=None, names=FREQUENCY_FIT, floor=1e-4):
     ValueError
         For a response from z, fewer points than constants, or an unknown constant's name.
     """
-    from scipy.optimize import least_squares
-
-    from .params import LabParams, ShaftParams
-
     if getattr(response, "input", "u") != "u":
         raise ValueError("response must be measured from the voltage u (measure_frequency_response)")
-    names = tuple(names)
-    unknown = [n for n in names if n not in LabParams.__dataclass_fields__]
-    if unknown:
-        raise ValueError(f"names must be fields of LabParams, got {unknown}")
+    names = _check_names(names)
     omega = np.asarray(response.omega, dtype=float)
     measured = np.asarray(response.response, dtype=complex)
     if 2 * omega.size <= len(names):
         raise ValueError(f"response has {omega.size} frequencies: too few for {len(names)} constants")
-    if lab is None:
-        nominal = ShaftParams()
-        lab = replace(LabParams(), J1=nominal.J, J2=nominal.J, f=nominal.f, Kv1=nominal.Kv, Kv2=nominal.Kv,
-                      T1=nominal.T1, d=5e-5)  # a guess for the spring's damping, which the nominal model lacks
+    lab = starting_point() if lab is None else lab
+    if tolerance is None:
+        tolerance = float((getattr(response, "metadata", None) or {}).get("settle_tolerance", 1e-3))
     start = np.array([float(getattr(lab, n)) for n in names])
     spread = getattr(response, "spread", None)
     spread = np.zeros(omega.size) if spread is None else np.asarray(spread, dtype=float)
-    sigma = np.maximum(spread, floor) * np.abs(measured)
+    sigma = np.hypot(spread, tolerance) * np.abs(measured)
 
     def residual(scale):
         candidate = replace(lab, **dict(zip(names, scale * start)))
         error = (measured_response(candidate, omega) - measured) / sigma
         return np.concatenate([error.real, error.imag])
 
-    solution = least_squares(residual, np.ones(len(names)), x_scale="jac", bounds=(1e-3, 1e3))
-    values = solution.x * start
+    solution, values = _solve(residual, names, start)
     dof = max(1, solution.fun.size - len(names))
-    variance = 2 * solution.cost / dof
-    covariance = np.linalg.pinv(solution.jac.T @ solution.jac) * variance
-    errors = np.sqrt(np.abs(np.diag(covariance))) * start
-    fitted = replace(lab, **dict(zip(names, values)))
-    return Fit(fitted, names, dict(zip(names, values)), dict(zip(names, errors)), math.sqrt(variance))
+    rms = math.sqrt(2 * solution.cost / dof)
+    # the points' uncertainty sets the intervals; a residual larger than it widens them (the model misses)
+    covariance = np.linalg.pinv(solution.jac.T @ solution.jac) * max(1.0, rms**2) * np.outer(start, start)
+    errors = np.sqrt(np.abs(np.diag(covariance)))
+    return Fit(replace(lab, **dict(zip(names, values))), names, dict(zip(names, values)), dict(zip(names, errors)),
+               {"frequency": rms}, covariance)
+
+
+def _newey_west(jac, residual, lags):
+    """The HAC covariance of least-squares estimates from autocorrelated residuals (Bartlett weights)."""
+    scores = jac * residual[:, None]
+    middle = scores.T @ scores
+    for lag in range(1, min(lags, residual.size - 1) + 1):
+        shifted = scores[lag:].T @ scores[:-lag]
+        middle += (1 - lag / (lags + 1)) * (shifted + shifted.T)
+    bread = np.linalg.pinv(jac.T @ jac)
+    return bread @ middle @ bread
+
+
+def fit_step_responses(recordings, lab, names=STEP_FIT, every=20, correlation_time=4.0, given=None):
+    """Fit constants to open-loop recordings by output error: the rig's equations simulated on their inputs.
+
+    Parameters
+    ----------
+    recordings : sequence of Recording
+        Open-loop runs from rest (task 9's input and load steps).
+    lab : LabParams
+        The other constants (from :func:`fit_frequency_response`) and the starting point. A fitted
+        Mc above ``lab.Ms`` lifts Ms with it (stiction is never below Coulomb friction).
+    names : sequence of str
+        The constants to fit; default Coulomb friction.
+    every : int
+        Compare every ``every``-th sample (the speed filter makes neighbours alike).
+    correlation_time : float
+        s, how far apart residuals may still be correlated (the Newey-West lags).
+    given : Fit, optional
+        An earlier fit whose constants are held here: their uncertainty is carried into these
+        intervals (through the recordings' sensitivity to them), as a fit in turn must.
+
+    Returns
+    -------
+    Fit
+        With ``rms["steps"]`` the RMS speed error, rad/s.
+    """
+    names = _check_names(names)
+    recordings = list(recordings)
+    if not recordings:
+        raise ValueError("recordings must hold at least one recording")
+    every = int(every)
+    start = np.array([float(getattr(lab, n)) for n in names])
+
+    def candidate(values, base=lab):
+        values = dict(values)
+        if "Mc" in values and "Ms" not in values:
+            values["Ms"] = max(base.Ms, values["Mc"])
+        return replace(base, **values)
+
+    def speeds_error(fitted):
+        return np.concatenate([(simulated_speed(fitted, r) - r.y)[::every] for r in recordings])
+
+    solution, values = _solve(lambda scale: speeds_error(candidate(zip(names, scale * start))), names, start)
+    fitted = candidate(zip(names, values))
+    jac = solution.jac / start  # per unit of each constant
+    lags = int(math.ceil(correlation_time / (every * lab.Ts)))
+    covariance = _newey_west(jac, solution.fun, lags)
+    if given is not None and given.covariance is not None:
+        # d(estimates)/d(held constants) = -(J'J)^-1 J' J_held, from the residual's sensitivity to them
+        held = [n for n in given.names if n not in names]
+        columns = []
+        for name in held:
+            step = 1e-4 * getattr(fitted, name)
+            moved = candidate({name: getattr(fitted, name) + step, **dict(zip(names, values))}, fitted)
+            columns.append((speeds_error(moved) - solution.fun) / step)
+        if columns:
+            sensitivity = np.linalg.pinv(jac.T @ jac) @ jac.T @ np.column_stack(columns)
+            index = [given.names.index(n) for n in held]
+            covariance = covariance + sensitivity @ given.covariance[np.ix_(index, index)] @ sensitivity.T
+    errors = np.sqrt(np.abs(np.diag(covariance)))
+    rms = math.sqrt(2 * solution.cost / solution.fun.size)
+    return Fit(fitted, names, dict(zip(names, values)), dict(zip(names, errors)), {"steps": rms}, covariance)
+
+
+def fit_rig(response, recordings, ramp=None, lab=None):
+    """Fit the rig in turn: the frequency response, the breakaway (if a ramp is given), the step recordings.
+
+    Parameters
+    ----------
+    response : FrequencyResponse
+        Task 8's sweep.
+    recordings : sequence of Recording
+        Task 9's step recordings.
+    ramp : Recording, optional
+        A run of :func:`breakaway_ramp` from rest: gives Ms (else it stays at the starting guess,
+        lifted to Mc if below it).
+    lab : LabParams, optional
+        The starting point; default :func:`starting_point`.
+
+    Returns
+    -------
+    Fit
+        All the fitted constants, with ``rms`` of both data sets.
+
+    Examples
+    --------
+    >>> from flexlab import VirtualLab, measure_frequency_response, record_profile, run_open_loop, sweep_frequencies
+    >>> rig = VirtualLab(seed=1)
+    >>> sweep = measure_frequency_response(rig, sweep_frequencies(12), progress=False)
+    >>> steps = record_profile("input_steps", rig, hold=4.0)
+    >>> fit = fit_rig(sweep, [steps], ramp=run_open_loop(rig, *breakaway_ramp()))
+    >>> round(float(fit.values["f"] / rig.lab.f), 2), round(float(fit.values["Mc"] / rig.lab.Mc), 2)
+    (1.0, 1.0)
+    """
+    frequency = fit_frequency_response(response, lab)
+    held = frequency
+    if ramp is not None:
+        voltage, resolution = breakaway_voltage(ramp)
+        fitted = frequency.lab
+        Ms, Ms_error = fitted.Kt * voltage / fitted.R, fitted.Kt * resolution / fitted.R
+        covariance = np.zeros((len(frequency.names) + 1,) * 2)
+        covariance[:-1, :-1] = frequency.covariance
+        covariance[-1, -1] = Ms_error**2
+        held = Fit(replace(fitted, Ms=Ms, Mc=min(fitted.Mc, Ms)), frequency.names + ("Ms",),
+                   {**frequency.values, "Ms": Ms}, {**frequency.errors, "Ms": Ms_error}, frequency.rms, covariance)
+    steps = fit_step_responses(recordings, held.lab, given=held)
+    names = held.names + steps.names
+    covariance = np.zeros((len(names),) * 2)  # the step fit's own block holds what it took from the first
+    covariance[:len(held.names), :len(held.names)] = held.covariance
+    covariance[len(held.names):, len(held.names):] = steps.covariance
+    return Fit(steps.lab, names, {**held.values, **steps.values}, {**held.errors, **steps.errors},
+               {**frequency.rms, **steps.rms}, covariance)
+
+
+def prediction_errors(model, response=None, recordings=()):
+    """How far a model's predictions lie from the measurements: RMS errors by data set.
+
+    Parameters
+    ----------
+    model : LabParams or ShaftParams
+        Rig constants (simulated with the rig's equations and measurement chain) or the nominal
+        model of tasks 1-6 (its transfer function G, and :class:`flexlab.LinearPlant`).
+    response : FrequencyResponse, optional
+    recordings : sequence of Recording
+
+    Returns
+    -------
+    dict
+        ``"frequency"``: RMS of ``|model - measured|`` over the sweep's points, rad/s per V; then
+        each recording's RMS speed error, rad/s, under its profile's name (or ``"recording N"``).
+    """
+    from .params import LabParams, ShaftParams
+
+    if not isinstance(model, (LabParams, ShaftParams)):
+        raise TypeError(f"model must be a LabParams or a ShaftParams, got {type(model).__name__}")
+    errors = {}
+    if response is not None:
+        omega = np.asarray(response.omega, dtype=float)
+        if isinstance(model, LabParams):
+            predicted = measured_response(model, omega)
+        else:
+            from .model import transfer_functions
+
+            predicted = np.asarray(transfer_functions(model)[0](1j * omega), dtype=complex)
+        errors["frequency"] = float(np.sqrt(np.mean(np.abs(predicted - np.asarray(response.response)) ** 2)))
+    for k, recording in enumerate(recordings):
+        if isinstance(model, LabParams):
+            y = simulated_speed(model, recording)
+        else:
+            from .plant import LinearPlant
+
+            y = LinearPlant(model, Ts=recording.Ts).simulate(recording.u, recording.z)
+        name = recording.metadata.get("profile") or f"recording {k + 1}"
+        errors[name] = float(np.sqrt(np.mean((y - recording.y) ** 2)))
+    return errors

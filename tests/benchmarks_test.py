@@ -24,7 +24,7 @@ def load(name):
 def test_every_goal_names_a_benchmark_and_a_figure_it_reports():
     import _common
 
-    names = {"rig", "frequency", "tuner", "grading", "run", "edition"}
+    names = {"rig", "frequency", "tuner", "grading", "run", "edition", "identification"}
     for goal in _common.goals():
         assert goal["benchmark"] in names and goal["what"] and ("at_least" in goal) != ("at_most" in goal)
     assert _common.verdicts("tuner", {"update_vs_draw": 2.0})[0][2] is False  # a goal can fail
@@ -52,6 +52,15 @@ def test_frequency_benchmark_methods_agree():
 def test_tuner_benchmark_draws_the_same_figure():
     f = load("tuner_benchmark").main(updates=2)
     assert f["update"][1] > 0 and f["draw"][1] > 0 and f["passed_at_last_value"]
+
+
+def test_identification_benchmark_fits_what_it_measured():
+    from flexlab import sweep_frequencies
+
+    f = load("identification_benchmark").main(repeats=1, omegas=sweep_frequencies(8), hold=3.0)
+    assert f["frequencies"] == 8 and f["fit_seconds"] > 0
+    assert set(f["fitted_errors"]) == {"frequency", "input_steps", "disturbance_steps"}
+    assert f["smallest_improvement"] > 1  # the fitted model is the closer one, on every data set
 
 
 @pytest.mark.skipif(__import__("flexlab.course.sandbox", fromlist=["x"]).sandbox_problem() is not None,

@@ -1,12 +1,15 @@
-"""Tests of flexlab.identification: the measured-response model against the rig, and the fit's recovery."""
+"""Tests of flexlab.identification: the models of the measurements, the fits' recovery of the rig, their intervals."""
 
 from dataclasses import replace
 
 import numpy as np
 import pytest
 
-from flexlab import LabParams, VirtualLab, measure_frequency_response, sweep_frequencies
-from flexlab.identification import FREQUENCY_FIT, fit_frequency_response, measured_response
+from flexlab import (LabParams, ShaftParams, VirtualLab, measure_frequency_response, record_profile, run_open_loop,
+                     sweep_frequencies, transfer_functions)
+from flexlab.identification import (FREQUENCY_FIT, STEP_FIT, breakaway_ramp, breakaway_voltage, fit_frequency_response,
+                                    fit_rig, fit_step_responses, measured_response, prediction_errors,
+                                    simulated_speed)
 
 TRUE = LabParams()
 OMEGAS = sweep_frequencies(16)
@@ -23,28 +26,90 @@ def test_the_model_is_what_a_sweep_of_the_frictionless_rig_measures():
     assert np.degrees(np.abs(np.angle(swept.response / continuous))).max() > 1.0
 
 
-def test_the_fit_recovers_the_rigs_constants_from_a_sweep():
-    swept = measure_frequency_response(VirtualLab(TRUE, seed=3), OMEGAS, progress=False)
-    fit = fit_frequency_response(swept)
-    for name in ("J1", "J2", "f"):
-        assert fit.values[name] == pytest.approx(getattr(TRUE, name), rel=0.02), name
+def measurements(seed, omegas=None, hold=8.0):
+    rig = VirtualLab(TRUE, seed=seed)
+    sweep = measure_frequency_response(rig, omegas, progress=False)
+    steps = [record_profile("input_steps", rig, hold=hold), record_profile("disturbance_steps", rig, hold=hold)]
+    return sweep, steps, run_open_loop(rig, *breakaway_ramp())
+
+
+@pytest.fixture(scope="module")
+def default():
+    """The default recordings (task 8's whole sweep, task 9's profiles at their 8 s) and their fit."""
+    sweep, steps, ramp = measurements(3)
+    return sweep, steps, ramp, fit_rig(sweep, steps, ramp=ramp)
+
+
+def test_the_fit_recovers_the_rigs_constants(default):
+    *_, fit = default
+    assert fit.names == FREQUENCY_FIT + ("Ms",) + STEP_FIT
+    for name in fit.names:  # inertias and spring within 2 %, the friction constants within 10 %
+        tolerance = 0.02 if name in ("J1", "J2", "f") else 0.10
+        assert fit.values[name] == pytest.approx(getattr(TRUE, name), rel=tolerance), name
         low, high = fit.interval(name)
         assert low <= getattr(TRUE, name) <= high, (name, low, high)
-    for name in ("Kv1", "Kv2"):
-        assert fit.values[name] == pytest.approx(getattr(TRUE, name), rel=0.10), name
-    assert fit.lab.J1 == fit.values["J1"] and fit.names == FREQUENCY_FIT
-    assert 0.2 < fit.rms < 5  # the weights are the measurement's own spread
+        assert getattr(fit.lab, name) == fit.values[name]
+    assert fit.lab.R == TRUE.R and fit.lab.Kt == TRUE.Kt  # the motor's data are given, not fitted
+    assert 0.01 < fit.rms["frequency"] < 2  # the points' uncertainty explains the residual
+    assert fit.rms["steps"] < 0.2  # rad/s: the encoder's quantum and the ripple
 
 
-def test_the_fitted_model_lies_closer_to_the_rig_than_the_nominal_one():
-    swept = measure_frequency_response(VirtualLab(TRUE, seed=1), OMEGAS, progress=False)
-    fit = fit_frequency_response(swept)
-    from flexlab import transfer_functions
+def test_the_fitted_model_lies_closer_to_the_rig_than_the_nominal_one(default):
+    sweep, steps, _, fit = default
+    fitted, nominal = prediction_errors(fit.lab, sweep, steps), prediction_errors(ShaftParams(), sweep, steps)
+    assert set(fitted) == {"frequency", "input_steps", "disturbance_steps"}
+    for name in fitted:
+        assert fitted[name] * 3 < nominal[name], (name, fitted[name], nominal[name])
+    # a second opinion on the frequency error: python-control's frequency response of the nominal G
+    import control
 
-    nominal = transfer_functions()[0](1j * swept.omega)
-    error_nominal = np.sqrt(np.mean(np.abs(nominal - swept.response) ** 2))
-    error_fitted = np.sqrt(np.mean(np.abs(measured_response(fit.lab, swept.omega) - swept.response) ** 2))
-    assert error_fitted < error_nominal / 3
+    G = transfer_functions()[0]
+    response = control.frequency_response(G, sweep.omega)
+    direct = np.sqrt(np.mean(np.abs(np.asarray(response.complex).ravel() - sweep.response) ** 2))
+    assert nominal["frequency"] == pytest.approx(direct, rel=1e-9)
+
+
+def test_the_intervals_hold_the_true_values_and_agree_with_repeated_measurements():
+    """50 seeded runs (a shorter sweep and profiles, to keep it quick): each true constant inside its 95 %
+    interval in at least 90 % of them, and the spread of the estimates over the runs (a bootstrap over
+    repeated measurements) no wider than the intervals say."""
+    estimates, errors, inside = {}, {}, {}
+    for seed in range(50):
+        fit = fit_rig(*measurements(seed, sweep_frequencies(12), hold=4.0)[:2],
+                      ramp=measurements(seed, sweep_frequencies(2), hold=1.0)[2])
+        for name in fit.names:
+            low, high = fit.interval(name)
+            inside.setdefault(name, []).append(low <= getattr(TRUE, name) <= high)
+            estimates.setdefault(name, []).append(fit.values[name])
+            errors.setdefault(name, []).append(fit.errors[name])
+    for name in inside:
+        assert np.mean(inside[name]) >= 0.9, (name, np.mean(inside[name]))
+        assert np.std(estimates[name]) <= 1.5 * np.median(errors[name]), name
+
+
+def test_the_breakaway_voltage_gives_the_stiction():
+    ramp = run_open_loop(VirtualLab(TRUE, seed=5), *breakaway_ramp())
+    voltage, resolution = breakaway_voltage(ramp)
+    assert voltage == pytest.approx(TRUE.Ms * TRUE.R / TRUE.Kt, rel=0.03)
+    assert resolution == pytest.approx(0.005)  # 0.1 s of the 0.05 V/s ramp
+    with pytest.raises(ValueError, match="never moved.*ramp higher"):
+        breakaway_voltage(run_open_loop(VirtualLab(TRUE), *breakaway_ramp(top=0.1)))
+    with pytest.raises(ValueError, match="starts at rest"):
+        breakaway_voltage(record_profile("input_steps", VirtualLab(TRUE), hold=1.0))
+    with pytest.raises(ValueError, match="rate"):
+        breakaway_ramp(rate=0)
+
+
+def test_the_step_fit_alone_finds_the_coulomb_friction():
+    rig = VirtualLab(TRUE, seed=2)
+    steps = [record_profile("input_steps", rig, hold=4.0)]
+    fit = fit_step_responses(steps, replace(TRUE, Mc=2e-3, Ms=2.5e-3))  # the rest known, Mc a guess
+    assert fit.values["Mc"] == pytest.approx(TRUE.Mc, rel=0.02) and fit.names == STEP_FIT
+    low, high = fit.interval("Mc")
+    assert low <= TRUE.Mc <= high
+    # the simulation it compares with is the rig's own equations: without ripple, it is the rig
+    smooth = replace(TRUE, torque_noise=0.0)
+    assert np.abs(simulated_speed(smooth, steps[0]) - VirtualLab(smooth).simulate(steps[0].u, steps[0].z)).max() < 0.2
 
 
 def test_bad_input_is_named():
@@ -53,3 +118,9 @@ def test_bad_input_is_named():
         fit_frequency_response(swept, names=("J1", "mass"))
     with pytest.raises(ValueError, match="too few for"):
         fit_frequency_response(measure_frequency_response(VirtualLab(TRUE), [1.0, 5.0], progress=False))
+    with pytest.raises(ValueError, match="measured from the voltage u"):
+        fit_frequency_response(replace(swept, input="z"))
+    with pytest.raises(ValueError, match="at least one recording"):
+        fit_step_responses([], TRUE)
+    with pytest.raises(TypeError, match="model must be a LabParams or a ShaftParams"):
+        prediction_errors({"J1": 1.0}, swept)
