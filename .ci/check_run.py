@@ -22,8 +22,8 @@ for source in sources:
             if output.get("output_type") == "error":
                 problems.append(f"{executed.name}: code cell {number} raised {output.get('ename')}: "
                                 f"{output.get('evalue')}")
-if len(sources) != 11:
-    problems.append(f"expected the 11 task notebooks, found {len(sources)}")
+if len(sources) != 12:
+    problems.append(f"expected the 12 task notebooks (11 and the extension), found {len(sources)}")
 for problem in problems:
     print(f"make run: {problem}")
 failed = {problem.split(":")[0] for problem in problems}

@@ -204,8 +204,10 @@ def _grade(args, fail):
         verify_budget = None if args.verify_budget is None else validate_timeout(args.verify_budget, "--verify-budget")
         jobs = _cores() if args.jobs is None else _whole(args.jobs, "--jobs")
         task = None if args.task is None else _whole(args.task, "--task")
-        if task is not None and not 1 <= task <= 11:
-            raise ValueError(f"--task must be a task number from 1 to 11, got {args.task!r}")
+        from .results import LAST_TASK
+
+        if task is not None and not 1 <= task <= LAST_TASK:
+            raise ValueError(f"--task must be a task number from 1 to {LAST_TASK}, got {args.task!r}")
         limits = Limits(memory=parse_size(args.memory))
         shard = parse_shard(args.shard) if args.shard else None
         roster = read_roster(args.roster) if args.roster else None

@@ -22,11 +22,15 @@ __all__ = ["DEFAULT_RESULTS_FILE", "to_jsonable", "save_results", "load_results"
 
 #: Default file name, resolved against the working directory (the notebooks' folder in Jupyter).
 DEFAULT_RESULTS_FILE = "flexlab-results.json"
+#: The tasks: 1 to 11 of the manual, and 12, the identification extension.
+LAST_TASK = 12
+#: Tasks beyond the manual: graded like the others, their points reported apart from the course's total.
+EXTENSION_TASKS = (12,)
 
 
 def _task_key(task):
-    if isinstance(task, bool) or not isinstance(task, (int, np.integer)) or not 1 <= int(task) <= 11:
-        raise ValueError(f"task must be a task number from 1 to 11, got {task!r}")
+    if isinstance(task, bool) or not isinstance(task, (int, np.integer)) or not 1 <= int(task) <= LAST_TASK:
+        raise ValueError(f"task must be a task number from 1 to {LAST_TASK}, got {task!r}")
     return f"task{int(task):02d}"
 
 
@@ -96,7 +100,7 @@ def save_results(task, values, path=DEFAULT_RESULTS_FILE):
     Parameters
     ----------
     task : int
-        Task number, 1 to 11.
+        Task number, 1 to 12.
     values : dict
         Name -> value; see :func:`to_jsonable` for what can be saved.
     path : str or Path, optional

@@ -20,7 +20,9 @@ from flexlab import (J_INCREASED, PI, LinearPlant, Recording, ShaftParams, Virtu
                      design_pi, disturbance_steps, input_steps, loop_margins, measure_frequency_response, poles,
                      record_profile, reference_steps, run_closed_loop, run_open_loop, state_space, sweep_frequencies,
                      transfer_functions, zeros)
+from flexlab import LabParams
 from flexlab.course.answers import ANSWERS, encode_answers, evaluate, self_check, verdict_line
+from flexlab.identification import fit_frequency_response, fit_rig
 from flexlab.course.checks import MAGNITUDE_TOLERANCE, PHASE_TOLERANCE
 from flexlab.course.encoding import PARAMETER_SETS, encode
 from flexlab.pi import fastest_design
@@ -134,6 +136,16 @@ DESIGN = {"Kp": RECORDINGS["design"].Kp, "Ki": RECORDINGS["design"].Ki}
 OMEGAS = sweep_frequencies(16)
 RIG_SWEEP = measure_frequency_response(VirtualLab(), OMEGAS, progress=False)
 SIM_SWEEP = measure_frequency_response(LinearPlant(), OMEGAS, progress=False)
+
+# task 12: a student's measurements of the rig (short, to keep the corpus quick) and fits of them
+_RIG12 = VirtualLab(seed=0)
+DATA12 = {"sweep": measure_frequency_response(_RIG12, sweep_frequencies(12), progress=False),
+          "steps": record_profile("input_steps", _RIG12, hold=4.0),
+          "load_steps": record_profile("disturbance_steps", _RIG12, hold=4.0)}
+FIT12 = fit_rig(DATA12["sweep"], [DATA12["steps"], DATA12["load_steps"]])
+FITTED12 = {name: FIT12.values[name] for name in FIT12.names}
+_N = ShaftParams()
+NOMINAL12 = {"J1": _N.J, "J2": _N.J, "f": _N.f, "Kv1": _N.Kv, "Kv2": _N.Kv, "T1": _N.T1}
 FASTEST = fastest_design()
 SLOW = PI(0.001, 0.01)
 
@@ -215,6 +227,18 @@ CORPUS = [
     (10, {"rig_reference": RECORDINGS["failing"], "Kp": 1.0, "Ki": 1.0}, {"rig_reference": 1 / 3}),  # fails on the rig
     (10, {"rig_reference": RECORDINGS["no_windup"], **DESIGN}, {"rig_reference": 0}),
     (10, {"rig_reference": RECORDINGS["closed_zeros"], **DESIGN}, {"rig_reference": 0}),
+    # task 12: fitted constants judged by what they predict on the student's own (verified) measurements
+    (12, {"fitted": FIT12.lab, **DATA12}, {"fitted": 1, "sweep": 1, "steps": 1, "load_steps": 1}),
+    (12, {"fitted": FITTED12, **DATA12}, {"fitted": 1}),  # a dict of what was fitted, the rest as a fit starts
+    (12, {"fitted": LabParams(), **DATA12}, {"fitted": 1}),  # the rig's own constants (they ship with the pack)
+    (12, {"fitted": dict(fit_frequency_response(DATA12["sweep"]).values), **DATA12}, {"fitted": 0.5}),  # no friction
+    (12, {"fitted": NOMINAL12, **DATA12}, {"fitted": 0}),
+    (12, {"fitted": {**FITTED12, "J1": 2 * FITTED12["J1"]}, **DATA12}, {"fitted": 0}),
+    (12, {"fitted": "J1 = 0.00041", **DATA12}, {"fitted": 0}),
+    (12, {"fitted": {"mass": 1.0}, **DATA12}, {"fitted": 0}),
+    (12, {"fitted": FIT12.lab, **DATA12, "sweep": replace(DATA12["sweep"], response=DATA12["sweep"].response * 1.1)},
+     {"fitted": 0, "sweep": 0}),  # edited data pay nothing, the fit to them neither
+    (12, {"fitted": FIT12.lab}, {"fitted": 0}),  # no data to judge it on
     # task 8: re-measured on the rig
     (8, {"measured": RIG_SWEEP}, {"measured": 1}),
     (8, {"measured": SIM_SWEEP}, {"measured": 0}),
@@ -496,10 +520,13 @@ def in_hertz(T):
     (4, {"zeros_G": ["-0.02488+4.98748j", "-0.02488-4.98748j"]}, "zeros_G", "not text", "form"),
     (8, {"measured": measure_frequency_response(VirtualLab(), sweep_frequencies(16) / (2 * np.pi), progress=False)},
      "measured", "look like Hz", "Hz for rad/s"),
+    (12, {"fitted": {**FITTED12, "f": 1.3 * FITTED12["f"]}, **DATA12}, "fitted", "What mends it most is f", "fit"),
+    (12, {"fitted": FITTED12, **DATA12, "steps": DATA12["load_steps"]}, "fitted", "steps did not pass",
+     "data not verified"),
 ])
 def test_each_mistake_gets_its_own_hint(task, values, name, phrase, criterion, capsys):
     [graded] = [r for r in evaluate(task, forms_of(task, values)) if r.answer.name == name]
-    [checked] = self_check(task, **values)
+    checked = {r.answer.name: r for r in self_check(task, **values)}[name]
     assert graded.score == 0 and graded.criterion == criterion and phrase in graded.message, graded.message
     assert (checked.score, checked.message) == (graded.score, graded.message)
     assert "NaN" not in graded.message and "more significant figures" not in graded.message

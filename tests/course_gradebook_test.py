@@ -212,3 +212,22 @@ def test_answers_accepted_without_a_replay_are_listed(tmp_path):
     assert rows["ann"]["not_verified"] == "task09:measured" and rows["ben"]["not_verified"] == ""
     report = (tmp_path / "book" / "report.html").read_text()
     assert "Answers accepted without a replay" in report and "<td>ann</td><td>task 9</td><td>measured</td>" in report
+
+
+def test_the_extensions_points_are_reported_apart(tmp_path):
+    """Task 12 (beyond the manual) has columns of its own and stays out of the course's total and maximum."""
+    from flexlab.course.gradebook import make_gradebook
+    from flexlab.course.records import Grade, write_csv, write_journal
+
+    grades = [Grade("ann", "/s/ann/09_rig_step_responses.ipynb", 9, 3.0, 4.0, "ok", "fine", ""),
+              Grade("ann", "/s/ann/12_model_identification.ipynb", 12, 5.0, 6.0, "ok", "fine", ""),
+              Grade("ben", "/s/ben/09_rig_step_responses.ipynb", 9, 4.0, 4.0, "ok", "fine", "")]
+    folder = tmp_path / "grades"
+    folder.mkdir()
+    write_journal(folder, grades)
+    write_csv([g.row() for g in grades], folder / "grades.csv")
+    rows = {r["student"]: r for r in make_gradebook(folder, out_dir=tmp_path / "book").rows}
+    assert (rows["ann"]["total"], rows["ann"]["max"], rows["ann"]["extension"], rows["ann"]["extension_max"]) == \
+        ("3", "4", "5", "6")
+    assert (rows["ben"]["total"], rows["ben"]["extension"]) == ("4", "0")
+    assert rows["ann"]["task12_total"] == "5"

@@ -465,7 +465,7 @@ def test_a_second_notebook_of_a_task_is_not_counted_and_a_large_results_file_is_
     (["--jobs", "0"], "--jobs must be a whole number >= 1"),
     (["--jobs", "two"], "--jobs must be a whole number"),
     (["--memory", "lots"], "--memory must be a size"),
-    (["--task", "12"], "--task must be a task number from 1 to 11"),
+    (["--task", "13"], "--task must be a task number from 1 to 12"),
     (["--shard", "3/2"], "--shard K/N needs"),
 ])
 def test_bad_options_are_named(tmp_path, capsys, argv, message):

@@ -79,7 +79,7 @@ def test_release_leaves_no_solution_anywhere(path):
 def test_release_command_writes_every_notebook(tmp_path, capsys):
     assert main(["release", "--out", str(tmp_path)]) == 0
     assert sorted(p.name for p in tmp_path.glob("*.ipynb")) == [p.name for p in NOTEBOOKS]
-    assert "released 11 notebooks" in capsys.readouterr().out
+    assert "released 12 notebooks" in capsys.readouterr().out
 
 
 def test_the_workspace_is_released_once_and_never_overwritten(tmp_path, capsys):
@@ -119,7 +119,7 @@ def test_the_workspace_is_released_once_and_never_overwritten(tmp_path, capsys):
 def test_the_workspace_command(tmp_path, capsys):
     work = tmp_path / "work"
     assert main(["workspace", str(work)]) == 0
-    assert "added 11 notebooks" in capsys.readouterr().out
+    assert "added 12 notebooks" in capsys.readouterr().out
     assert main(["workspace", str(work)]) == 0
     assert "up to date" in capsys.readouterr().out
     (tmp_path / "file").write_text("x")

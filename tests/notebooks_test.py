@@ -52,7 +52,7 @@ def output_text(output):
 
 def test_the_notebooks_exist():
     tasks = {int(p.name[:2]) for p in NOTEBOOKS}
-    assert tasks == set(range(1, 12))
+    assert tasks == set(range(1, 13))  # the manual's 11 tasks and the identification extension
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=IDS)
@@ -218,6 +218,17 @@ def check_task10(saved):
     assert len(saved["load_peak_errors_rig"]) == 6 and max(saved["load_peak_errors_rig"]) < 10
 
 
+def check_task12(saved):
+    # another seed, a shorter sweep and shorter steps: the fit still finds the rig's constants (data/lab_params.toml)
+    lab = LabParams()
+    for name in ("J1", "J2", "f"):
+        assert saved[name] == pytest.approx(getattr(lab, name), rel=0.02), name
+    for name in ("Kv1", "Kv2", "Mc", "Ms"):
+        assert saved[name] == pytest.approx(getattr(lab, name), rel=0.10), name
+    for name, error in saved["errors_fitted"].items():
+        assert 3 * error < saved["errors_nominal"][name], name
+
+
 PAPERMILL_RUNS = {
     1: ({"J": DOUBLED.J}, check_task01),
     2: ({"J": DOUBLED.J}, check_frequencies),
@@ -229,6 +240,7 @@ PAPERMILL_RUNS = {
     8: ({"frequencies": 16, "measure_disturbance": False}, check_task08),
     10: ({"Kp": 0.135, "Ki": 1.8}, check_task10),
     9: ({"source": str(NOTEBOOKS_DIR.parent / "data" / "recordings")}, check_task09_replay),
+    12: ({"seed": 4, "frequencies": 12, "hold": 4.0, "repeats": 1}, check_task12),
 }
 
 

@@ -53,9 +53,9 @@ def test_any_lti_form_is_saved_as_its_transfer_function(tmp_path):
     assert saved["H"] == {"num": [2.0], "den": [1.0, 1.0]}
 
 
-@pytest.mark.parametrize("task", [0, 12, "1", 1.0, True])
+@pytest.mark.parametrize("task", [0, 13, "1", 1.0, True])
 def test_task_number_is_checked(tmp_path, task):
-    with pytest.raises(ValueError, match="task must be a task number from 1 to 11"):
+    with pytest.raises(ValueError, match="task must be a task number from 1 to 12"):
         save_results(task, {}, tmp_path / "r.json")
 
 

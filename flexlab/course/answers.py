@@ -21,15 +21,17 @@ import os
 import tempfile
 from dataclasses import dataclass, field
 
+from ..results import EXTENSION_TASKS  # noqa: F401  (re-exported: the tasks whose points are reported apart)
 from .checks import Context, judge
 from .encoding import encode
 
-__all__ = ["Answer", "ANSWERS", "Result", "default_context", "evaluate", "grade_answers", "self_check", "check",
-           "verdict_line", "encode_answers", "install_capture", "ENCODERS"]
+__all__ = ["Answer", "ANSWERS", "EXTENSION_TASKS", "Result", "default_context", "evaluate", "grade_answers",
+           "self_check", "check", "verdict_line", "encode_answers", "install_capture", "ENCODERS"]
 
 #: The JSON form each kind of answer is encoded in.
 ENCODERS = {"tf": "tf", "tf_function": "tf_function", "roots": "roots", "whole_number": "number", "design": "number",
-            "companion": "number", "recording": "recording", "frequency_response": "frequency_response"}
+            "companion": "number", "recording": "recording", "frequency_response": "frequency_response",
+            "fitted_constants": "constants"}
 
 
 @dataclass(frozen=True)
@@ -108,7 +110,17 @@ ANSWERS = {
                 ("closed_loop_disturbance", _RIG, True)),
          Answer(10, "Kp", 0, "companion", "the design the notebook names (when the results file has none)"),
          Answer(10, "Ki", 0, "companion", "the design the notebook names (when the results file has none)")),
+    # the extension: its points are reported apart (EXTENSION_TASKS, flexlab.results)
+    12: (Answer(12, "sweep", 1, "frequency_response", "measure the virtual rig's frequency response as in task 8 "
+                                                       "(measure_frequency_response)"),
+         Answer(12, "steps", 1, "recording", "record the input-step profile on the rig (record_profile)",
+                ("input_steps", _RIG, False)),
+         Answer(12, "load_steps", 1, "recording", "record the disturbance-step profile on the rig",
+                ("disturbance_steps", _RIG, False)),
+         Answer(12, "fitted", 3, "fitted_constants", "fit the constants with fit_rig on sweep, steps and load_steps "
+                                                     "and hand in fit.lab", ("sweep", ("steps", "load_steps")))),
 }
+
 
 
 def _task(task):
@@ -190,6 +202,13 @@ def evaluate(task, forms, context=None, budget=None, results=None, allow_real_ri
         if answer.kind == "companion":  # judged with another answer; nothing of its own to say
             results.append(Result(answer, True, "", 0.0))
             continue
+        if answer.kind == "fitted_constants":  # judged on its data only when the data themselves passed
+            failed = [r.answer.name for r in results if r.answer.name in _data_names(answer) and not r.correct]
+            if failed:
+                message = (f"{answer.name} is judged on the measurements it was fitted to, and "
+                           f"{' and '.join(failed)} did not pass: fix {'them' if len(failed) > 1 else 'it'} first.")
+                results.append(Result(answer, False, message + f" Hint: {_hint(answer)}", 0.0, "data not verified"))
+                continue
         verdict = judge(answer, forms.get(answer.name), forms, context)
         message = verdict.message
         if not verdict.correct:
@@ -197,6 +216,11 @@ def evaluate(task, forms, context=None, budget=None, results=None, allow_real_ri
         results.append(Result(answer, verdict.correct, message, answer.points * verdict.share, verdict.criterion,
                               list(verdict.notes), verdict.unverified))
     return results
+
+
+def _data_names(answer):
+    sweep, recordings = answer.reference
+    return (sweep, *recordings)
 
 
 def grade_answers(task, values, context=None, results=None):

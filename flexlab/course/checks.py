@@ -828,6 +828,93 @@ def _judge_frequency_response(name, data, context):
     return _right(f"{name} is a measurement of the virtual rig that shows its antiresonance and resonance.")
 
 
+#: Task 12: fitted constants are right when they predict every measurement within this factor of the RMS error
+#: of the pack's own fit of the same data (half the points when they still beat the nominal model threefold).
+FIT_FACTOR = 1.5
+
+
+def _decode_sweep(data):
+    from ..frequency import FrequencyResponse
+
+    if not isinstance(data, dict) or data.get("type") != "frequency_response":
+        return None
+    try:
+        omega = np.asarray(data["omega"], dtype=float).reshape(-1)
+        response = np.array([complex(re, im) for re, im in data["response"]], dtype=complex)
+        requested = np.asarray(data["requested"], dtype=float).reshape(-1)
+        return FrequencyResponse(omega, response, float(data.get("lab_time", 0.0)), requested, "u",
+                                 data.get("metadata") if isinstance(data.get("metadata"), dict) else {})
+    except (KeyError, TypeError, ValueError):
+        return None
+
+
+def _judge_fitted(name, data, others, context, data_names):
+    """Fitted rig constants, judged by what they achieve on the student's own (verified) measurements."""
+    from dataclasses import fields, replace
+
+    from ..identification import fit_rig, prediction_errors, starting_point
+    from ..params import LabParams
+    from ..recording import Recording
+
+    bad = _unreadable(name, data)
+    if bad:
+        return bad
+    if data.get("type") != "constants" or not isinstance(data.get("values"), dict):
+        return _wrong(f"{name} must be a LabParams (fit.lab) or a dict of the rig's constants.", "form")
+    known = {f.name for f in fields(LabParams)}
+    unknown = sorted(str(k) for k in data["values"] if k not in known)
+    if unknown:
+        return _wrong(f"{name} names {quoted(', '.join(unknown), 80)}: not constants of the rig (the fields of "
+                      "LabParams).", "form")
+    try:  # what the answer does not name stays where a fit starts: nominal values and guesses
+        values = {k: int(v) if k == "encoder_counts" else float(v) for k, v in data["values"].items()}
+        lab = replace(starting_point(), **values)
+    except (TypeError, ValueError) as exc:
+        return _wrong(f"{name} is not a valid set of constants ({exc}).", "form")
+    sweep_name, recording_names = data_names
+    sweep = _decode_sweep(others.get(sweep_name))
+    recordings = []
+    for other in recording_names:
+        columns, metadata, problem = _decode_recording(other, others.get(other))
+        if problem is None:
+            recordings.append(Recording(columns["t"], columns["r"], columns["u"], columns["z"], columns["y"],
+                                        dict(metadata)))
+    if sweep is None or len(recordings) != len(recording_names):
+        return _wrong(f"{name} is judged on the measurements it was fitted to: {sweep_name} and "
+                      f"{' and '.join(recording_names)} must be defined.", "no data")
+    pack = fit_rig(sweep, recordings)
+    theirs, ours = prediction_errors(lab, sweep, recordings), prediction_errors(pack.lab, sweep, recordings)
+    nominal = prediction_errors(context.params, sweep, recordings)
+    shown = ", ".join(f"{k} {theirs[k]:.3g} (the pack's fit {ours[k]:.3g})" for k in theirs)
+    worse = [k for k in theirs if not theirs[k] <= FIT_FACTOR * ours[k]]
+    if not worse:
+        return _right(f"{name} predicts your measurements as well as the pack's own fit of the same data (RMS errors: "
+                      f"{shown}; at most {FIT_FACTOR:g}x).")
+
+    def badness(candidate):  # how many times the pack's errors, summed over the measurements it misses
+        errors = prediction_errors(candidate, sweep, recordings)
+        return sum(errors[k] / ours[k] for k in worse)
+
+    def with_the_packs(key):
+        changed = {key: pack.values[key]}
+        if key == "Mc":
+            changed["Ms"] = max(lab.Ms, pack.values[key])
+        if key == "Ms":
+            changed["Mc"] = min(lab.Mc, pack.values[key])
+        return replace(lab, **changed)
+
+    # the mistake is the constant whose value from the data would mend the most
+    culprit = min(pack.names, key=lambda k: badness(with_the_packs(k)))
+    gap = getattr(lab, culprit) / pack.values[culprit] - 1
+    misses = "; ".join(f"{k} {theirs[k]:.3g} against {ours[k]:.3g} ({theirs[k] / ours[k]:.3g}x)" for k in worse)
+    said = (f"{name} predicts your measurements less well than the pack's own fit of the same data (RMS errors: "
+            f"{misses}; at most {FIT_FACTOR:g}x). What mends it most is {culprit}: yours is "
+            f"{100 * abs(gap):.3g} % {'above' if gap > 0 else 'below'} what the data say")
+    if all(theirs[k] * 3 <= nominal[k] for k in theirs):
+        return _right(said + " (still three times closer than the nominal model: half the points).", share=0.5)
+    return _wrong(said + ".", "fit")
+
+
 # ---------------------------------------------------------------------------- the policy, for the notebooks' given cells
 
 def same_roots(a, b):
@@ -904,6 +991,8 @@ def judge(spec, data, others, context):
             return _judge_recording(name, data, context, profile, plant, closed)
         if spec.kind == "frequency_response":
             return _judge_frequency_response(name, data, context)
+        if spec.kind == "fitted_constants":
+            return _judge_fitted(name, data, others, context, spec.reference)
     except OutOfTime:
         return _wrong(f"{name} could not be verified in the time allowed ({context.budget:g} s for a submission's "
                       "replays): it earns no points.", "not verified in time")

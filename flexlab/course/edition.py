@@ -148,7 +148,8 @@ README = """\
 Two flywheels on a torsional spring, a drive motor and a load motor: in these notebooks you model the
 shaft, find its antiresonance and resonance, design a PI speed controller, and verify model and
 controller on the rig (a virtual rig stands in for the hardware, close to the model but not equal to it).
-There is one notebook per task of the lab manual, 01 to 11.
+There is one notebook per task of the lab manual, 01 to 11, and 12, an extension beyond it (its points are
+reported apart).
 
 ## Set up and open
 

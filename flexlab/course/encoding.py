@@ -276,7 +276,30 @@ def _encode_frequency_response(value):
             "metadata": _jsonable_metadata(value.metadata)}
 
 
+def _encode_constants(value):
+    """Rig constants: a LabParams (``fit.lab``) or a dict of some of its fields, name -> number."""
+    import dataclasses
+
+    from ..params import LabParams
+
+    if isinstance(value, LabParams):
+        value = {f.name: getattr(value, f.name) for f in dataclasses.fields(value)}
+    if not isinstance(value, dict) or not value:
+        return error(f"must be a LabParams (fit.lab) or a dict of the rig's constants, got {_describe(value)}")
+    values = {}
+    for key, item in value.items():
+        if not isinstance(key, str):
+            return error(f"names its constants by strings, got {_describe(key)}")
+        if isinstance(item, np.ndarray) and item.size == 1:
+            item = item.reshape(-1)[0]
+        if isinstance(item, (bool, np.bool_)) or not isinstance(item, numbers.Real) or not math.isfinite(item):
+            return error(f"must hold numbers: {key} is {_describe(item)}")
+        values[key] = float(item)
+    return {"type": "constants", "values": values}
+
+
 _ENCODERS = {
+    "constants": _encode_constants,
     "tf": _encode_lti,
     "tf_function": _encode_tf_function,
     "roots": _encode_roots,

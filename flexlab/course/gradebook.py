@@ -6,8 +6,8 @@ at once. A teaching assistant fills in ``points`` (and a ``comment``) in any spr
 questions come pre-filled with 0. Several partial sheets (two assistants, each a share of the
 questions or of the students) are merged. ``flexlab gradebook GRADES_DIR --out DIR`` then writes
 
-* ``gradebook.csv``: one row per student, the automatic and the written points of every task, totals,
-  and flags for runs that did not end well and for written answers not marked yet;
+* ``gradebook.csv``: one row per student, the automatic and the written points of every task, totals
+  (the extension's points apart: ``extension``, ``extension_max``), and flags for runs that did not end well and for written answers not marked yet;
 * ``feedback/``: each student's feedback page again, with the written points and comments;
 * ``report.html``: how the class did (distribution of totals, per task and answer the share right,
   the most frequent failing criteria, the statuses of the runs), with figures.
@@ -27,6 +27,7 @@ from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from ..results import EXTENSION_TASKS
 from .feedback import feedback_page
 from .records import Grade, printable, read_csv, read_grades, read_journal, write_csv
 
@@ -400,12 +401,14 @@ def make_gradebook(grades_dir, sheets=None, out_dir=None, roster=None, allow_unk
     else:
         order = sorted(by_student)
     maxima = {task: _task_maximum(grades, task) for task in tasks}
+    course_max = sum(m for t, m in maxima.items() if t not in EXTENSION_TASKS)
     rows, flags, marked_total = [], 0, 0
     for student in order:
         mine_all = by_student.get(student, [])
         person = people.get(student)
         row = {"student": student, "name": person.name if person else "", "email": person.email if person else ""}
         total_auto = total_written = total_max = total_taken = 0.0
+        extension = extension_max = 0.0  # tasks beyond the manual: reported apart, not in the course's total
         problems, unmarked, late = [], 0, []
         for grade in mine_all:
             if not grade.counted:
@@ -440,6 +443,10 @@ def make_gradebook(grades_dir, sheets=None, out_dir=None, roster=None, allow_unk
             row[f"task{task:02d}_written"] = f"{written:g}" if mine and available else ""
             row[f"task{task:02d}_total"] = f"{auto + written - taken:g}" if mine else ""
             row[f"task{task:02d}_max"] = f"{maxima[task]:g}"
+            if task in EXTENSION_TASKS:
+                extension += auto + written - taken
+                extension_max += maxima[task]
+                continue
             total_auto += auto
             total_written += written
             total_taken += taken
@@ -448,15 +455,16 @@ def make_gradebook(grades_dir, sheets=None, out_dir=None, roster=None, allow_unk
         unverified = _unverified(g for g in mine_all if g.counted)
         row.update({"auto": f"{total_auto:g}", "written": f"{total_written:g}", "late_penalty": f"{total_taken:g}",
                     "total": f"{total_auto + total_written - total_taken:g}",
-                    "max": f"{sum(maxima.values()) if roster is not None else total_max:g}", "status": status,
+                    "max": f"{course_max if roster is not None else total_max:g}",
+                    "extension": f"{extension:g}", "extension_max": f"{extension_max:g}", "status": status,
                     "late": "; ".join(late), "runs_flagged": " ".join(problems), "written_unmarked": str(unmarked),
                     "not_verified": " ".join(unverified)})
         flags += len(problems)
         rows.append(row)
     columns = ["student", "name", "email",
                *[f"task{t:02d}_{part}" for t in tasks for part in ("auto", "written", "total", "max")], "auto",
-               "written", "late_penalty", "total", "max", "status", "late", "runs_flagged", "written_unmarked",
-               "not_verified"]
+               "written", "late_penalty", "total", "max", "extension", "extension_max", "status", "late",
+               "runs_flagged", "written_unmarked", "not_verified"]
     write_csv(rows, out_dir / "gradebook.csv", columns)
     for grade in grades:
         points = {}

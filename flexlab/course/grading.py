@@ -45,6 +45,7 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..results import LAST_TASK
 from .feedback import feedback_page
 from .files import FileRefused, kind_of, read_regular
 from .records import (CSV_COLUMNS, Grade, append_journal, printable, quoted, read_grades, read_journal, write_csv,
@@ -177,7 +178,7 @@ def collect_submissions(paths, task=None, roster=None, allow_unknown=False):
         student, number = (_student_of(path) if student is None else student), task
         if not problem and number is None:
             match = _TASK_NAME.match(path.name)
-            if match and 1 <= int(match.group(1)) <= 11:
+            if match and 1 <= int(match.group(1)) <= LAST_TASK:
                 number = int(match.group(1))
             else:
                 problem = (f"the file name {printable(path.name)!r} does not start with a task number (NN_name.ipynb, "
