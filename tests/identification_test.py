@@ -124,3 +124,17 @@ def test_bad_input_is_named():
         fit_step_responses([], TRUE)
     with pytest.raises(TypeError, match="model must be a LabParams or a ShaftParams"):
         prediction_errors({"J1": 1.0}, swept)
+
+
+def test_a_design_on_the_fitted_model_has_on_the_rig_the_margins_it_was_designed_for(default):
+    """Task 7's procedure on the fitted model: on the rig's own linear dynamics the loop crosses over where it was
+    designed to, with the phase margin asked for; the nominal model's design lands beside its targets."""
+    from flexlab import design_pi, loop_margins
+
+    *_, fit = default
+    G_rig = VirtualLab(TRUE).linear_model()[0, 0]
+    for wc, pm in ((3.0, 60.0), (4.0, 45.0)):
+        fitted = loop_margins(G_rig, design_pi(VirtualLab(fit.lab).linear_model()[0, 0], wc, pm))
+        nominal = loop_margins(G_rig, design_pi(transfer_functions()[0], wc, pm))
+        assert fitted.crossovers[0] == pytest.approx(wc, rel=1e-3) and abs(fitted.phase_margins[0] - pm) < 0.1
+        assert abs(nominal.phase_margins[0] - pm) > 5 * abs(fitted.phase_margins[0] - pm)
