@@ -239,6 +239,8 @@ CORPUS = [
     (12, {"fitted": FIT12.lab, **DATA12, "sweep": replace(DATA12["sweep"], response=DATA12["sweep"].response * 1.1)},
      {"fitted": 0, "sweep": 0}),  # edited data pay nothing, the fit to them neither
     (12, {"fitted": FIT12.lab}, {"fitted": 0}),  # no data to judge it on
+    (12, {"fitted": FIT12.lab, **DATA12, "steps": record_profile("input_steps", _RIG12, hold=40.0)},
+     {"fitted": 0, "steps": 1}),  # genuine, but more samples than the grader fits
     # task 8: re-measured on the rig
     (8, {"measured": RIG_SWEEP}, {"measured": 1}),
     (8, {"measured": SIM_SWEEP}, {"measured": 0}),

@@ -122,7 +122,6 @@ ANSWERS = {
 }
 
 
-
 def _task(task):
     if task not in ANSWERS:
         raise ValueError(f"task {task!r} has no graded answers; tasks with answers are {sorted(ANSWERS)}")

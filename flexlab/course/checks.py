@@ -831,6 +831,9 @@ def _judge_frequency_response(name, data, context):
 #: Task 12: fitted constants are right when they predict every measurement within this factor of the RMS error
 #: of the pack's own fit of the same data (half the points when they still beat the nominal model threefold).
 FIT_FACTOR = 1.5
+#: The most recorded samples the grader fits (every step of a fit simulates them all): three times the default
+#: profiles' 104 000.
+FIT_SAMPLES = 300_000
 
 
 def _decode_sweep(data):
@@ -882,6 +885,11 @@ def _judge_fitted(name, data, others, context, data_names):
     if sweep is None or len(recordings) != len(recording_names):
         return _wrong(f"{name} is judged on the measurements it was fitted to: {sweep_name} and "
                       f"{' and '.join(recording_names)} must be defined.", "no data")
+    samples = sum(len(r.t) for r in recordings)
+    if samples > FIT_SAMPLES:
+        return _wrong(f"{name} could not be verified: {' and '.join(recording_names)} hold {samples} samples, more "
+                      f"than the grader fits ({FIT_SAMPLES}; record the profiles with their default hold).",
+                      "not verified")
     pack = fit_rig(sweep, recordings)
     theirs, ours = prediction_errors(lab, sweep, recordings), prediction_errors(pack.lab, sweep, recordings)
     nominal = prediction_errors(context.params, sweep, recordings)
@@ -911,7 +919,8 @@ def _judge_fitted(name, data, others, context, data_names):
             f"{misses}; at most {FIT_FACTOR:g}x). What mends it most is {culprit}: yours is "
             f"{100 * abs(gap):.3g} % {'above' if gap > 0 else 'below'} what the data say")
     if all(theirs[k] * 3 <= nominal[k] for k in theirs):
-        return _right(said + " (still three times closer than the nominal model: half the points).", share=0.5)
+        return Verdict(False, said + " (still three times closer than the nominal model: half the points).", 0.5,
+                       "fit")
     return _wrong(said + ".", "fit")
 
 
