@@ -30,3 +30,16 @@ def test_sizes(text, value):
 def test_bad_sizes(text):
     with pytest.raises(ValueError, match="--memory must be"):
         parse_size(text)
+
+
+def test_memory_limit_hits_are_read_from_either_cgroup_version(tmp_path):
+    """A kernel that stalls at its memory limit is told from a slow one by the cgroup's own counter."""
+    cgroups = sandbox._Cgroups.__new__(sandbox._Cgroups)
+    cgroups.dirs, cgroups.v2 = {"memory": tmp_path}, False
+    (tmp_path / "memory.failcnt").write_text("17\n")
+    assert cgroups.limit_hits() == 17
+    cgroups.dirs, cgroups.v2 = {"unified": tmp_path}, True
+    (tmp_path / "memory.events").write_text("low 0\nhigh 0\nmax 4\noom 1\noom_kill 1\n")
+    assert cgroups.limit_hits() == 4 and cgroups.oom_kills() == 1
+    cgroups.dirs = {}
+    assert cgroups.limit_hits() == 0

@@ -348,7 +348,7 @@ class KernelRun:
         client.kc = self.kc
         client.reset_execution_trackers()
         outcome = RunOutcome()
-        kills_before = self.sandbox.oom_kills()
+        kills_before, hits_before = self.sandbox.oom_kills(), self.sandbox.memory_limit_hits()
         deadline = None if notebook_timeout is None else time.monotonic() + notebook_timeout
         whole = f"the notebook ran longer than {notebook_timeout:g} s in all" if notebook_timeout else ""
         for index, cell in enumerate(nb.cells):
@@ -377,6 +377,10 @@ class KernelRun:
                 if stopping():  # nbclient reports a cancelled cell as a dead kernel
                     raise asyncio.CancelledError() from None
                 if overdue["hit"]:
+                    if self.sandbox.memory_limit_hits() > hits_before:  # stalled at the limit, not merely slow
+                        return RunOutcome("error", f"cell {index + 1} ran into the memory limit of "
+                                          f"{self.sandbox.limits.memory / 2**30:g} GiB and stalled there (for more "
+                                          f"than {client.timeout:g} s): the kernel was stopped", outcome.cells_run)
                     said = (f"{whole}: cell {index + 1}" if client.timeout < timeout
                             else f"cell {index + 1} ran longer than {timeout:g} s and")
                     return RunOutcome("timeout", f"{said} ignored the interrupt: the kernel was stopped",

@@ -263,6 +263,19 @@ class _Cgroups:
         except (OSError, ValueError):
             return 0
 
+    def limit_hits(self):
+        """How often the run's memory reached its limit (v1 ``memory.failcnt``, v2 ``memory.events`` max)."""
+        folder = self.dirs.get("memory") or self.dirs.get("unified")
+        if folder is None:
+            return 0
+        try:
+            if not self.v2:
+                return int((folder / "memory.failcnt").read_text())
+            fields = dict(line.split() for line in (folder / "memory.events").read_text().splitlines() if line.strip())
+            return int(fields.get("max", 0))
+        except (OSError, ValueError):
+            return 0
+
     def remove(self):
         """Remove the cgroups; return those still busy (their last processes are still exiting)."""
         return [folder for folder in self.dirs.values() if not _remove_cgroup(folder)]
@@ -478,6 +491,10 @@ class Sandbox:
 
     def oom_kills(self):
         return self._cgroups.oom_kills() if self._cgroups else 0
+
+    def memory_limit_hits(self):
+        """How often the run reached its memory limit: a kernel stalled there (reclaiming) is not merely slow."""
+        return self._cgroups.limit_hits() if self._cgroups else 0
 
     def read_file(self, name, limit):
         """Bytes of a regular file in the scratch folder, at most ``limit``; None if absent.
