@@ -348,7 +348,7 @@ class KernelRun:
         client.kc = self.kc
         client.reset_execution_trackers()
         outcome = RunOutcome()
-        kills_before, hits_before = self.sandbox.oom_kills(), self.sandbox.memory_limit_hits()
+        kills_before = self.sandbox.oom_kills()
         deadline = None if notebook_timeout is None else time.monotonic() + notebook_timeout
         whole = f"the notebook ran longer than {notebook_timeout:g} s in all" if notebook_timeout else ""
         for index, cell in enumerate(nb.cells):
@@ -362,6 +362,11 @@ class KernelRun:
             # nbclient turns any cancellation of a cell into DeadKernelError: so at the deadline the kernel is
             # killed, and the flag tells that death from the others
             overdue = {"hit": False}
+            hits_before = self.sandbox.memory_limit_hits()  # a cell stalled at the memory limit is not merely slow
+
+            def stalled(how):
+                return (f"cell {index + 1} ran into the memory limit of {self.sandbox.limits.memory / 2**30:g} GiB "
+                        f"and stalled there for more than {client.timeout:g} s: {how}")
 
             def stop_overdue():
                 overdue["hit"] = True
@@ -377,10 +382,8 @@ class KernelRun:
                 if stopping():  # nbclient reports a cancelled cell as a dead kernel
                     raise asyncio.CancelledError() from None
                 if overdue["hit"]:
-                    if self.sandbox.memory_limit_hits() > hits_before:  # stalled at the limit, not merely slow
-                        return RunOutcome("error", f"cell {index + 1} ran into the memory limit of "
-                                          f"{self.sandbox.limits.memory / 2**30:g} GiB and stalled there (for more "
-                                          f"than {client.timeout:g} s): the kernel was stopped", outcome.cells_run)
+                    if self.sandbox.memory_limit_hits() > hits_before:
+                        return RunOutcome("error", stalled("the kernel was stopped"), outcome.cells_run)
                     said = (f"{whole}: cell {index + 1}" if client.timeout < timeout
                             else f"cell {index + 1} ran longer than {timeout:g} s and")
                     return RunOutcome("timeout", f"{said} ignored the interrupt: the kernel was stopped",
@@ -395,7 +398,9 @@ class KernelRun:
                 return RunOutcome("timeout", f"{whole}: cell {index + 1} was interrupted", outcome.cells_run)
             if errors and outcome.status == "ok":
                 name, value = str(errors[0].get("ename", "an error")), str(errors[0].get("evalue", ""))
-                if interrupted:  # interrupted at the timeout; the cells after it still run
+                if interrupted and self.sandbox.memory_limit_hits() > hits_before:
+                    outcome.status, outcome.reason = "error", stalled("it was interrupted")
+                elif interrupted:  # interrupted at the timeout; the cells after it still run
                     outcome.status, outcome.reason = "timeout", f"cell {index + 1} ran longer than {timeout:g} s"
                 else:
                     outcome.status = "error"
