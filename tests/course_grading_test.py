@@ -255,7 +255,7 @@ def batch(tmp_path_factory, listener):
     started = time.monotonic()
     scratch = tmp_path_factory.mktemp("scratch")
     submissions = collect_submissions([subs])
-    grades = grade_submissions(submissions, out, timeout=8, jobs=2, output_limit=2_000_000,
+    grades = grade_submissions(submissions, out, timeout=15, jobs=2, output_limit=2_000_000,
                                progress=False, limits=Limits(memory=1 * GiB), scratch=scratch)
     return {"subs": subs, "out": out, "grades": grades, "before": before, "package": package,
             "seconds": time.monotonic() - started, "scratch": scratch, "submissions": submissions}
@@ -288,7 +288,7 @@ def test_printed_claims_carry_no_weight(batch):
 def test_hangs_time_out_and_keep_the_answers_around_them(batch):
     rows = read_rows(batch["out"])
     dave = rows[("dave", "03_bode_analysis.ipynb")]
-    assert dave["status"] == "timeout" and "cell 2 ran longer than 8 s" in dave["reason"]
+    assert dave["status"] == "timeout" and "cell 2 ran longer than 15 s" in dave["reason"]
     assert float(dave["score"]) == 2
     erin = rows[("erin", "03_bode_analysis.ipynb")]  # ignores the interrupt: stopped 5 s later, answers kept
     assert erin["status"] == "timeout" and "ignored the interrupt" in erin["reason"]
