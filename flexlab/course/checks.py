@@ -767,6 +767,12 @@ def _beyond_bounds(requested, settings):
     return ""
 
 
+def _sweep_arrays(data):
+    """(omega, requested, response) of a frequency response's JSON form; KeyError, TypeError or ValueError if unreadable."""
+    return (np.asarray(data["omega"], dtype=float).reshape(-1), np.asarray(data["requested"], dtype=float).reshape(-1),
+            np.array([complex(re, im) for re, im in data["response"]], dtype=complex))
+
+
 def _judge_frequency_response(name, data, context):
     from ..frequency import FrequencyResponse, measure_frequency_response, replay_settings
     from ..plant import LinearPlant, VirtualLab
@@ -777,9 +783,7 @@ def _judge_frequency_response(name, data, context):
     if data.get("type") != "frequency_response":
         return _wrong(f"{name} must be a FrequencyResponse.", "form")
     try:
-        omega = np.asarray(data["omega"], dtype=float).reshape(-1)
-        requested = np.asarray(data["requested"], dtype=float).reshape(-1)
-        response = np.array([complex(re, im) for re, im in data["response"]], dtype=complex)
+        omega, requested, response = _sweep_arrays(data)
     except (KeyError, TypeError, ValueError):
         return _wrong(f"{name} could not be read: it needs frequencies and complex responses.", "form")
     if omega.size != response.size or omega.size == 0:
@@ -842,9 +846,7 @@ def _decode_sweep(data):
     if not isinstance(data, dict) or data.get("type") != "frequency_response":
         return None
     try:
-        omega = np.asarray(data["omega"], dtype=float).reshape(-1)
-        response = np.array([complex(re, im) for re, im in data["response"]], dtype=complex)
-        requested = np.asarray(data["requested"], dtype=float).reshape(-1)
+        omega, requested, response = _sweep_arrays(data)
         return FrequencyResponse(omega, response, float(data.get("lab_time", 0.0)), requested, "u",
                                  data.get("metadata") if isinstance(data.get("metadata"), dict) else {})
     except (KeyError, TypeError, ValueError):
