@@ -138,3 +138,25 @@ def test_a_design_on_the_fitted_model_has_on_the_rig_the_margins_it_was_designed
         nominal = loop_margins(G_rig, design_pi(transfer_functions()[0], wc, pm))
         assert fitted.crossovers[0] == pytest.approx(wc, rel=1e-3) and abs(fitted.phase_margins[0] - pm) < 0.1
         assert abs(nominal.phase_margins[0] - pm) > 5 * abs(fitted.phase_margins[0] - pm)
+
+
+def test_the_nominal_designs_margin_depends_on_how_heavy_the_rig_is():
+    """What notebook 12 shows: the nominal design keeps its margin on this rig (J1 + J2 is the nominal 2 J), but a
+    heavier rig lowers the crossover, where the PI lags more, and costs margin; a lighter one gives some. python-control's
+    stability_margins is the second opinion on the margins."""
+    import control
+
+    from flexlab import design_pi, loop_margins
+
+    wc, pm = 3.0, 60.0
+    design = design_pi(transfer_functions()[0], wc, pm)
+    found = {}
+    for scale in (0.9, 1.0, 1.1):
+        G_rig = VirtualLab(replace(TRUE, J1=scale * TRUE.J1, J2=scale * TRUE.J2)).linear_model()[0, 0]
+        margins = loop_margins(G_rig, design)
+        _, second_opinion, *_ = control.stability_margins(G_rig * design.tf())
+        assert margins.phase_margins.min() == pytest.approx(second_opinion, abs=0.01)
+        found[scale] = margins.phase_margins[0]
+    assert TRUE.J1 + TRUE.J2 == pytest.approx(2 * ShaftParams().J, rel=0.005)
+    assert abs(found[1.0] - pm) < 1.0
+    assert found[1.1] < pm - 1.0 < pm + 1.0 < found[0.9]
