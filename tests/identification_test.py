@@ -160,3 +160,34 @@ def test_the_nominal_designs_margin_depends_on_how_heavy_the_rig_is():
     assert TRUE.J1 + TRUE.J2 == pytest.approx(2 * ShaftParams().J, rel=0.005)
     assert abs(found[1.0] - pm) < 1.0
     assert found[1.1] < pm - 1.0 < pm + 1.0 < found[0.9]
+
+
+@pytest.mark.parametrize("seed", [0, 4])
+def test_on_a_heavier_rig_the_fitted_design_meets_the_specification_with_more_margin(seed):
+    """Notebook 12's heavier rig (10 % more inertia on each flywheel), measured with a short sweep and fitted: the
+    task-7 design on the fit has there the margin it was designed for, and on task 10's closed-loop criteria it
+    beats the nominal design on each (overshoot, settling, load error), both meeting the specification."""
+    from flexlab import check_on_rig, design_pi, loop_margins, run_closed_loop
+    from flexlab.profiles import closed_loop_disturbance, reference_steps
+
+    heavier = replace(TRUE, J1=1.1 * TRUE.J1, J2=1.1 * TRUE.J2)
+    fit = fit_frequency_response(measure_frequency_response(VirtualLab(heavier, seed=seed), sweep_frequencies(12),
+                                                            progress=False))
+    wc, pm = 3.0, 60.0
+    designs = {"nominal": design_pi(transfer_functions()[0], wc, pm),
+               "fitted": design_pi(VirtualLab(fit.lab).linear_model()[0, 0], wc, pm)}
+    G_heavier = VirtualLab(heavier).linear_model()[0, 0]
+    margins, criteria = {}, {}
+    for label, design in designs.items():
+        margins[label] = loop_margins(G_heavier, design).phase_margins[0]
+        r, z = reference_steps()
+        reference = run_closed_loop(VirtualLab(heavier, seed=seed), design.discrete(), r, z)
+        r, z = closed_loop_disturbance()
+        disturbance = run_closed_loop(VirtualLab(heavier, seed=seed), design.discrete(), r, z)
+        criteria[label] = check_on_rig(reference, "reference_steps") + check_on_rig(disturbance,
+                                                                                    "closed_loop_disturbance")
+        assert all(c.passed for c in criteria[label]), label
+    assert abs(margins["fitted"] - pm) < 0.1 and margins["nominal"] < pm - 1.0
+    for fitted, nominal in zip(criteria["fitted"][1:], criteria["nominal"][1:]):  # the clamp's share is 0 for both
+        if "clamp" not in fitted.name:
+            assert fitted.value < nominal.value, fitted.name
