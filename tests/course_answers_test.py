@@ -72,6 +72,29 @@ def own_matrices_converted(p):
     return control.ss2tf(sys[0, 0]), control.ss2tf(sys[0, 1])
 
 
+def own_matrices_sliced(p):
+    """The same matrices, returned as state-space models: the model itself in another form, not a derivation."""
+    c = p.Kv + p.Kt * p.Ku / p.R
+    A = [[-1 / p.T1, 1 / p.T1, 0, 0], [0, -c / p.J, 0, -p.f / p.J], [0, 0, -p.Kv / p.J, p.f / p.J], [0, 1, -1, 0]]
+    B = [[0, 0], [p.Kt / (p.R * p.J), 0], [0, -p.Kt / p.J], [0, 0]]
+    sys = control.StateSpace(A, B, [[1, 0, 0, 0]], [[0, 0]])
+    return sys[0, 0], sys[0, 1]
+
+
+def derived_as_state_space(p):
+    """The derivation, handed in as realisations of the derived transfer functions: right, in another form."""
+    G_, Gz_ = derived(p)
+    return control.ss(G_), control.tf2ss(Gz_)
+
+
+def derived_in_odd_forms(p):
+    """The derivation as a zpk of G and a minimal realisation of a scaled Gz: right, in other forms."""
+    G_, Gz_ = derived(p)
+    scaled = control.tf(7 * Gz_.num[0][0], 7 * Gz_.den[0][0])
+    return control.zpk(G_.zeros(), G_.poles(), G_.num[0][0][0] / G_.den[0][0][0]), control.ss(control.minreal(scaled,
+                                                                                                   verbose=False))
+
+
 def catches_the_refusal(p):
     try:
         transfer_functions(p)
@@ -537,14 +560,16 @@ def test_each_mistake_gets_its_own_hint(task, values, name, phrase, criterion, c
 def test_a_derivation_that_delegates_is_told_why(capsys):
     for function, called in ((transfer_functions, "flexlab's transfer_functions"),
                              (through_state_space, "flexlab's state_space"), (through_ss2tf, "flexlab's state_space"),
-                             (own_matrices_converted, "control.ss2tf"),
+                             (own_matrices_converted, "control.ss of matrices"),
+                             (own_matrices_sliced, "control.ss of matrices"),
                              (catches_the_refusal, "flexlab's transfer_functions")):
         [result] = self_check(1, shaft_transfer_functions=function)
         assert result.score == 0 and result.criterion == "delegates" and called in result.message, result.message
     [forged] = self_check(1, shaft_transfer_functions=raises_its_own_delegated)
     assert forged.score == 0 and forged.criterion == "raises" and "approved" in forged.message
-    [own] = self_check(1, shaft_transfer_functions=derived)  # control.tf on the student's own polynomials is fine
-    assert own.score == 4
+    for own in (derived, derived_as_state_space, derived_in_odd_forms):  # their own polynomials, in any form
+        [result] = self_check(1, shaft_transfer_functions=own)
+        assert result.score == 4, (own.__name__, result.message)
     import sys
 
     assert sys.gettrace() is None  # the hook is gone again

@@ -376,8 +376,9 @@ def _judge_tf_function(name, data, context):
                  "for " + ", ".join(f"{k} = {v:g}" for k, v in changes.items()) + " (the other constants nominal)")
         if "delegated" in case:
             return _wrong(f"{name} calls {case['delegated']}: the question asks for your own formula for G and Gz in "
-                          "the constants (p.J, p.R, ...), so a function that hands the work to the pack's model or to a "
-                          "realisation converter earns no points.", "delegates")
+                          "the constants (p.J, p.R, ...) as transfer functions, so a function that hands the work to "
+                          "the pack's model, builds the state-space model from its matrices or converts one to a "
+                          "transfer function earns no points (control.ss of your own G and Gz is fine).", "delegates")
         if "error" in case:
             return _wrong(f"{name} raised {quoted(case['error'])} {where}.", "raises")
         params = replace(ShaftParams(), **changes)

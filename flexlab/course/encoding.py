@@ -121,7 +121,7 @@ MAX_STATES = 50
 
 
 class Delegated(Exception):
-    """A student's formula called one of the pack's model functions or a realisation converter."""
+    """A student's formula called one of the pack's model functions, converted a state-space model or built one."""
 
 
 def _delegations():
@@ -131,32 +131,53 @@ def _delegations():
 
     from .. import model
 
+    # a state-space model turned into a transfer function skips the derivation; a transfer function turned
+    # into a realisation (control.ss(G), tf2ss) does not, so those stay allowed
     named = {model.transfer_functions: "flexlab's transfer_functions", model.state_space: "flexlab's state_space",
              model.clean_transfer_function: "flexlab's clean_transfer_function",
-             control.ss2tf: "control.ss2tf", control.tf2ss: "control.tf2ss",
-             scipy.signal.ss2tf: "scipy.signal.ss2tf", scipy.signal.tf2ss: "scipy.signal.tf2ss"}
+             control.ss2tf: "control.ss2tf", scipy.signal.ss2tf: "scipy.signal.ss2tf",
+             scipy.signal.ss2zpk: "scipy.signal.ss2zpk"}
     return {getattr(f, "__code__", None): label for f, label in named.items() if hasattr(f, "__code__")}
 
 
+def _inside(frame, module):
+    """Whether the frame's code belongs to the package of ``module`` (its internal calls are not the student's)."""
+    import os
+
+    return frame is not None and frame.f_code.co_filename.startswith(os.path.dirname(module.__file__) + os.sep)
+
+
 def _converting(frame):
-    """What a call of control.tf or control.ss converts (a realisation of the other form), or None."""
+    """What a call converts or builds that the formula question refuses, or None.
+
+    ``control.tf`` of a state-space model (a conversion), and a state-space model built from matrices
+    (``control.ss(A, B, C, D)``, ``StateSpace(A, B, C, D)``) by the student's own code: both are the model
+    itself, not a derivation of G and Gz, whatever form the function then returns. python-control's
+    internal constructions (``control.ss(G)`` of a transfer function builds its matrices) are not the student's.
+    """
     import control
 
-    if frame.f_code is getattr(control.tf, "__code__", None) or frame.f_code is getattr(control.ss, "__code__", None):
+    code = frame.f_code
+    if code is getattr(control.tf, "__code__", None):
         args = frame.f_locals.get("args") or ()
-        converted = control.StateSpace if frame.f_code is control.tf.__code__ else control.TransferFunction
-        if args and isinstance(args[0], converted):
-            return "control.tf of a state-space model" if converted is control.StateSpace else \
-                "control.ss of a transfer function"
+        if args and isinstance(args[0], control.StateSpace):
+            return "control.tf of a state-space model"
+    elif code is getattr(control.ss, "__code__", None) or code is control.StateSpace.__init__.__code__:
+        if _inside(frame.f_back, control):
+            return None
+        args = frame.f_locals.get("args") or ()
+        if len(args) >= 4:  # A, B, C, D: matrices, not one system to convert
+            return "control.ss of matrices (the state-space model itself)"
     return None
 
 
 @contextmanager
 def refusing_delegation():
-    """While a student's formula runs: the pack's model functions and the realisation converters refuse.
+    """While a student's formula runs: the pack's model functions, ss-to-tf conversions and ss constructions refuse.
 
     The question asks for the student's own formula, so a function that calls ``transfer_functions``,
-    ``state_space``, ``control.ss2tf`` or ``control.tf(state_space)`` raises :class:`Delegated`, the
+    ``state_space``, ``control.ss2tf`` or ``control.tf(state_space)``, or builds a state-space model from
+    matrices, raises :class:`Delegated` (``control.ss`` of the student's own G is fine), the
     same in the self-check and in the grader's kernel (a trace hook sees every call, whatever name
     the student imported it under). The hook also notes the first such call, so a function that
     catches the exception (and Python, which stops tracing once a hook raises) changes nothing:
