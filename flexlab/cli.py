@@ -226,6 +226,12 @@ def _grade(args, fail):
         submissions = collect_submissions(args.submissions, task, roster, args.allow_unknown)
     except (ValueError, FileNotFoundError) as exc:
         fail(str(exc))
+    if not submissions:  # a mistyped folder, or a download not unpacked: say so rather than grade nothing
+        archives = sum(name.lower().endswith(".zip") for given in args.submissions
+                       for _, _, files in os.walk(given, followlinks=False) for name in files)
+        fail(f"no notebooks (*.ipynb) in {', '.join(map(str, args.submissions))}"
+             + (f"; {archives} zip file{'s' if archives != 1 else ''} there: unpack the download first" if archives
+                else ""))
     if os.path.exists(args.out) and not os.path.isdir(args.out):
         fail(f"--out {args.out} is a file; it must be a folder")
     if shard:
@@ -257,7 +263,8 @@ def _grade(args, fail):
     for g in grades:
         counts[g.status] = counts.get(g.status, 0) + 1
     summary = ", ".join(f"{n} {status}" for status, n in sorted(counts.items()))
-    print(f"graded {len(grades)} submissions ({summary or 'none'}); results in {args.out}/grades.csv")
+    print(f"graded {len(grades)} submission{'' if len(grades) == 1 else 's'} ({summary or 'none'}); "
+          f"results in {args.out}/grades.csv")
     failures = [g for g in grades if g.reason.startswith("the grader could not")]
     for g in failures:
         print(f"could not grade {_shown(g.file)}: {_shown(g.reason)}", file=sys.stderr)

@@ -231,3 +231,24 @@ def test_the_extensions_points_are_reported_apart(tmp_path):
         ("3", "4", "5", "6")
     assert (rows["ben"]["total"], rows["ben"]["extension"]) == ("4", "0")
     assert rows["ann"]["task12_total"] == "5"
+
+
+def test_refused_files_are_flagged_on_their_students_row_and_nothing_gradable_is_said(tmp_path):
+    """A file refused before it ran (a link, a name without a task number, an unreadable notebook) shows on its
+    student's row; a student whose every file was refused is not 'ok' but 'nothing gradable'."""
+    from flexlab.course.gradebook import make_gradebook
+    from flexlab.course.records import Grade, write_csv, write_journal
+
+    grades = [Grade("ann", "/s/ann/03_bode_analysis.ipynb", 3, 2.0, 2.0, "ok", "fine", ""),
+              Grade("ann", "/s/ann/mine.ipynb", None, 0.0, 0.0, "invalid", "the file name does not start with a task"),
+              Grade("ann", "/s/ann/01_transfer_functions.ipynb", 1, 0.0, 0.0, "invalid", "symbolic link: not read"),
+              Grade("ben", "/s/ben/03_bode_analysis.ipynb", 3, 0.0, 0.0, "invalid", "not a notebook"),
+              Grade("ben", "/s/ben/x.ipynb", None, 0.0, 0.0, "invalid", "the file name does not start with a task")]
+    folder = tmp_path / "grades"
+    folder.mkdir()
+    write_journal(folder, grades)
+    write_csv([g.row() for g in grades], folder / "grades.csv")
+    rows = {r["student"]: r for r in make_gradebook(folder, out_dir=tmp_path / "book").rows}
+    assert set(rows["ann"]["runs_flagged"].split(" ")) >= {"invalid", "mine.ipynb", "01:invalid"}
+    assert (rows["ann"]["status"], rows["ann"]["total"]) == ("ok", "2")
+    assert rows["ben"]["status"] == "nothing gradable" and "invalid x.ipynb" in rows["ben"]["runs_flagged"]

@@ -727,3 +727,26 @@ def test_what_a_killed_grader_leaves_is_removed(tmp_path):
     assert left() == ([], [], [])
     assert subprocess.run(["pgrep", "-f", str(tmp_path / "s")], capture_output=True).stdout == b""
     scratch.rmdir()
+
+
+def test_the_student_is_the_folder_under_the_download_however_deep_the_notebook(tmp_path):
+    """Two students who zipped their work/ folders stay two students; a link keeps the task its name gives."""
+    subs = tmp_path / "subs"
+    write(subs / "s001" / "work" / "03_bode_analysis.ipynb", ["relative_degree_G = 2"], 3)
+    write(subs / "s002" / "work" / "03_bode_analysis.ipynb", ["relative_degree_G = 2"], 3)
+    write(subs / "s003" / "03_bode_analysis.ipynb", ["relative_degree_G = 2"], 3)
+    (subs / "s003" / "deep").mkdir()
+    (subs / "s003" / "deep" / "01_transfer_functions.ipynb").symlink_to("/etc/passwd")
+    found = collect_submissions([subs])
+    assert [(s.student, s.task, s.counted, bool(s.problem)) for s in found] == [
+        ("s001", 3, True, False), ("s002", 3, True, False), ("s003", 1, True, True), ("s003", 3, True, False)]
+    # a student's own folder given: its notebooks are its own
+    assert [s.student for s in collect_submissions([subs / "s003"]) if not s.problem] == ["s003"]
+
+
+def test_a_download_with_no_notebooks_is_refused(tmp_path, capsys):
+    (tmp_path / "subs").mkdir()
+    (tmp_path / "subs" / "all.zip").write_bytes(b"PK")
+    with pytest.raises(SystemExit) as exit_info:
+        main(["grade", str(tmp_path / "subs"), "--out", str(tmp_path / "out")])
+    assert exit_info.value.code == 2 and "unpack the download first" in capsys.readouterr().err

@@ -29,6 +29,17 @@ def test_nothing_a_spreadsheet_would_run_reaches_the_file(tmp_path):
     assert written[CELLS.index("=x")] == "'=x"  # OWASP: a leading apostrophe
 
 
+def test_a_header_is_neutralised_and_read_back_as_written(tmp_path):
+    """Headers hold an instructor's words too (an LMS export's column is named after the --assignment)."""
+    columns = ("Student", "=Lab 3.7A", "@Lab: task 01", "-2")
+    write_csv([dict(zip(columns, ("ann", "1", "2", "3")))], tmp_path / "t.csv", columns)
+    with open(tmp_path / "t.csv", newline="", encoding="utf-8") as fh:
+        header = next(csv.reader(fh))
+    assert header == ["Student", "'=Lab 3.7A", "'@Lab: task 01", "-2"]
+    back, rows = read_csv(tmp_path / "t.csv")
+    assert back == columns and rows == [dict(zip(columns, ("ann", "1", "2", "3")))]
+
+
 def test_restore_undoes_exactly_the_apostrophe():
     assert restore("'=x") == "=x" and restore("'plain") == "'plain" and restore("''=x") == "'=x"
     assert all(restore(neutralise(c)) == c for c in CELLS)

@@ -107,7 +107,7 @@ def test_a_class_with_a_roster_a_deadline_and_the_lms(tmp_path, capsys):
     base = ["grade", str(subs), "--out", str(out), "--roster", str(roster), "--no-progress"]
     with pytest.raises(SystemExit) as exit_info:
         main(base)
-    assert exit_info.value.code == 2 and "match no one on the roster" in capsys.readouterr().err
+    assert exit_info.value.code == 2 and "matches no one on the roster" in capsys.readouterr().err
     os.rename(subs / "=cmd", tmp_path / "elsewhere")
     assert main(base + ["--deadline", DEADLINE, "--times", str(times), "--late-penalty", "0.1"]) == 0
     with open(out / "grades.csv", newline="", encoding="utf-8") as fh:

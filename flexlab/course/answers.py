@@ -81,9 +81,9 @@ ANSWERS = {
         Answer(1, "shaft_transfer_functions", 4, "tf_function",
                "write G and Gz in terms of p.J, p.R, p.Kt, p.Ku, p.Kv, p.f and p.T1, from eq. (1.11)")),
     3: (Answer(3, "relative_degree_G", 1, "whole_number",
-               "count the poles minus the zeros, or read the final slope in dB/decade and divide by -20", 2),
+               "count the poles minus the zeros, or read the final slope in dB/decade and divide by -20", "G"),
         Answer(3, "relative_degree_Gz", 1, "whole_number",
-               "the load acts on the far flywheel: how many integrations lie between z and y?", 4)),
+               "the load acts on the far flywheel: how many integrations lie between z and y?", "Gz")),
     4: (Answer(4, "eigenvalues_A", 2, "roots", "the eigenvalues of sys.A (np.linalg.eigvals)", "eigenvalues"),
         Answer(4, "zeros_G", 2, "roots", "the zeros of G: the roots of its numerator, or the transmission zeros "
                                           "of sys[0, 0]", "zeros_G"),

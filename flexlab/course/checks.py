@@ -494,6 +494,14 @@ def _number(name, data):
     return float(value), None
 
 
+def _whole_number_reference(reference, params):
+    """The relative degree of G or Gz, computed from the model: no answer is written into the pack's files."""
+    from ..model import relative_degree
+
+    G, Gz = _transfer_functions(params)
+    return relative_degree({"G": G, "Gz": Gz}[reference])
+
+
 def _judge_whole_number(name, data, want):
     value, bad = _number(name, data)
     if bad:
@@ -995,7 +1003,7 @@ def judge(spec, data, others, context):
         if spec.kind == "roots":
             return _judge_roots(name, data, context, spec.reference)
         if spec.kind == "whole_number":
-            return _judge_whole_number(name, data, spec.reference)
+            return _judge_whole_number(name, data, _whole_number_reference(spec.reference, context.params))
         if spec.kind == "design":
             return _judge_design(name, data, others, context)
         if spec.kind == "recording":

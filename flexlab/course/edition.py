@@ -188,8 +188,8 @@ notebooks in JupyterLab.
 
 Hand in, as your instructor asks (a course page, an LMS assignment):
 
-- the notebooks in `work/` with their released names (`01_transfer_functions.ipynb` ... `11_conclusion.ipynb`),
-  run from top to bottom and saved, and
+- the notebooks in `work/` with their released names (`01_transfer_functions.ipynb` ... `11_conclusion.ipynb`,
+  and `12_model_identification.ipynb` if you did the extension), run from top to bottom and saved, and
 - `work/flexlab-results.json`.
 
 Keep the names: the grader finds a task by its file name, and of two notebooks of one task only the one

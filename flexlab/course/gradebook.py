@@ -339,7 +339,8 @@ def make_gradebook(grades_dir, sheets=None, out_dir=None, roster=None, allow_unk
         Default: ``grades_dir``.
     roster : Roster, optional
         The class: every rostered student gets a row (those who handed in nothing: 0, status
-        "missing"); graded students not on it are refused, unless ``allow_unknown``.
+        "missing"; those whose every file was invalid, unreadable or a link: 0, status "nothing
+        gradable"); graded students not on it are refused, unless ``allow_unknown``.
     allow_unknown : bool
         Keep graded students who are on no roster (status "not on the roster"; in no LMS export).
     export : {"canvas", "moodle"}, optional
@@ -411,7 +412,9 @@ def make_gradebook(grades_dir, sheets=None, out_dir=None, roster=None, allow_unk
         extension = extension_max = 0.0  # tasks beyond the manual: reported apart, not in the course's total
         problems, unmarked, late = [], 0, []
         for grade in mine_all:
-            if not grade.counted:
+            if grade.task not in tasks:  # a file refused before its task was known (its name): flagged by name
+                problems.append(f"{grade.status} {printable(Path(grade.file).name)}")
+            elif not grade.counted:
                 problems.append(f"{grade.task:02d}:not counted {printable(Path(grade.file).name)}")
         for task in tasks:
             mine = [g for g in mine_all if g.task == task and g.counted]
@@ -451,7 +454,14 @@ def make_gradebook(grades_dir, sheets=None, out_dir=None, roster=None, allow_unk
             total_written += written
             total_taken += taken
             total_max += task_max
-        status = ("missing" if not mine_all else "ok") if person or roster is None else "not on the roster"
+        if person is None and roster is not None:
+            status = "not on the roster"
+        elif not mine_all:
+            status = "missing"
+        elif all(g.status == "invalid" or not g.counted for g in mine_all):
+            status = "nothing gradable"  # handed in, but not one notebook that could be run
+        else:
+            status = "ok"
         unverified = _unverified(g for g in mine_all if g.counted)
         row.update({"auto": f"{total_auto:g}", "written": f"{total_written:g}", "late_penalty": f"{total_taken:g}",
                     "total": f"{total_auto + total_written - total_taken:g}",

@@ -176,20 +176,20 @@ def collect_submissions(paths, task=None, roster=None, allow_unknown=False):
             return  # the same file named twice (or through a folder and by name) is graded once
         seen.add(key)
         student, number = (_student_of(path) if student is None else student), task
-        if not problem and number is None:
+        if number is None:  # a refused file keeps the task its name gives, so it is flagged under that task
             match = _TASK_NAME.match(path.name)
             if match and 1 <= int(match.group(1)) <= LAST_TASK:
                 number = int(match.group(1))
-            else:
+            elif not problem:
                 problem = (f"the file name {printable(path.name)!r} does not start with a task number (NN_name.ipynb, "
                            "as released); give --task N to grade it as task N")
         found.append(Submission(str(path), student, number, problem))
 
-    def refuse(path, kind):
+    def refuse(path, kind, student=None):
         if kind == "symbolic link":
-            add(path, "symbolic link: not followed, not read (hand in the file itself)")
+            add(path, "symbolic link: not followed, not read (hand in the file itself)", student)
         else:
-            add(path, "not a regular file: not read")
+            add(path, "not a regular file: not read", student)
 
     for given in map(Path, paths):
         kind = kind_of(given)
@@ -206,21 +206,25 @@ def collect_submissions(paths, task=None, roster=None, allow_unknown=False):
             continue
         for folder, folders, files in os.walk(given, onerror=None, followlinks=False):
             here = Path(folder)
+            # the student is the folder directly under the one given, however deep inside it a notebook lies
+            # (a student who zipped their work/ folder); a notebook directly in it is its folder's
+            below = here.relative_to(given).parts
+            student = below[0] if below else None
             for name in sorted(folders):
                 if name == ".ipynb_checkpoints":
                     folders.remove(name)
                 elif kind_of(here / name) == "symbolic link":  # listed by os.walk, never entered
                     folders.remove(name)
-                    add(here / name, "symbolic link: a linked folder is not followed, not read", student=name)
+                    add(here / name, "symbolic link: a linked folder is not followed, not read", student=student or name)
             folders.sort()
             for name in sorted(files):
                 if name.endswith(".ipynb"):
                     path = here / name
                     kind = kind_of(path)
                     if kind == "file":
-                        add(path)
+                        add(path, student=student)
                     else:
-                        refuse(path, kind)
+                        refuse(path, kind, student)
     if roster is not None:
         found = _assign_students(found, roster, allow_unknown)
     return _mark_not_counted(sorted(found, key=lambda s: _order(s.student, s.path)))
@@ -242,7 +246,7 @@ def _assign_students(submissions, roster, allow_unknown):
             assigned.append(s)
     if unknown and not allow_unknown:
         folders = sorted({printable(s.student or Path(s.path).name) for s in unknown})
-        raise RosterError(f"{len(folders)} submission folder{'s' if len(folders) != 1 else ''} match no one on the "
+        raise RosterError(f"{len(folders)} submission folder{'s match' if len(folders) != 1 else ' matches'} no one on the "
                           f"roster (by id or email): {', '.join(folders[:20])}"
                           + (f" and {len(folders) - 20} more" if len(folders) > 20 else "")
                           + "; correct the roster or the folders, or pass --allow-unknown to grade them too")

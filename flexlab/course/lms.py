@@ -52,10 +52,13 @@ def _feedback(row):
              f"{_number(row['written'])})"]
     if row.get("status") == "missing":
         parts.append("nothing handed in")
+    elif row.get("status") == "nothing gradable":
+        parts.append("no file that could be graded was handed in")
     if row.get("late"):
         parts.append(f"late: {row['late']}")
     if row.get("written_unmarked") not in ("", "0", None):
-        parts.append(f"{row['written_unmarked']} written answers not marked yet")
+        parts.append(f"{row['written_unmarked']} written answer{'' if row['written_unmarked'] == '1' else 's'} "
+                     "not marked yet")
     return "; ".join(parts)
 
 

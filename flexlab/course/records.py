@@ -98,7 +98,7 @@ def write_csv(rows, path, columns=CSV_COLUMNS):
     try:
         with os.fdopen(fd, "w", newline="", encoding="utf-8") as fh:
             writer = csv.writer(fh)
-            writer.writerow(columns)
+            writer.writerow([neutralise(column) for column in columns])  # a header can hold an instructor's words
             for row in rows:
                 writer.writerow([neutralise(row.get(column, "")) for column in columns])
         os.replace(tmp, path)
@@ -116,6 +116,8 @@ def read_csv(path, encoding="utf-8"):
     """
     with open(path, newline="", encoding=encoding) as fh:
         reader = csv.DictReader(fh)
+        if reader.fieldnames:
+            reader.fieldnames = [restore(name) for name in reader.fieldnames]
         rows = [{key: restore(value) if isinstance(value, str) else value for key, value in row.items()}
                 for row in reader]
         return tuple(reader.fieldnames or ()), rows
