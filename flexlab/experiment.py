@@ -293,6 +293,8 @@ def record_profile(name, plant, replay_from=None, **options):
 
     Raises
     ------
+    TypeError
+        If ``name`` is not a string (the plant given first).
     ValueError
         For an unknown or closed-loop profile name.
     FileNotFoundError
@@ -303,6 +305,9 @@ def record_profile(name, plant, replay_from=None, **options):
     from .profiles import PROFILES, profile
 
     open_loop = ("input_steps", "disturbance_steps")
+    if not isinstance(name, str):  # record_profile(plant, name): the order of run_open_loop, not this one's
+        raise TypeError(f"name must be the profile's name, one of {list(open_loop)} (record_profile(name, plant): the "
+                        f"name comes first), got {type(name).__name__}")
     if name not in open_loop:
         known = f"known open-loop profiles are {list(open_loop)}"
         raise ValueError(f"{name!r} is not an open-loop profile; {known}" if name in PROFILES

@@ -18,6 +18,7 @@ plain redraw of the same figure (``benchmarks/tuner_benchmark.py``).
 from __future__ import annotations
 
 import io
+import numbers
 from dataclasses import replace
 
 import ipywidgets as widgets
@@ -328,7 +329,8 @@ class PITuner(widgets.VBox):
     Parameters
     ----------
     Kp, Ki : float, optional
-        Starting gains (default: the pack's reference design).
+        Starting gains (default Kp = 0.1 V s/rad, Ki = 1 1/s: a slow, safe start). The sliders span Kp 0.01 to
+        2 V s/rad and Ki 0 to 10 1/s; a gain beyond is started at the range's end, and a note says so.
     params : ShaftParams, optional
         Constants other than J, and the starting J.
     spec : DesignSpec, optional
@@ -364,6 +366,15 @@ class PITuner(widgets.VBox):
         self.params = ShaftParams() if params is None else params
         if not isinstance(self.params, ShaftParams):
             raise TypeError(f"params must be a ShaftParams or None, got {type(self.params).__name__}")
+        gains = {}
+        for label, value, low, high, unit in (("Kp", Kp, 0.01, 2.0, "V s/rad"), ("Ki", Ki, 0.0, 10.0, "1/s")):
+            if isinstance(value, bool) or not isinstance(value, numbers.Real) or value != value:
+                raise ValueError(f"{label} must be a number from {low:g} to {high:g} {unit}, got {value!r}")
+            gains[label] = min(max(float(value), low), high)
+            if gains[label] != value:  # a slider would clamp it silently and show another design's verdict
+                print(f"note: {label} = {value:g} {unit} lies beyond the tuner's range ({low:g} to {high:g}); "
+                      f"the tuner starts at {gains[label]:g}")
+        Kp, Ki = gains["Kp"], gains["Ki"]
         self.spec = DesignSpec() if spec is None else spec
         self.step_size = step
         self.dpi = dpi

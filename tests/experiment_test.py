@@ -125,3 +125,10 @@ def test_plateaus_peak_error():
     stretches = plateaus(rec, "r")
     assert stretches[1]["peak_error"] == pytest.approx(50.0)  # at the step itself
     assert math.isnan(plateaus(run_open_loop(LinearPlant(), [1.0] * 10, [0.0] * 10))[0]["peak_error"])
+
+
+def test_record_profile_with_the_plant_first_says_the_order():
+    from flexlab import VirtualLab, record_profile
+
+    with pytest.raises(TypeError, match="the name comes first"):
+        record_profile(VirtualLab(), "input_steps")

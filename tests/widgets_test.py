@@ -112,6 +112,22 @@ def test_tuner_refuses_bad_params():
 
     with pytest.raises(TypeError, match="params must be a ShaftParams"):
         PITuner(params="nominal")
+    for Kp, Ki in ((float("nan"), 1.0), ("0.1", 1.0), (0.1, None)):
+        with pytest.raises(ValueError, match="must be a number from"):
+            PITuner(Kp, Ki)
+    import numpy as np
+
+    assert PITuner(np.float64(0.2), np.int64(2)).kp_slider.value == pytest.approx(0.2)
+
+
+def test_tuner_says_when_a_gain_lies_beyond_its_sliders(capsys):
+    """A slider would clamp -0.2 or 12 silently and show another design's verdict: the tuner says so."""
+    from flexlab import PITuner
+
+    tuner = PITuner(-0.2, 12.0)
+    said = capsys.readouterr().out
+    assert "Kp = -0.2 V s/rad lies beyond the tuner's range (0.01 to 2)" in said and "starts at 10" in said
+    assert (tuner.kp_slider.value, tuner.ki_slider.value) == (0.01, 10.0)
 
 
 # ---------------------------------------------------------------- the feedback form

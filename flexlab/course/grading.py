@@ -317,11 +317,15 @@ def _feedback_name(submission):
 
 
 def _read_notebook(data):
+    import warnings
+
     import nbformat
 
     try:
-        nb = nbformat.reads(data.decode("utf-8"), as_version=4)
-        nbformat.validate(nb)
+        with warnings.catch_warnings():  # a notebook's cells without ids (older nbformat) are not the grader's news
+            warnings.simplefilter("ignore")
+            nb = nbformat.reads(data.decode("utf-8"), as_version=4)
+            nbformat.validate(nb)
     except Exception as exc:  # corrupt JSON, wrong structure, not UTF-8
         first = (str(exc).splitlines() or [""])[0]
         raise ValueError(f"not a valid notebook: {type(exc).__name__} (the file's words: {quoted(first)})") from None
