@@ -359,6 +359,9 @@ class PITuner(widgets.VBox):
 
     CROSSOVER_MARKS = 8
 
+    #: The sliders' ranges of the gains: (lowest, highest, unit).
+    RANGES = {"Kp": (0.01, 2.0, "V s/rad"), "Ki": (0.0, 10.0, "1/s")}
+
     def __init__(self, Kp=0.1, Ki=1.0, params=None, spec=None, step=50.0, dpi=72):
         from .pi import DesignSpec
         from .profiles import staircase
@@ -367,7 +370,7 @@ class PITuner(widgets.VBox):
         if not isinstance(self.params, ShaftParams):
             raise TypeError(f"params must be a ShaftParams or None, got {type(self.params).__name__}")
         gains = {}
-        for label, value, low, high, unit in (("Kp", Kp, 0.01, 2.0, "V s/rad"), ("Ki", Ki, 0.0, 10.0, "1/s")):
+        for (label, (low, high, unit)), value in zip(self.RANGES.items(), (Kp, Ki)):
             if isinstance(value, bool) or not isinstance(value, numbers.Real) or value != value:
                 raise ValueError(f"{label} must be a number from {low:g} to {high:g} {unit}, got {value!r}")
             gains[label] = min(max(float(value), low), high)
@@ -382,9 +385,10 @@ class PITuner(widgets.VBox):
         self._models = {}  # J -> (G, its response on omega): moving Kp or Ki does not change them
         self._reference = staircase([0.0, self.step_size], [0.5, 4.5], self.spec.Ts)
         common = dict(continuous_update=False, style={"description_width": "initial"}, layout=widgets.Layout(width="520px"))
-        self.kp_slider = widgets.FloatSlider(value=Kp, min=0.01, max=2.0, step=0.001, readout_format=".3f",
+        (kp_low, kp_high, _), (ki_low, ki_high, _) = self.RANGES.values()
+        self.kp_slider = widgets.FloatSlider(value=Kp, min=kp_low, max=kp_high, step=0.001, readout_format=".3f",
                                              description="Kp [V s/rad]", **common)
-        self.ki_slider = widgets.FloatSlider(value=Ki, min=0.0, max=10.0, step=0.01, readout_format=".2f",
+        self.ki_slider = widgets.FloatSlider(value=Ki, min=ki_low, max=ki_high, step=0.01, readout_format=".2f",
                                              description="Ki [1/s]", **common)
         self.j_slider = widgets.FloatSlider(value=self.params.J * 1e6, min=min(100.0, self.params.J * 5e5),
                                             max=max(1600.0, self.params.J * 2e6), step=2.0, readout_format=".0f",

@@ -140,35 +140,35 @@ def _delegations():
     return {getattr(f, "__code__", None): label for f, label in named.items() if hasattr(f, "__code__")}
 
 
-def _inside(frame, module):
-    """Whether the frame's code belongs to the package of ``module`` (its internal calls are not the student's)."""
-    import os
-
-    return frame is not None and frame.f_code.co_filename.startswith(os.path.dirname(module.__file__) + os.sep)
-
-
-def _converting(frame):
-    """What a call converts or builds that the formula question refuses, or None.
+def _constructions():
+    """Code object -> a check of the call's frame: what that call of control.tf, control.ss or StateSpace
+    converts or builds that the formula question refuses, or None.
 
     ``control.tf`` of a state-space model (a conversion), and a state-space model built from matrices
     (``control.ss(A, B, C, D)``, ``StateSpace(A, B, C, D)``) by the student's own code: both are the model
     itself, not a derivation of G and Gz, whatever form the function then returns. python-control's
     internal constructions (``control.ss(G)`` of a transfer function builds its matrices) are not the student's.
     """
+    import os
+
     import control
 
-    code = frame.f_code
-    if code is getattr(control.tf, "__code__", None):
+    package = os.path.dirname(control.__file__) + os.sep
+
+    def tf_of(frame):
         args = frame.f_locals.get("args") or ()
-        if args and isinstance(args[0], control.StateSpace):
-            return "control.tf of a state-space model"
-    elif code is getattr(control.ss, "__code__", None) or code is control.StateSpace.__init__.__code__:
-        if _inside(frame.f_back, control):
+        return "control.tf of a state-space model" if args and isinstance(args[0], control.StateSpace) else None
+
+    def ss_of(frame):
+        caller = frame.f_back
+        if caller is not None and caller.f_code.co_filename.startswith(package):
             return None
-        args = frame.f_locals.get("args") or ()
-        if len(args) >= 4:  # A, B, C, D: matrices, not one system to convert
+        if len(frame.f_locals.get("args") or ()) >= 4:  # A, B, C, D: matrices, not one system to convert
             return "control.ss of matrices (the state-space model itself)"
-    return None
+        return None
+
+    checks = {control.tf: tf_of, control.ss: ss_of, control.StateSpace.__init__: ss_of}
+    return {f.__code__: check for f, check in checks.items() if hasattr(f, "__code__")}
 
 
 @contextmanager
@@ -185,12 +185,14 @@ def refusing_delegation():
     """
     import sys
 
-    forbidden = _delegations()
+    forbidden, constructions = _delegations(), _constructions()  # built once: the hook runs on every call
     seen = {"called": None}
 
     def tracer(frame, event, arg):
         if event == "call":
-            label = forbidden.get(frame.f_code) or _converting(frame)
+            label = forbidden.get(frame.f_code)
+            if label is None and frame.f_code in constructions:
+                label = constructions[frame.f_code](frame)
             if label:
                 seen["called"] = seen["called"] or label
                 raise Delegated(label)
