@@ -311,6 +311,10 @@ def _judge_tf(name, data, context, reference_name):
     diagnoses.append((_mismatch(got, _reference_responses(other_params)[reference_name]),
                       f"{name} is the transfer function for {_inertia_text(other_params.J)}; this notebook runs with "
                       f"{_inertia_text(context.params.J)}.", "J"))
+    for constant, message, criterion in _LEFT_OUT:  # the model with one damping term gone
+        without = replace(context.params, **{constant: getattr(context.params, constant) * 1e-12})
+        diagnoses.append((_mismatch(got, _reference_responses(without)[reference_name]), message.format(name=name),
+                          criterion))
     reference = _transfer_functions(context.params)[0 if reference_name == "G" else 1]
     num, den = reference.num[0][0], reference.den[0][0]
     for factor in (2 * np.pi, 1 / (2 * np.pi)):  # s in Hz: G(2π s) or G(s / 2π)
@@ -319,6 +323,9 @@ def _judge_tf(name, data, context, reference_name):
     for candidate, message, criterion in diagnoses:
         if _close(candidate):
             return _wrong(message, criterion)
+    factor = _gain_factor(name, got, want, context.params)
+    if factor:
+        return _wrong(factor, "gain factor")
     term = _coefficient_diagnosis(name, data, num, den)
     if term:
         return _wrong(term, "a term missing")
@@ -328,6 +335,45 @@ def _judge_tf(name, data, context, reference_name):
                       "Use more significant figures (or the exact constants).", "precision")
     off = "by more than 100 %" if fit[0] > 1 else f"by up to {100 * fit[0]:.0f} %"
     return _wrong(f"{name} does not match the model's frequency response (its magnitude is off {off}).", "wrong")
+
+
+#: Damping terms a derivation can drop whole: (constant set to nothing, hint, criterion).
+_LEFT_OUT = (
+    ("Ku", "{name} lacks the back-emf: the motor's induced voltage Ku ω1 brakes flywheel 1 like a damper, so its "
+           "damping is c1 = Kv + Kt Ku / R, not Kv alone.", "back-emf missing"),
+    ("Kv", "{name} lacks the bearings' viscous friction Kv (on both flywheels).", "friction missing"),
+)
+
+
+def _gain_factor(name, got, want, params):
+    """A hint when the answer has the model's poles and zeros but another gain; None otherwise.
+
+    The factor itself is not said (it would give the answer away), only a constant it equals: a
+    division by R left out is the commonest.
+    """
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = got / want
+    if not np.all(np.isfinite(ratio)):
+        return None
+    k = float(np.median(np.abs(ratio)))
+    if abs(k - 1) <= 0.05:  # within the precision hint's band: digits, not a factor
+        return None
+    if not (np.abs(np.abs(ratio) / k - 1).max() <= MAGNITUDE_TOLERANCE
+            and np.degrees(np.abs(np.angle(ratio))).max() <= PHASE_TOLERANCE):
+        return None
+    named = [("R", params.R), ("Kt / R", params.Kt / params.R), ("Kt", params.Kt), ("Ku", params.Ku), ("J", params.J),
+             ("f", params.f), ("T1", params.T1)]  # the likeliest first; some are equal at the nominal constants
+    for times, template in ((True, "{name} has the model's poles and zeros, but its gain is the model's times {c}: a "
+                                   "division by {c} is missing, or a factor {c} too many"),
+                            (False, "{name} has the model's poles and zeros, but its gain is the model's divided by "
+                                    "{c}: a factor {c} is missing, or a division by {c} too many")):
+        equal = [label for label, value in named
+                 if math.isclose(k, value if times else 1 / value, rel_tol=MAGNITUDE_TOLERANCE)]
+        if equal:
+            also = f" ({equal[0]} equals {' and '.join(equal[1:])} at these constants)" if len(equal) > 1 else ""
+            return template.format(name=name, c=equal[0]) + also + "."
+    return (f"{name} has the model's poles and zeros, but not its gain: look at the constants in front (the motor's "
+            "Kt / R for G, Kt for Gz).")
 
 
 def _coefficient_diagnosis(name, data, num, den):
