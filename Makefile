@@ -11,16 +11,19 @@
 PYTHON ?= python3
 VENV ?= .venv
 BIN := $(VENV)/bin
-STAMP := $(VENV)/.flexlab-installed
+# the set-up is named by what it installs, by content (a checkout that only touched the files' times reinstalls nothing)
+DEPS := $(shell $(PYTHON) -c 'import hashlib; print(hashlib.sha256(open("pyproject.toml", "rb").read() + open("constraints.txt", "rb").read()).hexdigest()[:16])' 2>/dev/null)
+STAMP := $(VENV)/.flexlab-installed-$(DEPS)
 
 WORKSPACE ?= work
 
 .PHONY: lab solutions test run bench edition refresh lock clean
 
-$(STAMP): pyproject.toml constraints.txt
+$(STAMP):
 	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else "flexlab needs Python 3.11 or newer: run make with PYTHON=python3.11 (or newer)")'
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -c constraints.txt -e ".[test]"
+	@rm -f $(VENV)/.flexlab-installed*
 	@touch $@
 
 # root (a container) must say so to JupyterLab; everyone else starts it plainly

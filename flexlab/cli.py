@@ -2,6 +2,7 @@
 
 * ``flexlab workspace [DIR]``: release the exercises into a student's workspace (``make lab``), never
   overwriting a file in it;
+* ``flexlab handin [DIR]``: zip the workspace's notebooks and results to hand in (``make handin``);
 * ``flexlab run [--out DIR] [--jobs N]``: execute every notebook headlessly into DIR (with HTML copies);
 * ``flexlab release [--out DIR]``: write the student version of every notebook;
 * ``flexlab edition [--out DIR]``: write the student edition (and its zip) to hand the class;
@@ -74,6 +75,10 @@ def _parser():
 
     workspace = sub.add_parser("workspace", help="release the exercises into a student's workspace (make lab)")
     workspace.add_argument("folder", nargs="?", default="work", help="the workspace (default: work)")
+
+    handin = sub.add_parser("handin", help="zip the workspace's notebooks and results to hand in (make handin)")
+    handin.add_argument("folder", nargs="?", default="work", help="the workspace (default: work)")
+    handin.add_argument("--out", default=None, help="the zip to write (default: hand-in.zip beside the workspace)")
 
     run = sub.add_parser("run", help="execute every notebook headlessly into a folder, with HTML copies")
     run.add_argument("--out", default="build/run", help="output folder (default: build/run)")
@@ -299,6 +304,18 @@ def main(argv=None):
             print(f"{c.name} has a new version; your copy is unchanged, the new one is {c.path}")
         if not added and not updated:
             print(f"your workspace {args.folder}/ is up to date")
+        return 0
+    if args.command == "handin":
+        from .course.release import hand_in
+
+        try:
+            zipped, names, notes = hand_in(args.folder, args.out)
+        except OSError as exc:
+            fail(str(exc))
+        print(f"{zipped}: {len(names)} files ({', '.join(n.split('/', 1)[1] for n in names)})")
+        for note in notes:
+            print(f"  {note}")
+        print(f"hand in {zipped} as your course asks (its LMS assignment, say)")
         return 0
     if args.command == "run":
         from .course.notebooks import find_notebooks, run_notebooks

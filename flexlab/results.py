@@ -11,12 +11,12 @@ earlier task has not been done.
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 import control
+
+from .atomicfile import write_atomic
 
 __all__ = ["DEFAULT_RESULTS_FILE", "to_jsonable", "save_results", "load_results", "get_result", "summarise"]
 
@@ -118,15 +118,7 @@ def save_results(task, values, path=DEFAULT_RESULTS_FILE):
     section.update(to_jsonable(dict(values)))
     data[key] = section
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=".results-", suffix=".json", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            json.dump(data, fh, indent=2, sort_keys=True)
-            fh.write("\n")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_atomic(path, json.dumps(data, indent=2, sort_keys=True) + "\n")
     return section
 
 

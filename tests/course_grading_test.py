@@ -517,6 +517,16 @@ def test_folders_are_expanded_each_file_once(tmp_path):
     assert [s.task for s in collect_submissions([a], task=7)] == [7]
 
 
+def test_an_update_copy_is_never_counted_even_alone(tmp_path):
+    write(tmp_path / "subs" / "ann" / "03_bode_analysis.ipynb", ["relative_degree_G = 2"], 3)
+    write(tmp_path / "subs" / "ann" / "03_bode_analysis.update.ipynb", ["relative_degree_G = 2"], 3)
+    write(tmp_path / "subs" / "ben" / "03_bode_analysis.update.ipynb", ["relative_degree_G = 2"], 3)
+    found = {(s.student, Path(s.path).name): s for s in collect_submissions([tmp_path / "subs"])}
+    assert found[("ann", "03_bode_analysis.ipynb")].counted
+    for key in (("ann", "03_bode_analysis.update.ipynb"), ("ben", "03_bode_analysis.update.ipynb")):
+        assert not found[key].counted and "is an update copy" in found[key].problem and found[key].task == 3
+
+
 def test_shards_merged_equal_one_run_and_incomplete_sets_are_refused(tmp_path, capsys):
     subs = tmp_path / "subs"
     for k in range(5):

@@ -76,6 +76,17 @@ def test_release_leaves_no_solution_anywhere(path):
     assert nbformat.writes(source) == nbformat.writes(nbformat.read(path, as_version=4))
 
 
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
+def test_releasing_a_released_notebook_changes_nothing(path):
+    # the edition's own make lab releases its (released) notebooks into work/ again: cell for cell, metadata included
+    once = release_notebook(nbformat.read(path, as_version=4))
+    twice = release_notebook(once)
+    assert nbformat.writes(twice) == nbformat.writes(once)
+    assert [c.metadata for c in twice.cells] == [c.metadata for c in once.cells]
+    assert any("flexlab" in c.metadata for c in twice.cells) == any(
+        "solution" in c.metadata.get("tags", []) for c in nbformat.read(path, as_version=4).cells)
+
+
 def test_release_command_writes_every_notebook(tmp_path, capsys):
     assert main(["release", "--out", str(tmp_path)]) == 0
     assert sorted(p.name for p in tmp_path.glob("*.ipynb")) == [p.name for p in NOTEBOOKS]
@@ -111,9 +122,46 @@ def test_the_workspace_is_released_once_and_never_overwritten(tmp_path, capsys):
     assert mine.read_bytes() == edited
     fresh = work / NOTEBOOKS[0].name.replace(".ipynb", ".update.ipynb")
     assert "An erratum." in fresh.read_text()
+    # it opens with what changed against the version the student's copy came from, by heading
+    note = nbformat.read(fresh, as_version=4).cells[0]
+    assert note.metadata["tags"] == ["flexlab-update-note"]
+    heading = nbformat.read(NOTEBOOKS[0], as_version=4).cells[0].source.splitlines()[0].lstrip("# ")
+    assert f"- added: a markdown cell under *{heading}*" in note.source
+    assert note.source.count("- ") == 1 and "is not" in note.source  # one change; the update copy is not graded
     # announced once: the next run has nothing new to say
     assert {c.action for c in update_workspace(work, find_notebooks(sources))} == {"unchanged"}
     assert mine.read_bytes() == edited
+
+
+def test_an_update_lists_the_changed_and_removed_cells_and_reads_old_workspaces(tmp_path):
+    sources = tmp_path / "sources"
+    sources.mkdir()
+    (sources / NOTEBOOKS[2].name).write_bytes(NOTEBOOKS[2].read_bytes())
+    work = tmp_path / "work"
+    update_workspace(work, find_notebooks(sources))
+    changed = nbformat.read(sources / NOTEBOOKS[2].name, as_version=4)
+    question = next(i for i, c in enumerate(changed.cells) if c.source.startswith("## Question 3.2"))
+    changed.cells[question].source += "\n\n(Hint: count the bends.)"
+    removed = next(i for i, c in enumerate(changed.cells) if c.source.startswith("## Question 3.3"))
+    del changed.cells[removed + 2]  # the answer place of 3.3
+    nbformat.write(changed, sources / NOTEBOOKS[2].name)
+    update_workspace(work, find_notebooks(sources))
+    note = nbformat.read(work / NOTEBOOKS[2].name.replace(".ipynb", ".update.ipynb"), as_version=4).cells[0].source
+    assert "- changed: a markdown cell under *Question 3.2" in note
+    assert "- removed: a markdown cell under *Question 3.3" in note and note.count("\n- ") == 2
+    # a workspace recorded by an older edition (a digest only): compared with the student's copy, answers aside
+    manifest = json.loads((work / MANIFEST).read_text())
+    manifest[NOTEBOOKS[2].name] = "0" * 64
+    (work / MANIFEST).write_text(json.dumps(manifest))
+    mine = nbformat.read(work / NOTEBOOKS[2].name, as_version=4)
+    for cell in mine.cells:
+        if "answer" in cell.metadata.get("tags", []):
+            cell.source = "my answer"
+    nbformat.write(mine, work / NOTEBOOKS[2].name)
+    update_workspace(work, find_notebooks(sources))
+    note = nbformat.read(work / NOTEBOOKS[2].name.replace(".ipynb", ".update.ipynb"), as_version=4).cells[0].source
+    assert "against your notebook" in note and "- changed: a markdown cell under *Question 3.2" in note
+    assert "Question 3.1" not in note  # the student's answers are not the instructor's changes
 
 
 def test_the_workspace_command(tmp_path, capsys):

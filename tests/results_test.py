@@ -22,7 +22,25 @@ def test_round_trip_and_merge(tmp_path):
     np.testing.assert_allclose(data["task01"]["G"]["num"], G.num[0][0])
     np.testing.assert_allclose(data["task01"]["G"]["den"], G.den[0][0])
     assert get_result(7, "Kp", path=path) == 0.256
-    assert not list(tmp_path.glob(".results-*")), "temporary file left behind"
+    assert not [p for p in tmp_path.iterdir() if p.name != "results.json"], "temporary file left behind"
+
+
+def test_the_results_file_gets_the_permissions_of_the_students_other_files(tmp_path):
+    import os
+    import stat
+
+    old = os.umask(0o022)
+    try:
+        notebook = tmp_path / "01_transfer_functions.ipynb"
+        notebook.write_text("{}")
+        path = tmp_path / "flexlab-results.json"
+        save_results(7, {"Kp": 0.256}, path)
+        assert stat.S_IMODE(path.stat().st_mode) == stat.S_IMODE(notebook.stat().st_mode) == 0o644
+        path.chmod(0o640)  # a mode the student chose is kept when the file is written again
+        save_results(7, {"Ki": 2.1}, path)
+        assert stat.S_IMODE(path.stat().st_mode) == 0o640 and get_result(7, "Kp", path=path) == 0.256
+    finally:
+        os.umask(old)
 
 
 def test_complex_values_become_pairs():

@@ -17,8 +17,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from dataclasses import dataclass, field
 
 from ..results import EXTENSION_TASKS  # noqa: F401  (re-exported: the tasks whose points are reported apart)
@@ -300,18 +298,9 @@ def verdict_line(result):
 # ---------------------------------------------------------------------------- capture in the grader's kernel
 
 def _write_atomically(data, path):
-    folder = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=".answers-", suffix=".json", dir=folder)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            json.dump(data, fh)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
+    from ..atomicfile import write_atomic
+
+    write_atomic(path, json.dumps(data))
 
 
 def install_capture(task, path):

@@ -83,11 +83,20 @@ def feedback_page(grade, written_points=None):
         for r in grade.results)
     table = (f"<table border='1' cellpadding='4'><tr><th>answer</th><th>verdict</th><th>points</th><th>feedback</th>"
              f"</tr>{rows}</table>" if rows else "<p>(no automatically graded answers)</p>")
-    written = []
+    written, unpaired = [], 0
     for answer in grade.written:
-        label = f"Question {html.escape(str(answer['question']))}" if answer.get("question") else "Other answer"
+        if answer.get("question") is None:
+            unpaired += 1
+            written.append(f"<h3>Unpaired answer {unpaired}</h3><p><i>This cell could be paired with no question: its "
+                           "metadata is missing and it does not follow a question's cell as released. Your instructor "
+                           "reads it and marks it under the question it answers.</i></p>"
+                           f"<h4>Answer</h4>{_markdown_text(answer['text'])}")
+            continue
         points = answer.get("points")
-        header = label + (f" ({points:g} points)" if points is not None else "")
+        header = f"Question {html.escape(str(answer['question']))}" + (f" ({points:g} points)" if points is not None
+                                                                         else "")
+        if answer.get("paired") == "place":
+            header += " <small>(found after the question's cell: the answer cell's metadata was missing)</small>"
         marked = written_points.get(answer.get("question"))
         verdict = ""
         if marked is not None:

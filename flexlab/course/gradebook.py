@@ -35,6 +35,9 @@ __all__ = ["SHEET_COLUMNS", "GradebookError", "write_sheet", "read_sheets", "mak
 
 SHEET_COLUMNS = ("student", "task", "question", "file", "prompt", "answer", "available", "rubric", "points", "comment")
 NOT_ANSWERED = "not answered (pre-filled)"
+UNPAIRED = "paired with no question: if it answers one, mark it on that question's row"
+UNPAIRED_PROMPT = ("(an answer cell that could be paired with no question: its metadata is missing and it does not "
+                   "follow a question's cell as released)")
 #: A feedback page's name in grades.csv, as the grader writes it (any other is not written to)
 _FEEDBACK_PAGE = re.compile(r"feedback/[A-Za-z0-9_.-]+\.html")
 
@@ -45,7 +48,7 @@ class GradebookError(ValueError):
 
 def _question_key(question):
     """Natural order of question ids: "3.2" before "3.10"."""
-    return tuple(int(p) if p.isdigit() else p for p in re.split(r"[.\s]", str(question)))
+    return tuple((0, int(p), "") if p.isdigit() else (1, 0, p) for p in re.split(r"[.\s]", str(question)))
 
 
 def _plain(markdown):
@@ -54,21 +57,45 @@ def _plain(markdown):
 
 
 def sheet_rows(grades):
-    """The rows of ``written.csv`` for a list of :class:`~flexlab.course.grading.Grade` (their written answers)."""
+    """The rows of ``written.csv`` for a list of :class:`~flexlab.course.grading.Grade` (their written answers).
+
+    An answer paired with no question gets a row of its own (question ``unpaired N``, no points of its
+    own): the assistant marks it under the question it answers, whose row is then left blank rather
+    than pre-filled with 0.
+    """
     rows = []
     for grade in grades:
+        unpaired = sum(answer.get("question") is None for answer in grade.written)
+        count = 0
         for answer in grade.written:
             if answer.get("question") is None:
-                continue  # an answer cell that names no question: shown on the feedback page, not marked here
+                count += 1
+                student, task, question, file = _answer_key(grade, unpaired_id(count))
+                rows.append({"student": student, "task": task, "question": question, "file": file,
+                             "prompt": UNPAIRED_PROMPT, "answer": _plain(answer["text"]), "available": "0",
+                             "rubric": "", "points": "", "comment": UNPAIRED})
+                continue
             answered = answer.get("answered")
             student, task, question, file = _answer_key(grade, answer["question"])
+            empty_comment = NOT_ANSWERED if not unpaired else (
+                f"no answer under this question; this notebook has {unpaired} unpaired answer"
+                f"{'s' if unpaired != 1 else ''}: see those rows")
             rows.append({"student": student, "task": grade.task, "question": answer["question"],
                          "file": file, "prompt": _plain(answer.get("prompt", "")),
                          "answer": _plain(answer["text"]) if answered else "", "available": f"{answer['points']:g}",
-                         "rubric": answer.get("rubric", ""), "points": "" if answered else "0",
-                         "comment": "" if answered else NOT_ANSWERED})
+                         "rubric": answer.get("rubric", ""), "points": "" if answered or unpaired else "0",
+                         "comment": "" if answered else empty_comment})
     rows.sort(key=lambda r: (int(r["task"]), _question_key(r["question"]), r["student"], r["file"]))
     return rows
+
+
+def unpaired_id(number):
+    """The sheet's name of a notebook's ``number``-th answer paired with no question."""
+    return f"unpaired {number}"
+
+
+def _is_unpaired(question):
+    return str(question).startswith("unpaired ")
 
 
 def _answer_key(grade, question):
@@ -143,6 +170,9 @@ def _read_mark(row, name, line, known, students, questions, seen):
     seen[key] = line
     available = known[key]
     points = _number(row.get("points", ""), name, line, "points")
+    if points and _is_unpaired(key[2]):
+        raise GradebookError(f"{name}, row {line}, column points: an unpaired answer carries no points of its own; "
+                             "give them on the row of the question it answers")
     if points is not None and not 0 <= points <= available:
         raise GradebookError(f"{name}, row {line}, column points: {points:g} is outside 0 to {available:g}")
     mark = Mark(points, available, (row.get("comment") or "").strip(), name, line)
@@ -380,11 +410,16 @@ def make_gradebook(grades_dir, sheets=None, out_dir=None, roster=None, allow_unk
             raise GradebookError(f"{len(unknown)} graded student{'s are' if len(unknown) != 1 else ' is'} not on the "
                                  f"roster: {', '.join(unknown[:20])}{' ...' if len(unknown) > 20 else ''}; pass "
                                  "--allow-unknown to keep them (they are in no LMS export)")
-    known = {}
+    known, questions_total = {}, 0
     for grade in grades:
+        count = 0
         for answer in grade.written:
             if answer.get("question") is not None:
                 known[_answer_key(grade, answer["question"])] = float(answer["points"])
+                questions_total += 1
+            else:
+                count += 1
+                known[_answer_key(grade, unpaired_id(count))] = 0.0
     if not sheets:  # the sheet flexlab grade wrote, if there is one (a class without written questions has none)
         sheets = [grades_dir / "written.csv"] if (grades_dir / "written.csv").is_file() else []
     marks = read_sheets(list(sheets), known)
@@ -493,7 +528,7 @@ def make_gradebook(grades_dir, sheets=None, out_dir=None, roster=None, allow_unk
             exported = write_export(export, rows, roster, tasks, out_dir, assignment, export_columns)
         except ValueError as exc:
             raise GradebookError(str(exc)) from None
-    return Gradebook(out_dir, len(rows), len(known), marked_total, flags, rows, exported,
+    return Gradebook(out_dir, len(rows), questions_total, marked_total, flags, rows, exported,
                      sum(r["status"] == "missing" for r in rows))
 
 

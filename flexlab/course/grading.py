@@ -48,6 +48,7 @@ from pathlib import Path
 from ..results import LAST_TASK
 from .feedback import feedback_page
 from .files import FileRefused, kind_of, read_regular
+from .release import UPDATE_SUFFIX
 from .records import (CSV_COLUMNS, Grade, append_journal, printable, quoted, read_grades, read_journal, write_csv,
                       write_journal)
 
@@ -183,7 +184,11 @@ def collect_submissions(paths, task=None, roster=None, allow_unknown=False):
             elif not problem:
                 problem = (f"the file name {printable(path.name)!r} does not start with a task number (NN_name.ipynb, "
                            "as released); give --task N to grade it as task N")
-        found.append(Submission(str(path), student, number, problem))
+        update_copy = path.name.endswith(UPDATE_SUFFIX) and not problem
+        if update_copy:
+            problem = (f"not counted: {quoted(printable(path.name))} is an update copy (a newer release of the notebook, "
+                       "written beside the student's own by make lab); the notebook with the released name is graded")
+        found.append(Submission(str(path), student, number, problem, counted=not update_copy))
 
     def refuse(path, kind, student=None):
         if kind == "symbolic link":
@@ -349,7 +354,8 @@ def _written_records(nb, task):
 
     return [{"question": a.question.id if a.question else None, "text": a.text, "answered": a.answered,
              "points": a.question.points if a.question else None, "prompt": a.question.text if a.question else "",
-             "rubric": a.question.rubric if a.question else ""} for a in written_answers(nb, task)]
+             "rubric": a.question.rubric if a.question else "", "paired": a.paired}
+            for a in written_answers(nb, task)]
 
 
 def _load_answers(sandbox):

@@ -21,12 +21,14 @@ with their odd bytes as ``\\xNN`` escapes (:func:`printable`); the journal keeps
 from __future__ import annotations
 
 import csv
+import io
 import json
 import os
 import re
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
+
+from ..atomicfile import write_atomic
 
 __all__ = ["CSV_COLUMNS", "JOURNAL", "Grade", "neutralise", "restore", "printable", "quoted", "write_csv", "read_csv",
            "read_journal", "append_journal", "write_journal", "read_grades"]
@@ -93,18 +95,12 @@ def quoted(text, limit=200):
 
 def write_csv(rows, path, columns=CSV_COLUMNS):
     """Write ``rows`` (dicts) to ``path`` atomically, every cell neutralised; a reader never sees half a file."""
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=".flexlab-", suffix=".csv", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", newline="", encoding="utf-8") as fh:
-            writer = csv.writer(fh)
-            writer.writerow([neutralise(column) for column in columns])  # a header can hold an instructor's words
-            for row in rows:
-                writer.writerow([neutralise(row.get(column, "")) for column in columns])
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    buffer = io.StringIO(newline="")
+    writer = csv.writer(buffer)
+    writer.writerow([neutralise(column) for column in columns])  # a header can hold an instructor's words
+    for row in rows:
+        writer.writerow([neutralise(row.get(column, "")) for column in columns])
+    write_atomic(path, buffer.getvalue())
 
 
 def read_csv(path, encoding="utf-8"):
@@ -197,15 +193,7 @@ def append_journal(out_dir, grade):
 
 def write_journal(out_dir, grades):
     """Start the journal afresh with ``grades`` (atomically: a crash leaves the old journal or the new one)."""
-    path = Path(out_dir) / JOURNAL
-    fd, tmp = tempfile.mkstemp(prefix=".flexlab-", suffix=".jsonl", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.writelines(json.dumps(g.to_journal()) + "\n" for g in grades)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    write_atomic(Path(out_dir) / JOURNAL, "".join(json.dumps(g.to_journal()) + "\n" for g in grades))
 
 
 def read_grades(folder):
