@@ -41,8 +41,12 @@ Statuses in grades.csv:
   invalid  not a readable notebook, a symbolic link or special file, no task number, or a
            second notebook of a task by one student (not counted)
 
-A course: --roster class.csv (id, name, email) matches each folder to a student by id or email
-and refuses folders on no roster (--allow-unknown grades them too); --deadline with --times (the
+An LMS's download as it comes: --lms canvas|moodle DOWNLOAD (its zip or folder), with the LMS's
+class export as --roster (Canvas's gradebook export, Moodle's grading worksheet or participants
+list); every file is accounted for in DIR/download.csv.
+
+A course: --roster class.csv (id, name, email, or an LMS export) matches each folder to a student
+by id or email and refuses folders on no roster (--allow-unknown grades them too); --deadline with --times (the
 LMS's submission times; default: the files' times) records how late each came, and
 --late-penalty takes that fraction per day started, up to --late-cap. Nothing late is dropped.
 
@@ -117,8 +121,13 @@ def _parser():
     grade.add_argument("--allow-real-rig", action="store_true",
                        help="let plausible recordings of a real rig earn points (they cannot be replayed; off by "
                             "default: the pack's rig is the virtual one)")
+    grade.add_argument("--lms", default=None, choices=_lms_names(),
+                       help="SUBMISSION is this LMS's download as it gives it (its zip, or the folder it unpacks to): "
+                            "each file is given to its student by the LMS's file names")
     grade.add_argument("--roster", default=None, metavar="CSV",
-                       help="the class (columns id, name, email): folders are matched by id or email; others refused")
+                       help="the class: the pack's id, name, email table, or the LMS's own export (Canvas's "
+                            "gradebook export, Moodle's grading worksheet or participants list); folders are "
+                            "matched by id or email (or the download's name); others refused")
     grade.add_argument("--allow-unknown", action="store_true", help="grade folders that are on no roster too")
     grade.add_argument("--deadline", default=None, metavar="ISO-TIME",
                        help="e.g. 2026-12-20T23:59:00+01:00: later submissions are late by the days started")
@@ -139,10 +148,12 @@ def _parser():
                       help="filled-in grading sheets (default: GRADES/written.csv); several are merged")
     book.add_argument("--out", required=True, help="output folder (gradebook.csv, report.html, feedback/)")
     book.add_argument("--roster", default=None, metavar="CSV",
-                      help="the class (columns id, name, email): every rostered student gets a row")
+                      help="the class (as for grade: the pack's table or the LMS's export): every rostered student "
+                           "gets a row")
     book.add_argument("--allow-unknown", action="store_true", help="keep graded students who are on no roster")
-    book.add_argument("--export", default=None, choices=("canvas", "moodle"),
-                      help="also write the LMS's import file (needs --roster)")
+    book.add_argument("--export", default=None, choices=_lms_names(),
+                      help="also write the LMS's import file (needs --roster; with the LMS's own export as the "
+                           "roster, in the form that LMS re-imports)")
     book.add_argument("--export-columns", default="total", choices=("total", "tasks"),
                       help="the export's grade columns: the total (default) or one per task")
     book.add_argument("--assignment", default="flexlab", help="the assignment's name in the LMS (default flexlab)")
@@ -150,6 +161,13 @@ def _parser():
     refresh = sub.add_parser("refresh", help="re-execute committed notebooks in place (maintainers)")
     refresh.add_argument("notebook", nargs="*", help="notebooks to refresh (default: all)")
     return parser
+
+
+def _lms_names():
+    """The LMSs ``--lms`` and ``--export`` take, from their registry (importing it costs no numerics)."""
+    from .course.lms import REGISTRY
+
+    return tuple(REGISTRY)
 
 
 def _whole(value, name, minimum=1):
@@ -180,10 +198,19 @@ def _fraction(value, name):
 
 
 def _grade(args, fail):
+    import contextlib
+
+    with contextlib.ExitStack() as held:
+        return _grade_held(args, fail, held)
+
+
+def _grade_held(args, fail, held):
     from .course.grading import (GradingInterrupted, cleanup, collect_submissions, grade_submissions, merge_grades,
                                  parse_shard, select_shard, validate_timeout)
     from .course.locks import GraderBusy
-    from .course.roster import LatePolicy, parse_time, read_roster, read_times
+    from .course.lms import lms as lms_named
+    from .course.lms import read_roster
+    from .course.roster import LatePolicy, parse_time, read_times
     from .course.sandbox import Limits, SandboxUnavailable, describe_limits, parse_size
 
     if args.cleanup:
@@ -209,7 +236,7 @@ def _grade(args, fail):
         verify_budget = None if args.verify_budget is None else validate_timeout(args.verify_budget, "--verify-budget")
         jobs = _cores() if args.jobs is None else _whole(args.jobs, "--jobs")
         task = None if args.task is None else _whole(args.task, "--task")
-        from .results import LAST_TASK
+        from .tasks import LAST_TASK
 
         if task is not None and not 1 <= task <= LAST_TASK:
             raise ValueError(f"--task must be a task number from 1 to {LAST_TASK}, got {args.task!r}")
@@ -228,7 +255,26 @@ def _grade(args, fail):
             print("warning: --deadline without --times: the submission times are the files' modification times, "
                   "which an archive carries over from the student's machine; give the LMS's times with --times",
                   file=sys.stderr)
-        submissions = collect_submissions(args.submissions, task, roster, args.allow_unknown)
+        download = system = None
+        if args.lms:
+            from .course.lms.download import RECORD, stage_download
+            from .course.locks import OutputLock
+
+            if len(args.submissions) != 1:
+                raise ValueError(f"--lms takes one download (its zip, or the folder it unpacks to), got "
+                                 f"{len(args.submissions)}")
+            if os.path.exists(args.out) and not os.path.isdir(args.out):
+                raise ValueError(f"--out {args.out} is a file; it must be a folder")
+            system = lms_named(args.lms)
+            held.enter_context(OutputLock(args.out))  # the grading below takes it again, without a gap between
+            download = stage_download(args.submissions[0], system, args.out)
+            print(f"{system.title} download: {download.summary()}; every file in {args.out}/{RECORD}")
+            paths = [download.folder]
+        else:
+            paths = args.submissions
+        submissions = collect_submissions(paths, task, roster, args.allow_unknown, download, system)
+    except GraderBusy as exc:
+        fail(str(exc))
     except (ValueError, FileNotFoundError) as exc:
         fail(str(exc))
     if not submissions:  # a mistyped folder, or a download not unpacked: say so rather than grade nothing
@@ -363,7 +409,7 @@ def main(argv=None):
 
         from .course.locks import GraderBusy, OutputLock
 
-        from .course.roster import read_roster
+        from .course.lms import read_roster
 
         if os.path.exists(args.out) and not os.path.isdir(args.out):
             fail(f"--out {args.out} is a file; it must be a folder")

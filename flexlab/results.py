@@ -17,15 +17,12 @@ import numpy as np
 import control
 
 from .atomicfile import write_atomic
+from .tasks import EXTENSION_TASKS, LAST_TASK, RESULTS_FILE  # noqa: F401  (EXTENSION_TASKS: re-exported)
 
 __all__ = ["DEFAULT_RESULTS_FILE", "to_jsonable", "save_results", "load_results", "get_result", "summarise"]
 
 #: Default file name, resolved against the working directory (the notebooks' folder in Jupyter).
-DEFAULT_RESULTS_FILE = "flexlab-results.json"
-#: The tasks: 1 to 11 of the manual, and 12, the identification extension.
-LAST_TASK = 12
-#: Tasks beyond the manual: graded like the others, their points reported apart from the course's total.
-EXTENSION_TASKS = (12,)
+DEFAULT_RESULTS_FILE = RESULTS_FILE
 
 
 def _task_key(task):

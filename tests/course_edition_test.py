@@ -1,17 +1,13 @@
 """The student edition: nothing in it gives a solution away, and it works alone in an empty folder."""
 
 import json
-import shutil
-import subprocess
-import sys
 import zipfile
 from pathlib import Path
 
-import nbformat
 import pytest
 
 from flexlab.course.edition import _rubrics, build_edition, solution_traces
-from flexlab.course.notebooks import NOTEBOOKS_DIR, find_notebooks
+from flexlab.course.notebooks import find_notebooks
 
 RUBRICS = _rubrics(find_notebooks())
 
@@ -29,7 +25,12 @@ def test_the_edition_holds_what_a_student_needs(edition):
     assert not [p for p in edition.rglob("*") if p.name in ("tests", "benchmarks", ".ci") or p.suffix == ".pyc"]
     makefile = (edition / "Makefile").read_text()
     assert '".[lab]"' in makefile and "test" not in makefile.replace("the first time", "")
-    assert "make lab" in (edition / "README.md").read_text()
+    readme = (edition / "README.md").read_text()
+    for told in ("make lab", "make setup", "make handin", "hand-in.zip", "flexlab-results.json",
+                 "`NN_name.update.ipynb` files are never counted", "unpack it over this folder", "`work/` is not in "
+                 "the zip"):
+        assert told in readme, told
+    assert "hand-in.zip" in (edition / ".gitignore").read_text()
 
 
 def test_nothing_in_the_folder_or_the_zip_gives_a_solution_away(edition, tmp_path):
@@ -45,45 +46,8 @@ def test_nothing_in_the_folder_or_the_zip_gives_a_solution_away(edition, tmp_pat
     assert solution_traces(tmp_path / "flexlab-lab", RUBRICS)
 
 
-def answered(released, source):
-    """The released notebook with the instructor's answers in its answer places (cell by cell)."""
-    for mine, theirs in zip(released.cells, source.cells):
-        if mine.cell_type == "code" and mine.source != theirs.source:
-            mine.source = theirs.source  # the solution, as the source has it
-    return released
-
-
-RUN = """
-import sys, nbformat
-from nbclient import NotebookClient
-from flexlab.course.notebooks import ipc_kernel_manager
-nb = nbformat.read(sys.argv[1], as_version=4)
-NotebookClient(nb, timeout=300, kernel_name="python3", resources={"metadata": {"path": sys.argv[2]}},
-               kernel_manager_class=ipc_kernel_manager()).execute()
-nbformat.write(nb, sys.argv[1])
-"""
-
-
-def test_the_edition_works_alone_in_an_empty_folder(edition, tmp_path):
-    student = tmp_path / "downloads" / "flexlab-lab"
-    shutil.copytree(edition, student)
-    done = subprocess.run(["make", "setup"], cwd=student, capture_output=True, text=True, timeout=900)
-    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
-    python = student / ".venv" / "bin" / "python"
-    found = subprocess.run([str(python), "-c", "import flexlab, sys; print(flexlab.__file__); "
-                            "import importlib.util as u; print(u.find_spec('pytest') is None, u.find_spec('papermill') is None)"],
-                           capture_output=True, text=True, check=True, cwd=student).stdout.split()
-    assert found[0].startswith(str(student)) and found[1:] == ["True", "True"]  # its own package, no test tools
-    for name in ("01_transfer_functions.ipynb", "04_poles_and_zeros.ipynb"):
-        mine = student / "work" / name
-        nb = answered(nbformat.read(mine, as_version=4), nbformat.read(NOTEBOOKS_DIR / name, as_version=4))
-        nbformat.write(nb, mine)
-        run = subprocess.run([str(python), "-c", RUN, str(mine), str(mine.parent)], capture_output=True, text=True,
-                             timeout=600, cwd=student)
-        assert run.returncode == 0, run.stderr[-3000:]
-        text = "".join(o.get("text", "") for c in nbformat.read(mine, as_version=4).cells if c.cell_type == "code"
-                       for o in c.get("outputs", []))
-        assert "✔" in text and "✘" not in text, text[-2000:]
+# The edition set up in an empty folder with its own make setup, answered, handed in and graded: the whole path,
+# in course_path_test.py.
 
 
 def test_a_rebuild_keeps_the_published_repositorys_history(tmp_path):

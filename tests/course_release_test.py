@@ -174,3 +174,34 @@ def test_the_workspace_command(tmp_path, capsys):
     with pytest.raises(SystemExit) as exit_info:
         main(["workspace", str(tmp_path / "file")])
     assert exit_info.value.code == 2 and "is a file" in capsys.readouterr().err
+
+
+def test_hand_in_zips_the_students_notebooks_and_says_what_it_left_out(tmp_path, capsys):
+    from flexlab.course.release import hand_in
+
+    sources = tmp_path / "sources"
+    sources.mkdir()
+    for path in NOTEBOOKS[:3]:
+        (sources / path.name).write_bytes(path.read_bytes())
+    work = tmp_path / "work"
+    update_workspace(work, find_notebooks(sources))
+    mine = nbformat.read(work / NOTEBOOKS[0].name, as_version=4)
+    mine.cells.append(nbformat.v4.new_markdown_cell("my notes"))
+    nbformat.write(mine, work / NOTEBOOKS[0].name)  # touched, never run
+    (work / NOTEBOOKS[1].name.replace(".ipynb", ".update.ipynb")).write_text("{}")
+    (work / "flexlab-results.json").write_text("{}")
+    (work / "scratch.py").write_text("x = 1")
+    zipped, names, notes = hand_in(work)
+    assert zipped == tmp_path / "hand-in.zip"
+    assert names == [f"work/{NOTEBOOKS[0].name}", "work/flexlab-results.json"]
+    import zipfile
+
+    assert zipfile.ZipFile(zipped).namelist() == names
+    text = "\n".join(notes)
+    assert "update copy is not graded" in text and f"left out {NOTEBOOKS[1].name}: untouched" in text
+    assert f"{NOTEBOOKS[0].name}: " in text and "never ran" in text
+    assert main(["handin", str(work), "--out", str(tmp_path / "mine.zip")]) == 0
+    assert "mine.zip: 2 files" in capsys.readouterr().out
+    with pytest.raises(SystemExit):
+        main(["handin", str(tmp_path / "nowhere")])
+    assert "not a folder: run make lab first" in capsys.readouterr().err

@@ -19,7 +19,7 @@ import json
 import math
 from dataclasses import dataclass, field
 
-from ..results import EXTENSION_TASKS  # noqa: F401  (re-exported: the tasks whose points are reported apart)
+from ..tasks import EXTENSION_TASKS  # noqa: F401  (re-exported: the tasks whose points are reported apart)
 from .checks import Context, judge
 from .encoding import encode
 

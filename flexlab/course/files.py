@@ -12,7 +12,14 @@ from __future__ import annotations
 import os
 import stat
 
-__all__ = ["FileRefused", "read_regular", "kind_of"]
+from ..tasks import RESULTS_FILE
+
+__all__ = ["FileRefused", "read_regular", "kind_of", "MAX_NOTEBOOK_BYTES", "MAX_RESULTS_BYTES", "RESULTS_FILE"]
+
+#: A submitted notebook larger than this is not read (invalid).
+MAX_NOTEBOOK_BYTES = 20_000_000
+#: The student's results file (handed over between tasks), given to their runs up to this size.
+MAX_RESULTS_BYTES = 1_000_000
 
 
 class FileRefused(ValueError):

@@ -27,7 +27,7 @@ from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..results import EXTENSION_TASKS
+from ..tasks import EXTENSION_TASKS
 from .feedback import feedback_page
 from .records import Grade, printable, read_csv, read_grades, read_journal, write_csv
 
@@ -248,6 +248,7 @@ class Gradebook:
     rows: list = field(default_factory=list)
     exported: Path = None
     missing: int = 0
+    export_notes: list = field(default_factory=list)
 
     @property
     def partial(self):
@@ -259,7 +260,8 @@ class Gradebook:
         return (f"gradebook of {self.students} students in {self.out_dir}/gradebook.csv"
                 + (f" ({self.missing} handed in nothing)" if self.missing else "") + f"; {state}; "
                 f"{self.flags} runs flagged; report in {self.out_dir}/report.html"
-                + (f"; LMS import file {self.exported}" if self.exported else ""))
+                + (f"; LMS import file {self.exported}" if self.exported else "")
+                + "".join(f"\nbefore importing: {note}" for note in self.export_notes))
 
 
 def _load_grades(folder):
@@ -525,11 +527,11 @@ def make_gradebook(grades_dir, sheets=None, out_dir=None, roster=None, allow_unk
         from .lms import write_export
 
         try:
-            exported = write_export(export, rows, roster, tasks, out_dir, assignment, export_columns)
+            exported, export_notes = write_export(export, rows, roster, tasks, out_dir, assignment, export_columns)
         except ValueError as exc:
             raise GradebookError(str(exc)) from None
     return Gradebook(out_dir, len(rows), questions_total, marked_total, flags, rows, exported,
-                     sum(r["status"] == "missing" for r in rows))
+                     sum(r["status"] == "missing" for r in rows), export_notes if export is not None else [])
 
 
 def _task_maximum(grades, task):

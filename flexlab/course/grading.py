@@ -45,9 +45,9 @@ import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..results import LAST_TASK
+from ..tasks import LAST_TASK
 from .feedback import feedback_page
-from .files import FileRefused, kind_of, read_regular
+from .files import MAX_NOTEBOOK_BYTES, MAX_RESULTS_BYTES, RESULTS_FILE, FileRefused, kind_of, read_regular
 from .release import UPDATE_SUFFIX
 from .records import (CSV_COLUMNS, Grade, append_journal, printable, quoted, read_grades, read_journal, write_csv,
                       write_journal)
@@ -58,13 +58,8 @@ __all__ = ["Submission", "Grade", "collect_submissions", "grade_submissions", "G
            "cleanup"]
 
 STATUSES = ("ok", "error", "timeout", "invalid")
-#: A submission larger than this is invalid.
-MAX_NOTEBOOK_BYTES = 20_000_000
 #: An answers file larger than this is an error.
 MAX_ANSWER_BYTES = 10_000_000
-#: The student's results file (handed over between tasks), given to their runs up to this size.
-MAX_RESULTS_BYTES = 1_000_000
-RESULTS_FILE = "flexlab-results.json"
 #: Seconds a whole notebook may run by default (notebook 08, the longest, takes well under a minute).
 NOTEBOOK_TIMEOUT = 1200.0
 BATCH = "batch.json"
@@ -92,6 +87,7 @@ class Submission:
     task: int | None
     problem: str = ""
     counted: bool = True
+    notes: tuple = ()
 
     @property
     def key(self):
@@ -137,7 +133,7 @@ def _student_of(path):
     return path.parent.name if path.parent != Path(".") else ""
 
 
-def collect_submissions(paths, task=None, roster=None, allow_unknown=False):
+def collect_submissions(paths, task=None, roster=None, allow_unknown=False, download=None, lms=None):
     """The submissions named by ``paths`` (files, or folders searched for ``*.ipynb``), each once.
 
     No link is followed: a symbolic link among them (to a notebook, or to a folder) and anything
@@ -156,6 +152,13 @@ def collect_submissions(paths, task=None, roster=None, allow_unknown=False):
         the submission carries the student's id.
     allow_unknown : bool
         Grade folders that are on no roster too (under their folder's name); by default they are refused.
+    download : Download, optional
+        An LMS download unpacked by :func:`flexlab.course.lms.download.stage_download` (``paths`` is then
+        its folder): its refused notebooks are that student's invalid submissions, what the LMS says of a
+        student (late) goes into their grades' notes, and the names it gives match the roster when the
+        LMS's key does not.
+    lms : LMS, optional
+        The download's LMS (how it spells names).
 
     Returns
     -------
@@ -230,27 +233,38 @@ def collect_submissions(paths, task=None, roster=None, allow_unknown=False):
                         add(path, student=student)
                     else:
                         refuse(path, kind, student)
+    names = {}
+    if download is not None:
+        from dataclasses import replace
+
+        for path, student, reason in download.refused:
+            add(Path(path), reason, student)
+        found = [replace(s, notes=tuple(download.notes.get(s.student, ()))) for s in found]
+        names = download.names
     if roster is not None:
-        found = _assign_students(found, roster, allow_unknown)
+        found = _assign_students(found, roster, allow_unknown, names, lms.name_key if lms is not None else None)
     return _mark_not_counted(sorted(found, key=lambda s: _order(s.student, s.path)))
 
 
-def _assign_students(submissions, roster, allow_unknown):
-    """The submissions with each folder's rostered student id (matched by id or email)."""
+def _assign_students(submissions, roster, allow_unknown, names=None, name_key=None):
+    """The submissions with each folder's rostered student id (matched by id, email, or the download's name)."""
     from dataclasses import replace
 
     from .roster import RosterError
 
+    names = names or {}
     assigned, unknown = [], []
     for s in submissions:
-        match = roster.match(s.student) if s.student else None
+        match = roster.match(s.student, names.get(s.student), name_key) if s.student else None
         if match is not None:
             assigned.append(replace(s, student=match.id))
         else:
             unknown.append(s)
             assigned.append(s)
     if unknown and not allow_unknown:
-        folders = sorted({printable(s.student or Path(s.path).name) for s in unknown})
+        folders = sorted({printable(s.student or Path(s.path).name) + (f" ({printable(names[s.student])})"
+                                                                        if s.student in names else "")
+                          for s in unknown})
         raise RosterError(f"{len(folders)} submission folder{'s match' if len(folders) != 1 else ' matches'} no one on the "
                           f"roster (by id or email): {', '.join(folders[:20])}"
                           + (f" and {len(folders) - 20} more" if len(folders) > 20 else "")
@@ -465,7 +479,7 @@ class _Batch:
             nb = _read_notebook(data)
         except ValueError as exc:
             return self.invalid(submission, str(exc), sha), None
-        notes = []
+        notes = list(submission.notes)
         claimed = _claimed_task(nb)
         if claimed is not None and claimed != submission.task:
             notes.append(f"the notebook's metadata says task {claimed}; graded as task {submission.task}, from its name")

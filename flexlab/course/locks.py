@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import fcntl
 import os
-import tempfile
 from pathlib import Path
 
 __all__ = ["GraderBusy", "OutputLock", "UidRange", "UIDS_PER_GRADER", "FIRST_UID", "state_dir", "hold_alive_lock",
@@ -91,6 +90,9 @@ class OutputLock:
     """
 
     NAME = ".flexlab-lock"
+    #: The folders this process holds, and how many times: a holder may take its own folder again (the grader
+    #: unpacks an LMS download into its --out folder, then grades there, without a gap another grader could use).
+    _held = {}
 
     def __init__(self, folder):
         self.path = Path(folder) / self.NAME
@@ -98,17 +100,29 @@ class OutputLock:
 
     def __enter__(self):
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.fd = _try_lock(self.path)
-        if self.fd is None:
+        key = os.path.realpath(self.path)
+        if key in OutputLock._held:
+            fd, count = OutputLock._held[key]
+            OutputLock._held[key] = (fd, count + 1)
+            return self
+        fd = _try_lock(self.path)
+        if fd is None:
             raise GraderBusy(f"another grader (PID {_holder(self.path)}) is writing into {self.path.parent}: wait "
                              "for it to finish, or choose another --out")
-        _write_pid(self.fd)
+        _write_pid(fd)
+        OutputLock._held[key] = (fd, 1)
+        self.fd = key
         return self
 
     def __exit__(self, *exc):
-        if self.fd is not None:
-            os.close(self.fd)  # the file stays: removing it would let a third process lock another inode
-            self.fd = None
+        key = os.path.realpath(self.path)
+        fd, count = OutputLock._held.get(key, (None, 0))
+        if count > 1:
+            OutputLock._held[key] = (fd, count - 1)
+        elif fd is not None:
+            del OutputLock._held[key]
+            os.close(fd)  # the file stays: removing it would let a third process lock another inode
+        self.fd = None
 
 
 class UidRange:

@@ -39,7 +39,7 @@ CSV_COLUMNS = ("student", "file", "task", "score", "max_score", "status", "reaso
 #: The journal of a grading run, in its ``--out`` folder: one JSON line per graded submission.
 JOURNAL = ".flexlab-journal.jsonl"
 
-_FORMULA = re.compile(r"^'*[=+\-@\t\r]")
+_FORMULA = re.compile(r"^'*(=|[+\-@].|[\t\r])", re.S)  # a lone "-" (an LMS's "no date") is no formula
 _NUMBER = re.compile(r"^-?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
 
 

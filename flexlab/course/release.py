@@ -28,6 +28,7 @@ import re
 from pathlib import Path
 
 from ..atomicfile import write_atomic
+from ..tasks import RESULTS_FILE
 
 __all__ = ["STUB", "ANSWER_PLACEHOLDER", "strip_solution_code", "release_notebook", "release_notebooks",
            "update_workspace", "WorkspaceChange", "answer_placeholder", "MANIFEST", "UPDATE_SUFFIX", "hand_in",
@@ -309,8 +310,9 @@ HAND_IN = "hand-in.zip"
 def hand_in(workspace="work", out=None):
     """Zip what a student hands in: the task notebooks under their released names and the results file.
 
-    Left out, and said why: update copies (``NN_name.update.ipynb``, never graded), JupyterLab's
-    checkpoints, and anything else in the workspace. A notebook saved with code cells that never
+    Left out, and said why: update copies (``NN_name.update.ipynb``, never graded), notebooks untouched
+    since they were released into the workspace (nothing in them to grade), JupyterLab's checkpoints, and
+    anything else in the workspace. A notebook saved with code cells that never
     ran is put in, and named, since the grader runs it anyway but the student may have meant to.
 
     Parameters
@@ -332,13 +334,22 @@ def hand_in(workspace="work", out=None):
         raise NotADirectoryError(f"the workspace {workspace} is not a folder: run make lab first")
     out = Path(out) if out is not None else workspace.parent / HAND_IN
     task_name = re.compile(r"^\d\d_[^/]*\.ipynb$")
+    try:
+        manifest = json.loads((workspace / MANIFEST).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        manifest = {}
+    released = {name: entry.get("digest") if isinstance(entry, dict) else entry for name, entry in
+                (manifest.items() if isinstance(manifest, dict) else ())}
     put, notes = [], []
     for path in sorted(workspace.iterdir()):
         if path.name.endswith(UPDATE_SUFFIX):
             notes.append(f"left out {path.name}: an update copy is not graded (copy what you need into your own "
                          "notebook)")
+        elif path.name in released and path.is_file() and _digest(path.read_text(encoding="utf-8",
+                                                                                 errors="replace")) == released[path.name]:
+            notes.append(f"left out {path.name}: untouched since it was copied into {workspace.name}/")
         elif path.is_file() and not path.is_symlink() and (task_name.match(path.name)
-                                                             or path.name == "flexlab-results.json"):
+                                                             or path.name == RESULTS_FILE):
             put.append(path)
             if path.suffix == ".ipynb":
                 try:
@@ -346,8 +357,8 @@ def hand_in(workspace="work", out=None):
                 except (OSError, ValueError):
                     notes.append(f"{path.name} is not a readable notebook: it is handed in as it is")
                     continue
-                unrun = sum(c.get("cell_type") == "code" and c.get("execution_count") is None
-                            and "".join(c.get("source", "")).strip() for c in cells)
+                unrun = sum(1 for c in cells if c.get("cell_type") == "code" and c.get("execution_count") is None
+                            and "".join(c.get("source", "")).strip())
                 if unrun:
                     notes.append(f"{path.name}: {unrun} code cell{'s' if unrun != 1 else ''} never ran (Run All "
                                  "and save before handing in, if you meant to)")

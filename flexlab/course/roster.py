@@ -15,14 +15,15 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass
+import unicodedata
+from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
 
 from .records import read_csv
 
-__all__ = ["RosterError", "Student", "Roster", "read_roster", "parse_time", "LatePolicy", "read_times",
-           "submission_time"]
+__all__ = ["RosterError", "Student", "Roster", "read_roster", "read_plain_roster", "checked_students", "parse_time",
+           "LatePolicy", "read_times", "submission_time"]
 
 
 class RosterError(ValueError):
@@ -31,20 +32,35 @@ class RosterError(ValueError):
 
 @dataclass(frozen=True)
 class Student:
-    """One enrolled student."""
+    """One enrolled student: the roster's id (an LMS's own key for its exports), name and email.
+
+    ``fields`` keeps the LMS's own columns of the student's row (Canvas's SIS ids and section, a Moodle
+    worksheet's row as it came), which the import file gives back.
+    """
 
     id: str
     name: str
     email: str
+    fields: dict = field(default_factory=dict, compare=False, hash=False, repr=False)
+
+
+def _email_key(text):
+    return unicodedata.normalize("NFC", str(text)).strip().casefold()
 
 
 class Roster:
-    """The enrolled students, in the roster's order, found by id or by email."""
+    """The enrolled students, in the roster's order, found by id, by email, or by name.
 
-    def __init__(self, students):
+    ``kind`` says which form the roster came in (``plain``, ``canvas``, ``moodle-worksheet``,
+    ``moodle-participants``); ``columns`` and ``rows`` are the file's own, for an import file that goes
+    back in the same form.
+    """
+
+    def __init__(self, students, kind="plain", columns=(), rows=(), source="", notes=()):
         self.students = list(students)
+        self.kind, self.columns, self.rows, self.source, self.notes = kind, tuple(columns), list(rows), source, notes
         self.by_id = {s.id: s for s in self.students}
-        self.by_email = {s.email.lower(): s for s in self.students if s.email}
+        self.by_email = {_email_key(s.email): s for s in self.students if s.email}
 
     def __len__(self):
         return len(self.students)
@@ -52,13 +68,71 @@ class Roster:
     def __iter__(self):
         return iter(self.students)
 
-    def match(self, folder):
-        """The student a submission folder belongs to (by id, else by email), or None."""
-        return self.by_id.get(folder) or self.by_email.get(str(folder).strip().lower())
+    def match(self, folder, name=None, name_key=None):
+        """The student a submission folder belongs to, or None.
+
+        By id, else by email (Unicode NFC, case folded), else, when an LMS download names the student
+        (``name``, compared through the LMS's ``name_key``), by a name that only one rostered student has.
+        """
+        found = self.by_id.get(folder) or self.by_email.get(_email_key(folder))
+        if found is None and name and name_key is not None:
+            same = [s for s in self.students if s.name and name_key(s.name) == name_key(name)]
+            found = same[0] if len(same) == 1 else None
+        return found
+
+
+def checked_students(found, source):
+    """The students of a roster's rows, each given once.
+
+    Parameters
+    ----------
+    found : list of (int, str, Student)
+        The file's line, the name of the id's column, the student.
+    source : str
+        The roster's name, for messages.
+
+    Raises
+    ------
+    RosterError
+        For an empty id, or an id or email given twice, naming the rows (at most 20 problems listed).
+    """
+    students, problems, ids, emails = [], [], {}, {}
+    for line, column, student in found:
+        if not student.id:
+            problems.append(f"roster {source}, row {line}, column {column}: empty")
+            continue
+        if student.id in ids:
+            problems.append(f"roster {source}, rows {ids[student.id]} and {line}: the id {student.id!r} twice")
+            continue
+        key = _email_key(student.email)
+        if key and key in emails:
+            problems.append(f"roster {source}, rows {emails[key]} and {line}: the email {student.email!r} twice")
+            continue
+        ids[student.id] = line
+        if key:
+            emails[key] = line
+        students.append(student)
+    if problems:
+        raise RosterError("\n".join(problems[:20]) + (f"\n... and {len(problems) - 20} more" if len(problems) > 20
+                                                      else ""))
+    return students
+
+
+def read_plain_roster(columns, rows, source):
+    """The roster of a table in the pack's own form (columns ``id``, ``name``, ``email``; others kept in ``fields``)."""
+    missing = [c for c in ("id", "name", "email") if c not in columns]
+    if missing:
+        raise RosterError(f"roster {source}: the columns {', '.join(missing)} are missing (it needs id, name, "
+                          "email)")
+    found = [(line, "id", Student(*(str(row.get(c) or "").strip() for c in ("id", "name", "email")),
+                                  fields=dict(row))) for line, row in enumerate(rows, start=2)]
+    return Roster(checked_students(found, source), columns=columns, rows=rows, source=source)
 
 
 def read_roster(path):
-    """Read a roster CSV (columns id, name, email).
+    """Read a roster CSV in the pack's own form (columns id, name, email).
+
+    :func:`flexlab.course.lms.read_roster` reads an LMS's class export as well.
 
     Raises
     ------
@@ -72,31 +146,7 @@ def read_roster(path):
         columns, rows = read_csv(path, encoding="utf-8-sig")
     except (UnicodeDecodeError, ValueError) as exc:
         raise RosterError(f"roster {path.name} is not a CSV file in UTF-8 ({exc})") from None
-    missing = [c for c in ("id", "name", "email") if c not in columns]
-    if missing:
-        raise RosterError(f"roster {path.name}: the columns {', '.join(missing)} are missing (it needs id, name, "
-                          "email)")
-    students, problems, ids, emails = [], [], {}, {}
-    for line, row in enumerate(rows, start=2):
-        student = Student(*(str(row.get(c) or "").strip() for c in ("id", "name", "email")))
-        if not student.id:
-            problems.append(f"roster {path.name}, row {line}, column id: empty")
-            continue
-        if student.id in ids:
-            problems.append(f"roster {path.name}, rows {ids[student.id]} and {line}: the id {student.id!r} twice")
-            continue
-        key = student.email.lower()
-        if key and key in emails:
-            problems.append(f"roster {path.name}, rows {emails[key]} and {line}: the email {student.email!r} twice")
-            continue
-        ids[student.id] = line
-        if key:
-            emails[key] = line
-        students.append(student)
-    if problems:
-        raise RosterError("\n".join(problems[:20]) + (f"\n... and {len(problems) - 20} more" if len(problems) > 20
-                                                      else ""))
-    return Roster(students)
+    return read_plain_roster(columns, rows, path.name)
 
 
 def parse_time(text, name="--deadline"):
