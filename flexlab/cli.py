@@ -134,6 +134,9 @@ def _parser():
     grade.add_argument("--times", default=None, metavar="CSV",
                        help="submission times (columns student, file, time), as an LMS download gives them; "
                             "default: the files' modification times")
+    grade.add_argument("--timezone", default=None, metavar="ZONE",
+                       help="the course's time zone (an IANA name, e.g. Europe/Zurich; default UTC): times written "
+                            "without a zone in --deadline and --times are taken in it, not in this machine's")
     grade.add_argument("--late-penalty", default="0", help="fraction of the points taken per day late (default 0)")
     grade.add_argument("--late-cap", default="1", help="the most the late penalty takes, a fraction (default 1)")
     grade.add_argument("--cleanup", action="store_true",
@@ -156,6 +159,8 @@ def _parser():
                            "roster, in the form that LMS re-imports)")
     book.add_argument("--export-columns", default="total", choices=("total", "tasks"),
                       help="the export's grade columns: the total (default) or one per task")
+    book.add_argument("--export-extension", action="store_true",
+                      help="also a column with the extension's points (task 12; apart from the course's total)")
     book.add_argument("--assignment", default="flexlab", help="the assignment's name in the LMS (default flexlab)")
 
     refresh = sub.add_parser("refresh", help="re-execute committed notebooks in place (maintainers)")
@@ -210,7 +215,7 @@ def _grade_held(args, fail, held):
     from .course.locks import GraderBusy
     from .course.lms import lms as lms_named
     from .course.lms import read_roster
-    from .course.roster import LatePolicy, parse_time, read_times
+    from .course.roster import LatePolicy, course_zone, parse_time, read_times
     from .course.sandbox import Limits, SandboxUnavailable, describe_limits, parse_size
 
     if args.cleanup:
@@ -244,13 +249,14 @@ def _grade_held(args, fail, held):
         shard = parse_shard(args.shard) if args.shard else None
         roster = read_roster(args.roster) if args.roster else None
         late = times = None
+        zone = course_zone(args.timezone)
         if args.deadline:
-            late = LatePolicy(parse_time(args.deadline), _fraction(args.late_penalty, "--late-penalty"),
+            late = LatePolicy(parse_time(args.deadline, zone=zone), _fraction(args.late_penalty, "--late-penalty"),
                               _fraction(args.late_cap, "--late-cap"))
         elif _fraction(args.late_penalty, "--late-penalty") or args.late_cap != "1":
             raise ValueError("--late-penalty and --late-cap need --deadline")
         if args.times:
-            times = read_times(args.times)
+            times = read_times(args.times, zone)
         elif late is not None:
             print("warning: --deadline without --times: the submission times are the files' modification times, "
                   "which an archive carries over from the student's machine; give the LMS's times with --times",
@@ -316,6 +322,12 @@ def _grade_held(args, fail, held):
     summary = ", ".join(f"{n} {status}" for status, n in sorted(counts.items()))
     print(f"graded {len(grades)} submission{'' if len(grades) == 1 else 's'} ({summary or 'none'}); "
           f"results in {args.out}/grades.csv")
+    unnamed = sorted({f"{_shown(g.student)}/{_shown(os.path.basename(g.file))}" for g in grades
+                      if g.submitted == "not in the times manifest"})
+    if unnamed:
+        print(f"warning: {len(unnamed)} submission{'s are' if len(unnamed) != 1 else ' is'} not in the times manifest "
+              f"(not counted late until you resolve it): {', '.join(unnamed[:20])}" + (" ..." if len(unnamed) > 20 else ""),
+              file=sys.stderr)
     failures = [g for g in grades if g.reason.startswith("the grader could not")]
     for g in failures:
         print(f"could not grade {_shown(g.file)}: {_shown(g.reason)}", file=sys.stderr)
@@ -417,7 +429,7 @@ def main(argv=None):
             roster = read_roster(args.roster) if args.roster else None
             with OutputLock(args.out):
                 book = make_gradebook(args.grades, args.written, args.out, roster, args.allow_unknown, args.export,
-                                      args.export_columns, args.assignment)
+                                      args.export_columns, args.assignment, args.export_extension)
         except (GradebookError, GraderBusy, OSError, ValueError) as exc:
             fail(str(exc))
         print(book.summary())

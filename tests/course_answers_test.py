@@ -580,3 +580,23 @@ def test_a_derivation_that_delegates_is_told_why(capsys):
     import sys
 
     assert sys.gettrace() is None  # the hook is gone again
+
+
+def test_a_compressed_bomb_is_refused_before_a_byte_of_it_is_decompressed():
+    import base64
+    import tracemalloc
+    import zlib
+
+    from flexlab.course.answers import evaluate
+
+    samples = 9_999_000  # 80 MB a column, in a 77 kB answer
+    bomb = {"n": samples, "zlib": base64.b64encode(zlib.compress(bytes(8 * samples), 9)).decode("ascii")}
+    form = {"type": "recording", "columns": {c: bomb for c in ("t", "r", "u", "z", "y")}, "metadata": {}}
+    tracemalloc.start()
+    try:
+        results = {r.answer.name: r for r in evaluate(9, {"measured": form, "measured_load": form})}
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert results["measured"].score == 0 and f"a packed array of {samples} values" in results["measured"].message
+    assert peak < 20e6, f"{peak / 1e6:.0f} MB taken to refuse it"

@@ -252,3 +252,57 @@ def test_refused_files_are_flagged_on_their_students_row_and_nothing_gradable_is
     assert set(rows["ann"]["runs_flagged"].split(" ")) >= {"invalid", "mine.ipynb", "01:invalid"}
     assert (rows["ann"]["status"], rows["ann"]["total"]) == ("ok", "2")
     assert rows["ben"]["status"] == "nothing gradable" and "invalid x.ipynb" in rows["ben"]["runs_flagged"]
+
+
+def test_a_mark_once_entered_is_never_lost_and_an_unreadable_sheet_is_never_replaced(tmp_path):
+    from flexlab.course.gradebook import MARKS_JOURNAL, write_sheet
+    from flexlab.course.records import Grade
+
+    long_answer = "The notch comes first. " * 9_000  # 207 000 characters: above the csv module's field limit
+    written = [{"question": "3.1", "text": long_answer, "answered": True, "points": 2.0, "prompt": "3.1?",
+                "rubric": "r"},
+               {"question": "3.2", "text": "poles and zeros", "answered": True, "points": 3.0, "prompt": "3.2?",
+                "rubric": "r"}]
+    grades = [Grade("ann", "subs/ann/03_bode_analysis.ipynb", 3, 2.0, 2.0, "ok", "", written=written)]
+    sheet = tmp_path / "written.csv"
+    write_sheet(grades, sheet)
+    frame = pandas.read_csv(sheet, keep_default_na=False, dtype=str)
+    assert len(frame.answer[0]) < 21_000 and "[excerpt: the first 20,000 of 207,000 characters" in frame.answer[0]
+    frame.loc[:, "points"] = ["1.5", "3"]
+    frame.loc[:, "comment"] = ["good", "right"]
+    frame.to_csv(sheet, index=False)
+    make_gradebook_known = {("ann", "3", q, "03_bode_analysis.ipynb"): p for q, p in (("3.1", 2.0), ("3.2", 3.0))}
+    from flexlab.course.gradebook import read_sheets
+
+    assert read_sheets([sheet], make_gradebook_known)[("ann", "3", "3.1", "03_bode_analysis.ipynb")].points == 1.5
+    write_sheet(grades, sheet)  # grading again keeps the marks
+    assert list(pandas.read_csv(sheet, keep_default_na=False, dtype=str).points) == ["1.5", "3"]
+    sheet.unlink()  # the sheet lost: the marks journal brings every mark back
+    write_sheet(grades, sheet)
+    assert list(pandas.read_csv(sheet, keep_default_na=False, dtype=str).comment) == ["good", "right"]
+    assert (tmp_path / MARKS_JOURNAL).is_file()
+    broken = b"\xff\xfe not a sheet"
+    sheet.write_bytes(broken)
+    with pytest.raises(GradebookError, match="cannot be read .* it is not replaced"):
+        write_sheet(grades, sheet)
+    assert sheet.read_bytes() == broken
+
+
+def test_one_task_never_counts_more_than_its_maximum(graded, tmp_path):
+    import json
+
+    from flexlab.course.records import JOURNAL
+
+    out = tmp_path / "twice"
+    import shutil
+
+    shutil.copytree(graded["out"], out)
+    lines = (out / JOURNAL).read_text().splitlines()
+    ann = json.loads(next(line for line in lines if '"ann"' in line))
+    ann["row"]["file"] = ann["row"]["file"].replace("03_bode", "copy/03_bode")  # a second notebook, both counted
+    (out / JOURNAL).write_text("\n".join(lines + [json.dumps(ann)]) + "\n")
+    with open(out / "grades.csv", "a", newline="") as fh:
+        csv.DictWriter(fh, fieldnames=list(ann["row"])).writerow(ann["row"])
+    make_gradebook(out, [], tmp_path / "book")
+    row = book(tmp_path / "book")["ann"]
+    assert float(row["task03_auto"]) <= 2 and "03:2 files" in row["runs_flagged"]

@@ -597,7 +597,8 @@ def test_ctrl_c_stops_quickly_keeps_finished_rows_and_resume_finishes(tmp_path):
     for k in range(4):
         write(subs / f"slow{k}" / "03_bode_analysis.ipynb", ["relative_degree_G = 2"], 3)
     quick_page = (out / rows[("quick", "03_bode_analysis.ipynb")]["feedback"]).stat().st_mtime_ns
-    assert main(["grade", str(subs), "--out", str(out), "--resume", "--no-progress"]) == 0
+    # the same settings: a grade is kept only if everything it was made from, --timeout included, is as it was
+    assert main(["grade", str(subs), "--out", str(out), "--resume", "--no-progress", "--timeout", "120"]) == 0
     assert len(read_rows(out)) == 5
     assert (out / rows[("quick", "03_bode_analysis.ipynb")]["feedback"]).stat().st_mtime_ns == quick_page
 

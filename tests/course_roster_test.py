@@ -146,3 +146,37 @@ def test_a_class_with_a_roster_a_deadline_and_the_lms(tmp_path, capsys):
                          ["Cem Ak", "", "s3", "cem@uni.example", "", "0"]]
     report = (book / "report.html").read_text()
     assert "Handed in nothing: Cem Ak" in report
+
+
+def test_times_without_a_zone_are_the_courses_and_a_manifest_is_read_strictly(tmp_path):
+    from datetime import timedelta
+
+    from flexlab.course.roster import course_zone, read_times, submission_time
+
+    zurich = course_zone("Europe/Zurich")
+    assert parse_time("2026-12-20T23:59:00", zone=zurich).utcoffset() == timedelta(hours=1)
+    assert parse_time("2026-12-20T23:59:00").utcoffset() == timedelta(0)  # the stated default: UTC, not the server's
+    with pytest.raises(RosterError, match="--timezone must be a time zone"):
+        course_zone("Mars/Olympus")
+    (tmp_path / "times.csv").write_text("student,file,time\ns1,03_bode_analysis.ipynb,2026-12-21T10:00:00\n"
+                                        "s1,03_bode_analysis.ipynb,2026-12-21T11:00:00\n")
+    with pytest.raises(RosterError, match="rows 2 and 3: s1's 03_bode_analysis.ipynb twice"):
+        read_times(tmp_path / "times.csv")
+    (tmp_path / "times.csv").write_text("student,file,time\ns1,03_bode_analysis.ipynb,2026-12-21T10:00:00\n")
+    times = read_times(tmp_path / "times.csv", zurich)
+    assert times[("s1", "03_bode_analysis.ipynb")].utcoffset() == timedelta(hours=1)
+    notebook = tmp_path / "s2" / "03_bode_analysis.ipynb"
+    notebook.parent.mkdir()
+    notebook.write_text("{}")  # its file time says nothing: a student missing from the manifest is named, not late
+    assert submission_time(notebook, "s2", times) == (None, "not in the times manifest")
+    assert LatePolicy(parse_time(DEADLINE), 0.1).lateness(None) == (0, 0.0)
+
+
+def test_the_export_of_tasks_leaves_out_the_extension_and_the_tasks_worth_nothing():
+    book = [dict(BOOK[0], task11_total="0", task11_max="0", task12_total="4", task12_max="6", extension="4",
+                 extension_max="6")]
+    header, rows = export_rows("canvas", book, ROSTER, [3, 11, 12], "Lab", columns="tasks")
+    assert header[5:] == ["Lab: task 03"]
+    header, rows = export_rows("canvas", book, ROSTER, [3, 11, 12], "Lab", columns="tasks", extension=True)
+    assert header[5:] == ["Lab: task 03", "Lab: extension"] and list(rows[1].values())[-1] == "4"
+    assert list(rows[0].values())[-1] == "6"  # its points possible

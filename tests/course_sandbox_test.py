@@ -43,3 +43,22 @@ def test_memory_limit_hits_are_read_from_either_cgroup_version(tmp_path):
     assert cgroups.limit_hits() == 4 and cgroups.oom_kills() == 1
     cgroups.dirs = {}
     assert cgroups.limit_hits() == 0
+
+
+def test_no_core_files_and_the_filter_reach_the_command():
+    from flexlab.course import seccomp
+
+    argv = kernel_argv("/tmp/s", Limits(), uid=60001)
+    assert "--core=0:0" in argv
+    if seccomp.filter_file() is not None:
+        at = argv.index("--seccomp")
+        assert argv[at + 1] == "9" and str(seccomp.filter_file()) in argv
+        assert argv.index("flexlab-seccomp") < argv.index("bwrap")  # the shell opens the descriptor for bwrap
+
+
+def test_without_root_bubblewrap_also_forbids_new_user_namespaces(monkeypatch):
+    monkeypatch.setattr(sandbox.os, "geteuid", lambda: 1000)
+    argv = kernel_argv("/tmp/s", Limits())
+    assert "--unshare-user" in argv
+    if sandbox._bwrap_knows("--disable-userns"):
+        assert argv.index("--disable-userns") > argv.index("--unshare-user")

@@ -166,7 +166,14 @@ def task7_design(results=None, forms=None):
     return None
 
 
-def evaluate(task, forms, context=None, budget=None, results=None, allow_real_rig=False):
+def same_design(a, b):
+    """True if two designs (Kp, Ki) are one at the pack's precision (three significant figures each)."""
+    from .checks import same_figures
+
+    return all(same_figures(x, y) for x, y in zip(a, b))
+
+
+def evaluate(task, forms, context=None, budget=None, results=None, allow_real_rig=False, design=None):
     """Judge the JSON forms of a task's answers; one :class:`Result` per answer of the task.
 
     Parameters
@@ -183,6 +190,9 @@ def evaluate(task, forms, context=None, budget=None, results=None, allow_real_ri
         The student's results file: task 10 is judged against the task-7 design saved in it.
     allow_real_rig : bool, optional
         Let plausible recordings of a real rig earn points (``flexlab grade --allow-real-rig``).
+    design : (float, float) or (), optional
+        Task 10: the task-7 design to judge against (the one the student's 07 notebook in the same batch
+        produced; ``()`` when it produced none), instead of the results file's.
     """
     from dataclasses import replace
 
@@ -191,7 +201,9 @@ def evaluate(task, forms, context=None, budget=None, results=None, allow_real_ri
         context = replace(context, budget=float(budget))
     if allow_real_rig:
         context = replace(context, allow_real_rig=True)
-    if task == 10 and context.design is None:
+    if task == 10 and design is not None:
+        context = replace(context, design=tuple(design) or None)
+    elif task == 10 and context.design is None:
         context = replace(context, design=task7_design(results, forms))
     context = context.started()  # one budget for the whole submission
     results = []

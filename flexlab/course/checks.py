@@ -453,6 +453,21 @@ def _part_close(got, want, scale):
     return abs(got - want) <= tolerance * (1 + 1e-9)
 
 
+def same_figures(got, want):
+    """Whether two numbers are one at the pack's precision: three significant figures.
+
+    Examples
+    --------
+    >>> same_figures(0.2563, 0.256323), same_figures(2.115, 2.11504), same_figures(0.257, 0.2553)
+    (True, True, False)
+    """
+    if isinstance(got, bool) or isinstance(want, bool) or not all(isinstance(v, (int, float)) for v in (got, want)):
+        return False
+    if not (math.isfinite(got) and math.isfinite(want)):
+        return False
+    return got == want or (want != 0 and _part_close(got, want, abs(want)))
+
+
 def _root_close(got, want):
     scale = abs(want)
     if scale == 0:
@@ -643,8 +658,12 @@ def _pi_commands(columns, metadata, context):
                                 metadata.get("u_max", 18.0), metadata.get("anti_windup", True))
     except (KeyError, TypeError, ValueError):
         return None
-    step = controller.step
-    return np.array([step(r, y) for r, y in zip(columns["r"].tolist(), columns["y"].tolist())])
+    step, commands = controller.step, []
+    r, y = columns["r"].tolist(), columns["y"].tolist()
+    for start in range(0, len(r), 20_000):  # stoppable at the budget, however long the recording
+        context.charge()
+        commands += [step(a, b) for a, b in zip(r[start:start + 20_000], y[start:start + 20_000])]
+    return np.array(commands)
 
 
 def _decode_recording(name, data):
@@ -655,10 +674,11 @@ def _decode_recording(name, data):
         return None, None, bad
     if data.get("type") != "recording" or not isinstance(data.get("columns"), dict):
         return None, None, _wrong(f"{name} must be a Recording.", "form")
-    try:
-        columns = {c: unpack_array(data["columns"][c]) for c in COLUMNS}
+    try:  # each column's declared length is checked before a byte of it is decompressed
+        columns = {c: unpack_array(data["columns"][c], limit=RECORDING_SAMPLES) for c in COLUMNS}
     except (KeyError, ValueError) as exc:
-        return None, None, _wrong(f"{name} could not be read ({exc}).", "form")
+        return None, None, _wrong(f"{name} could not be read ({exc}; the profiles at their default hold need at most "
+                                  f"{_longest_profile()} samples).", "form")
     sizes = {c: v.size for c, v in columns.items()}
     if len(set(sizes.values())) != 1 or sizes["t"] < 2:
         return None, None, _wrong(f"{name} has columns of different lengths or fewer than two samples.", "form")
@@ -773,8 +793,7 @@ def _judge_design_on_rig(name, columns, metadata, context, profile):
         return _wrong(f"{name} cannot be matched with your task-7 design: run notebook 07 to its last cell (it saves "
                       "Kp and Ki in the results file), or name Kp and Ki in this notebook.", "no design")
     Kp, Ki = metadata.get("Kp"), metadata.get("Ki")
-    if not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isclose(v, w, rel_tol=1e-9, abs_tol=0)
-               for v, w in ((Kp, design[0]), (Ki, design[1]))):
+    if not all(same_figures(v, w) for v, w in ((Kp, design[0]), (Ki, design[1]))):  # as notebook 07 prints it
         return _wrong(f"{name} was run with Kp = {Kp:g}, Ki = {Ki:g}: not your task-7 design (the one in your results "
                       "file, or named in this notebook). Task 10 verifies your own controller.", "another design")
     spec = context.spec
@@ -893,6 +912,16 @@ FIT_FACTOR = 1.5
 #: The most recorded samples the grader fits (every step of a fit simulates them all): three times the default
 #: profiles' 104 000.
 FIT_SAMPLES = 300_000
+#: The most samples a recording may hold to be replayed (checked before it is decompressed): about 17 minutes of
+#: rig time, the longest of the kit's profiles (:func:`_longest_profile`) at fifteen times its default hold; a
+#: few tens of MB for the grader, whatever the columns claim.
+RECORDING_SAMPLES = 1_000_000
+
+
+def _longest_profile():
+    from ..profiles import PROFILES, profile
+
+    return max(len(profile(name)[0]) for name in PROFILES)
 
 
 def _decode_sweep(data):

@@ -368,13 +368,27 @@ class KernelRun:
                 return (f"cell {index + 1} ran into the memory limit of {self.sandbox.limits.memory / 2**30:g} GiB "
                         f"and stalled there for more than {client.timeout:g} s: {how}")
 
+            loop = asyncio.get_running_loop()
+            running = asyncio.ensure_future(client.async_execute_cell(cell, index,
+                                                                      execution_count=client.code_cells_executed + 1))
+            running.add_done_callback(lambda task: task.cancelled() or task.exception())  # retrieved, if given up
+
             def stop_overdue():
                 overdue["hit"] = True
-                self._killing()
+                # a kernel stopped with SIGSTOP dies only when killed, and nbclient would wait for its reply another
+                # whole timeout: the cell is given up a moment after the kill
+                self._killing().add_done_callback(lambda _: loop.call_later(1.0, running.cancel))
 
-            watchdog = asyncio.get_running_loop().call_later(client.timeout + grace, stop_overdue)
+            watchdog = loop.call_later(client.timeout + grace, stop_overdue)
             try:
-                await client.async_execute_cell(cell, index, execution_count=client.code_cells_executed + 1)
+                try:
+                    await asyncio.wait({running})
+                except asyncio.CancelledError:
+                    running.cancel()
+                    raise
+                if running.cancelled():
+                    raise DeadKernelError("the cell was given up after the kernel was stopped")
+                running.result()
             except _OutputLimitExceeded as exc:
                 await self.stop()
                 return RunOutcome("error", str(exc), outcome.cells_run)

@@ -46,16 +46,23 @@ def render_markdown(text):
         return _RENDER[0](text)
     except ImportError:  # mistune comes with nbconvert; without it, the text as it is
         return f"<div class='text'>{html.escape(text)}</div>"
+    except Exception:  # noqa: BLE001  (any Markdown a student writes: shown as it is, and said so)
+        return (f"<p><i>(shown as plain text: its Markdown could not be rendered)</i></p>"
+                f"<div class='text'>{html.escape(text)}</div>")
 
 
 def _markdown_text(text):
-    return f"<div class='answer'>{render_markdown(printable(text))}</div>"
+    from .written import excerpt
+
+    return f"<div class='answer'>{render_markdown(excerpt(printable(text)))}</div>"
 
 
 def _lateness(grade):
     """When it came, and what lateness cost (empty when no deadline or times were given)."""
     if not grade.submitted:
         return ""
+    if grade.submitted == "not in the times manifest":
+        return "<p>The times manifest does not name this submission: it is not counted late until resolved.</p>"
     if grade.late_days:
         late = (f"{grade.late_days} day{'s' if grade.late_days != 1 else ''} late: {100 * grade.penalty:g} % of its "
                 "points are taken (automatic and written)")

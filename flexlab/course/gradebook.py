@@ -19,9 +19,12 @@ from __future__ import annotations
 
 import base64
 import csv
+import hashlib
 import html
 import io
+import json
 import math
+import os
 import re
 from collections import Counter
 from dataclasses import dataclass, field
@@ -52,8 +55,11 @@ def _question_key(question):
 
 
 def _plain(markdown):
-    """An answer's text for the sheet: blank lines around it dropped, a leading space kept (it may be meant)."""
-    return markdown.rstrip().lstrip("\r\n")
+    """An answer's text for the sheet: blank lines around it dropped, a leading space kept (it may be meant), at
+    most an excerpt of a very long one (:func:`flexlab.course.written.excerpt`)."""
+    from .written import excerpt
+
+    return excerpt(markdown).rstrip().lstrip("\r\n")
 
 
 def sheet_rows(grades):
@@ -107,25 +113,84 @@ def _row_key(row):
     return (row["student"], str(row["task"]), str(row["question"]), row["file"])
 
 
-def write_sheet(grades, path):
-    """Write ``written.csv`` for ``grades``, keeping the marks already entered in an existing sheet.
+#: The marks entered by hand, as each run of the grader found them in the sheet (beside it): a re-grade merges them
+#: back into the new sheet, so a mark once entered is never lost, whatever becomes of the sheet.
+MARKS_JOURNAL = ".flexlab-marks.jsonl"
+_MARKED = ("student", "task", "question", "file", "points", "comment")
 
-    A row keeps its ``points`` and ``comment`` from the sheet at ``path`` when the answer is unchanged
-    (re-grading or ``--resume`` does not undo the assistants' work).
+
+def entered_marks(path):
+    """The rows of an existing sheet that hold a mark or a comment, by (student, task, question, file).
+
+    Raises
+    ------
+    GradebookError
+        If the sheet exists but cannot be read, or lacks its columns: it may hold marks entered by hand, so
+        the grader stops rather than replace it (saying why).
     """
     path = Path(path)
-    kept = {}
-    if path.is_file():
-        try:
-            for row in read_csv(path)[1]:
-                kept[_row_key(row)] = row
-        except (OSError, csv.Error, KeyError, UnicodeDecodeError):
-            kept = {}
+    if not path.exists():
+        return {}
+    try:
+        columns, rows = read_csv(path, encoding="utf-8-sig")
+    except (OSError, csv.Error, UnicodeDecodeError, ValueError) as exc:
+        raise GradebookError(f"{path} cannot be read ({type(exc).__name__}: {exc}); it may hold marks entered by "
+                             "hand, so it is not replaced: repair it or move it away, then grade again") from None
+    missing = [c for c in _MARKED if c not in columns]
+    if missing:
+        raise GradebookError(f"{path} lacks the columns {', '.join(missing)}; it may hold marks entered by hand, so "
+                             "it is not replaced: repair it or move it away, then grade again")
+    return {_row_key(row): row for row in rows if (row.get("points") or "").strip() or (row.get("comment") or "").strip()}
+
+
+def _text_digest(text):
+    return hashlib.sha256(str(text).encode("utf-8", "surrogateescape")).hexdigest()
+
+
+def _journal_marks(folder):
+    """The marks journal of a grades folder: the latest entry of every row key."""
+    marks = {}
+    try:
+        with open(Path(folder) / MARKS_JOURNAL, encoding="utf-8") as fh:
+            for line in fh:
+                try:
+                    entry = json.loads(line)
+                    marks[tuple(entry["key"])] = entry
+                except (ValueError, KeyError, TypeError):
+                    continue  # a line cut short by a crash
+    except OSError:
+        pass
+    return marks
+
+
+def write_sheet(grades, path):
+    """Write ``written.csv`` for ``grades``, keeping every mark already entered.
+
+    The marks and comments found in the sheet at ``path`` are added to the marks journal beside it first
+    (:data:`MARKS_JOURNAL`); then each row of the new sheet takes the latest mark of its answer from the
+    journal, when the answer is unchanged. A re-grade, ``--resume`` or a merge of shards never undoes the
+    assistants' work, and a sheet that cannot be read is never replaced (:func:`entered_marks` raises).
+    """
+    path = Path(path)
+    entered = entered_marks(path)
+    journal = _journal_marks(path.parent)
+    added = []
+    for key, row in entered.items():
+        entry = {"key": list(key), "answer": _text_digest(row.get("answer", "")), "points": row.get("points", ""),
+                 "comment": row.get("comment", "")}
+        if journal.get(key) != entry:
+            journal[key] = entry
+            added.append(entry)
+    if added:
+        with open(path.parent / MARKS_JOURNAL, "a", encoding="utf-8") as fh:
+            fh.writelines(json.dumps(entry) + "\n" for entry in added)
+            fh.flush()
+            os.fsync(fh.fileno())
     rows = sheet_rows(grades)
     for row in rows:
-        old = kept.get(_row_key(row))
-        if old is not None and old.get("answer", "") == row["answer"] and (old.get("points") or old.get("comment")):
-            row["points"], row["comment"] = old.get("points", ""), old.get("comment", "")
+        mark = journal.get(_row_key(row))
+        if mark is not None and mark["answer"] == _text_digest(row["answer"]) and (mark["points"] or mark["comment"]):
+            row["points"], row["comment"] = mark["points"], mark["comment"]
     write_csv(rows, path, SHEET_COLUMNS)
     return rows
 
@@ -358,7 +423,7 @@ def _report(grades, book_rows, marks, out_dir):
 
 
 def make_gradebook(grades_dir, sheets=None, out_dir=None, roster=None, allow_unknown=False, export=None,
-                   export_columns="total", assignment="flexlab"):
+                   export_columns="total", assignment="flexlab", export_extension=False):
     """Join the automatic grades and the written marks; write gradebook.csv, the feedback pages and the report.
 
     Parameters
@@ -378,7 +443,9 @@ def make_gradebook(grades_dir, sheets=None, out_dir=None, roster=None, allow_unk
     export : {"canvas", "moodle"}, optional
         Also write the LMS's import file (``canvas.csv`` or ``moodle.csv``); needs the roster.
     export_columns : {"total", "tasks"}
-        The export's grade columns: the total, or one per task.
+        The export's grade columns: the total, or one per task worth points (the extension left out).
+    export_extension : bool
+        Also a column with the extension's points.
     assignment : str
         The assignment's (grade item's) name in the LMS.
 
@@ -471,6 +538,8 @@ def make_gradebook(grades_dir, sheets=None, out_dir=None, roster=None, allow_unk
                     else:
                         unmarked += 1
                 problems += [f"{task:02d}:{g.status}" for g in mine if g.status != "ok"]
+            if len(mine) > 1:  # never: one notebook of a task counts; if ever, the task still counts at most its maximum
+                auto, written = min(auto, max(g.max_score for g in mine)), min(written, available / len(mine))
             penalty = max((g.penalty for g in mine), default=0.0)
             taken = penalty * (auto + written)
             for g in mine:
@@ -527,7 +596,8 @@ def make_gradebook(grades_dir, sheets=None, out_dir=None, roster=None, allow_unk
         from .lms import write_export
 
         try:
-            exported, export_notes = write_export(export, rows, roster, tasks, out_dir, assignment, export_columns)
+            exported, export_notes = write_export(export, rows, roster, tasks, out_dir, assignment, export_columns,
+                                                  export_extension)
         except ValueError as exc:
             raise GradebookError(str(exc)) from None
     return Gradebook(out_dir, len(rows), questions_total, marked_total, flags, rows, exported,

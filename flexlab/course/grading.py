@@ -43,14 +43,15 @@ import shutil
 import signal
 import tempfile
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 
 from ..tasks import LAST_TASK
 from .feedback import feedback_page
 from .files import MAX_NOTEBOOK_BYTES, MAX_RESULTS_BYTES, RESULTS_FILE, FileRefused, kind_of, read_regular
 from .release import UPDATE_SUFFIX
-from .records import (CSV_COLUMNS, Grade, append_journal, printable, quoted, read_grades, read_journal, write_csv,
-                      write_journal)
+from .records import (CSV_COLUMNS, Grade, append_journal, printable, quoted, read_grades, read_journal, visible,
+                      write_csv, write_journal)
 
 __all__ = ["Submission", "Grade", "collect_submissions", "grade_submissions", "GradingInterrupted", "select_shard",
            "merge_grades", "parse_shard", "read_grades", "CSV_COLUMNS", "STATUSES", "MAX_NOTEBOOK_BYTES",
@@ -262,8 +263,8 @@ def _assign_students(submissions, roster, allow_unknown, names=None, name_key=No
             unknown.append(s)
             assigned.append(s)
     if unknown and not allow_unknown:
-        folders = sorted({printable(s.student or Path(s.path).name) + (f" ({printable(names[s.student])})"
-                                                                        if s.student in names else "")
+        folders = sorted({visible(s.student or Path(s.path).name) + (f" ({visible(names[s.student])})"
+                                                                      if s.student in names else "")
                           for s in unknown})
         raise RosterError(f"{len(folders)} submission folder{'s match' if len(folders) != 1 else ' matches'} no one on the "
                           f"roster (by id or email): {', '.join(folders[:20])}"
@@ -323,13 +324,23 @@ def _order(student, path):
     return student, Path(path).name, str(path)
 
 
-def _digest(data):
-    return hashlib.sha256(data).hexdigest()
+def _pack_digest():
+    """A digest of the grader's own code (the flexlab package): a grade made by other code is made again."""
+    if not _PACK:
+        digest = hashlib.sha256()
+        root = Path(__file__).resolve().parents[1]
+        for path in sorted(root.rglob("*.py")):
+            digest.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes())
+        _PACK.append(digest.hexdigest())
+    return _PACK[0]
+
+
+_PACK = []
 
 
 def _feedback_name(submission):
     """``feedback/<student>-<notebook>-<digest>.html``: short (whatever the names' length), unique, plain ASCII."""
-    digest = hashlib.sha1(printable(submission.key).encode("utf-8")).hexdigest()[:12]
+    digest = hashlib.sha1(os.fsencode(submission.key)).hexdigest()[:12]  # of the exact name, bytes and all
     stem = re.sub(r"[^A-Za-z0-9_.-]", "_", f"{submission.student}-{Path(submission.path).stem}" if submission.student
                   else Path(submission.path).stem)
     return f"feedback/{stem[:80]}-{digest}.html"
@@ -364,9 +375,9 @@ def _result_records(results):
 
 
 def _written_records(nb, task):
-    from .written import written_answers
+    from .written import excerpt, written_answers
 
-    return [{"question": a.question.id if a.question else None, "text": a.text, "answered": a.answered,
+    return [{"question": a.question.id if a.question else None, "text": excerpt(a.text), "answered": a.answered,
              "points": a.question.points if a.question else None, "prompt": a.question.text if a.question else "",
              "rubric": a.question.rubric if a.question else "", "paired": a.paired}
             for a in written_answers(nb, task)]
@@ -391,12 +402,22 @@ def _load_answers(sandbox):
 
 
 def _parsed_results(data):
-    """The student's results file as a dict ({} if absent or not a JSON object): task 10 reads task 7's design."""
+    """The student's results file as (dict, note): task 10 reads task 7's design from it.
+
+    Whatever the file holds (not JSON, not an object, nested too deep for the parser), it is that student's
+    file: {} and a note naming what is wrong, never the grader's failure.
+    """
+    if not data:
+        return {}, ""
     try:
-        parsed = json.loads(data.decode("utf-8")) if data else {}
+        parsed = json.loads(data.decode("utf-8"))
     except (ValueError, UnicodeDecodeError):
-        return {}
-    return parsed if isinstance(parsed, dict) else {}
+        return {}, f"{RESULTS_FILE} is not valid JSON: nothing in it was read"
+    except RecursionError:
+        return {}, f"{RESULTS_FILE} is nested too deep to be read: nothing in it was read"
+    if not isinstance(parsed, dict):
+        return {}, f"{RESULTS_FILE} holds no JSON object: nothing in it was read"
+    return parsed, ""
 
 
 def _results_file(submission):
@@ -425,6 +446,8 @@ class _Batch:
         self.scratch_root = None
         self.interrupted = False
         self.runs = set()  # kernels alive now
+        self.designs = {}  # student -> the task-7 design their 07 notebook produced in this batch (or None)
+        self.awaited = {}  # student -> set once their 07 notebook is graded
 
     # -------------------------------------------------------------- output files
     def write_csv(self):
@@ -438,22 +461,62 @@ class _Batch:
         from .roster import shown, submission_time
 
         when, source = submission_time(grade.file, grade.student, self.times)
-        grade.submitted = f"{shown(when)} ({source})" if when else ""
+        grade.submitted = f"{shown(when)} ({source})" if when else source
+        note = f"{source}: not counted late until the instructor resolves it"
+        if when is None and source and note not in grade.notes:  # named, and not penalised until resolved
+            grade.notes.append(note)
+            grade.reason = "; ".join(filter(None, [grade.reason, note]))
         if self.late is not None:
             grade.late_days, grade.penalty = self.late.lateness(when)
         return grade
 
-    def record(self, grade):
-        """Write a grade's page, journal entry and row; a page that cannot be written is that row's error."""
-        grade = self.dated(grade)
+    def record(self, grade, page=None):
+        """Write a grade's page, journal entry and row; a page that cannot be written is that row's error.
+
+        ``page``: the page already rendered (off the event loop: a student's Markdown may take a while).
+        """
         try:
-            (self.out_dir / grade.feedback).write_text(feedback_page(grade), encoding="utf-8")
+            (self.out_dir / grade.feedback).write_text(page if page is not None else feedback_page(grade),
+                                                       encoding="utf-8")
         except (OSError, ValueError) as exc:
             grade.status, grade.feedback = "error", ""
             grade.reason = f"the grader could not write the feedback page ({type(exc).__name__}: {exc})"
         self.grades[grade.file] = grade
         append_journal(self.out_dir, grade)
         self.write_csv()
+        if grade.task == 7 and grade.student in self.awaited and grade.counted:  # however its run ended
+            self.designs.setdefault(grade.student, tuple(grade.design) if grade.design else None)
+            self.awaited[grade.student].set()
+
+    def inputs(self, notebook, results):
+        """The key of a run: a digest of everything its grade depends on (``--resume`` keeps a grade only if equal).
+
+        The notebook, the student's results file (task 10 reads task 7's design there), the settings that
+        change a verdict (time limits, the verification budget, real-rig recordings allowed, the memory) and
+        the grader's own code.
+        """
+        digest = hashlib.sha256()
+        for part in (notebook, results or b"", self.settings.encode("utf-8")):
+            digest.update(hashlib.sha256(part).digest())
+        return digest.hexdigest()
+
+    @property
+    def settings(self):
+        return json.dumps({"timeout": self.timeout, "notebook_timeout": self.notebook_timeout,
+                           "verify_budget": self.verify_budget, "allow_real_rig": self.allow_real_rig,
+                           "memory": self.limits.memory, "output_limit": self.output_limit, "pack": _pack_digest()},
+                          sort_keys=True)
+
+    def unchanged(self, submission, grade):
+        """True if ``grade`` (from the journal) was made from exactly this submission's inputs as they are now."""
+        if not grade.sha256:  # refused unread (a link, not counted): looked at again
+            return False
+        try:
+            data = read_regular(submission.path, MAX_NOTEBOOK_BYTES)
+        except FileRefused:
+            return False
+        results, _ = _results_file(submission)
+        return data is not None and self.inputs(data, results) == grade.sha256
 
     # -------------------------------------------------------------- grading one
     def invalid(self, submission, reason, sha=""):
@@ -474,7 +537,8 @@ class _Batch:
             return self.invalid(submission, str(exc)), None
         if data is None:
             return self.invalid(submission, "the file disappeared before it was graded"), None
-        sha = _digest(data)
+        results, problem = _results_file(submission)
+        sha = self.inputs(data, results)
         try:
             nb = _read_notebook(data)
         except ValueError as exc:
@@ -483,9 +547,8 @@ class _Batch:
         claimed = _claimed_task(nb)
         if claimed is not None and claimed != submission.task:
             notes.append(f"the notebook's metadata says task {claimed}; graded as task {submission.task}, from its name")
-        results, problem = _results_file(submission)
-        if problem:
-            notes.append(problem)
+        parsed, unreadable = _parsed_results(results)
+        notes += [note for note in (problem, unreadable) if note]
         scratch = self.scratch_root / f"{slot:03d}"
         shutil.rmtree(scratch, ignore_errors=True)
         sandbox = Sandbox(scratch, self.limits, slot, self.sandboxed, self.uid_base)
@@ -503,7 +566,7 @@ class _Batch:
         run.start()
         max_score = float(sum(a.points for a in ANSWERS.get(submission.task, ())))
         return None, {"nb": nb, "sha": sha, "sandbox": sandbox, "run": run, "notes": notes, "max": max_score,
-                      "results": _parsed_results(results)}
+                      "results": parsed}
 
     def prepare_safely(self, submission, slot):
         """:meth:`prepare`, with a failure of the grader's own becoming that submission's error."""
@@ -516,7 +579,7 @@ class _Batch:
 
     async def finish(self, submission, state):
         """Run a prepared submission, judge its answers, clean up; return its Grade."""
-        from .answers import ANSWERS, evaluate
+        from .answers import ANSWERS, evaluate, task7_design
 
         run, sandbox, nb = state["run"], state["sandbox"], state["nb"]
         notes = list(state["notes"])
@@ -529,11 +592,17 @@ class _Batch:
             forms, problem = _load_answers(sandbox)
             if problem:
                 notes.append(problem)
-            results = []
+            results, design = [], None
+            if submission.task == 7:  # the design this notebook produces, for the student's task 10 in this batch
+                design = task7_design(None, forms)
+                self.designs[submission.student] = design
+            elif submission.task == 10:
+                design = await self.task7_design_for(submission.student, state["results"], notes)
             if ANSWERS.get(submission.task):
                 loop = asyncio.get_running_loop()
-                results = await loop.run_in_executor(None, evaluate, submission.task, forms, None, self.verify_budget,
-                                                     state["results"], self.allow_real_rig)
+                results = await loop.run_in_executor(None, partial(
+                    evaluate, submission.task, forms, None, self.verify_budget, state["results"], self.allow_real_rig,
+                    design=design if submission.task == 10 else None))
         finally:
             await run.stop()
             self.runs.discard(run)
@@ -547,12 +616,47 @@ class _Batch:
             reason = "; ".join([reason] + notes) if reason else "; ".join(notes)
         return Grade(submission.student, submission.path, submission.task, score, state["max"], outcome.status,
                      reason, _feedback_name(submission), _result_records(results),
-                     _written_records(nb, submission.task), notes, state["sha"])
+                     _written_records(nb, submission.task), notes, state["sha"],
+                     design=list(design) if submission.task == 7 and design else None)
+
+    async def task7_design_for(self, student, results, notes):
+        """The task-7 design a student's task 10 is judged against, with a note on where it comes from.
+
+        The design their 07 notebook in this batch produces (waited for: the batch grades every 07 before
+        any 10); else, saying so, the one in their results file.
+        """
+        from .answers import same_design, task7_design
+
+        saved = task7_design(results, None)
+        if student in self.awaited:
+            await self.awaited[student].wait()
+            design = self.designs.get(student)
+            if design is None:
+                notes.append("task 10 is judged against your task-7 design, and your 07 notebook in this hand-in "
+                             "produces none (no Kp and Ki): there is no design to verify")
+                return ()
+            if saved is not None and not same_design(saved, design):
+                notes.append(f"your results file holds Kp = {saved[0]:.4g}, Ki = {saved[1]:.4g}, your 07 notebook "
+                             f"produces Kp = {design[0]:.4g}, Ki = {design[1]:.4g}: the grader takes the notebook's")
+            return design
+        notes.append("your 07 notebook is not in this hand-in: task 10 is judged against the task-7 design in your "
+                     "results file")
+        return None
 
     async def grade_all(self, submissions, done_keys):
         from tqdm.auto import tqdm
 
-        queue = [s for s in submissions if s.key not in done_keys]
+        # every task-7 notebook before any task 10: a task 10 waits for its student's 07, which never waits
+        queue = sorted((s for s in submissions if s.key not in done_keys), key=lambda s: s.task != 7)
+        for key in done_keys:
+            grade = self.grades.get(key)
+            if grade is not None and grade.task == 7 and grade.counted:
+                self.designs[grade.student] = tuple(grade.design) if grade.design else None
+        self.awaited = {s.student: asyncio.Event() for s in submissions
+                        if s.task == 7 and s.counted and not s.problem and s.student}
+        for student in self.designs:
+            if student in self.awaited:
+                self.awaited[student].set()
         bar = tqdm(total=len(queue), desc="grading", unit="notebook", disable=not self.progress)
         pending = list(queue)
 
@@ -578,7 +682,13 @@ class _Batch:
                         grade = Grade(submission.student, submission.path, submission.task, 0.0, state["max"],
                                       "error", f"the grader could not grade it ({type(exc).__name__}: {exc})",
                                       _feedback_name(submission), sha256=state["sha"])
-                self.record(grade)
+                grade = self.dated(grade)
+                try:  # the page is rendered in a thread: no student's Markdown holds up the other workers
+                    page = await asyncio.get_running_loop().run_in_executor(None, feedback_page, grade)
+                except Exception as exc:  # noqa: BLE001  (the page is this submission's, never the batch's)
+                    page = None
+                    grade.notes.append(f"the feedback page could not be rendered ({type(exc).__name__})")
+                self.record(grade, page)
                 bar.update(1)
 
         workers = [asyncio.ensure_future(worker(k)) for k in range(max(1, min(self.jobs, len(queue))))]
@@ -709,7 +819,10 @@ def grade_submissions(submissions, out_dir, timeout=300.0, jobs=None, output_lim
         raise ValueError(f"the scratch folder {scratch_parent} has too long a path for the kernels' Unix sockets "
                          "(at most 60 bytes): choose a shorter one")
     (out_dir / "feedback").mkdir(parents=True, exist_ok=True)
+    from .gradebook import GradebookError, entered_marks, write_sheet
+
     with OutputLock(out_dir), (UidRange() if separate_uids else contextlib.nullcontext()) as uids:
+        entered_marks(out_dir / "written.csv")  # a sheet that cannot be read stops the run before any work
         hold_alive_lock()
         batch = _Batch(out_dir, timeout, jobs, output_limit, limits or Limits(), sandbox, progress, notebook_timeout,
                        verify_budget, uids.base if uids else FIRST_UID, bool(allow_real_rig), late, times)
@@ -718,15 +831,7 @@ def grade_submissions(submissions, out_dir, timeout=300.0, jobs=None, output_lim
         if resume:
             by_key = {s.key: s for s in submissions}
             for key, grade in read_journal(out_dir).items():
-                if key not in by_key:
-                    continue
-                if not grade.sha256:  # refused unread (a link, not counted): looked at again
-                    continue
-                try:
-                    current = _digest(read_regular(key, MAX_NOTEBOOK_BYTES) or b"")
-                except FileRefused:
-                    continue
-                if current == grade.sha256:
+                if key in by_key and batch.unchanged(by_key[key], grade):
                     batch.grades[key] = batch.dated(grade)  # this run's deadline and times
                     done.add(key)
         write_journal(out_dir, batch.grades.values())
@@ -745,9 +850,13 @@ def grade_submissions(submissions, out_dir, timeout=300.0, jobs=None, output_lim
         finally:
             shutil.rmtree(batch.scratch_root, ignore_errors=True)
             remove_left_over_cgroups()
-            from .gradebook import write_sheet
-
-            write_sheet(batch.grades.values(), out_dir / "written.csv")  # it orders its rows by question
+            try:
+                write_sheet(batch.grades.values(), out_dir / "written.csv")  # it orders its rows by question
+                sheet_problem = None
+            except GradebookError as exc:  # the sheet broke during the run: grades.csv is whole, the sheet kept
+                sheet_problem = exc
+        if sheet_problem is not None:
+            raise sheet_problem
         # pages of earlier runs that are not in this grades.csv
         current = {g.feedback for g in batch.grades.values()}
         for page in (out_dir / "feedback").glob("*.html"):

@@ -15,7 +15,8 @@ takes exactly that apostrophe away again, so a round trip keeps every cell as wr
 ``-2+3``, `` =cmd``, ``'=x``, ``-2``).
 
 Names that are not valid UTF-8 (a folder unpacked from an archive with another encoding) are written
-with their odd bytes as ``\\xNN`` escapes (:func:`printable`); the journal keeps them exactly.
+with their odd bytes as ``\\xNN`` escapes and a backslash of their own twice (:func:`printable`: no two
+names print alike); the journal keeps them exactly.
 """
 
 from __future__ import annotations
@@ -36,6 +37,8 @@ __all__ = ["CSV_COLUMNS", "JOURNAL", "Grade", "neutralise", "restore", "printabl
 #: The columns of ``grades.csv``.
 CSV_COLUMNS = ("student", "file", "task", "score", "max_score", "status", "reason", "feedback", "counted", "submitted",
                "late_days", "penalty")
+#: The largest CSV cell the pack's readers take (Python's default, 128 kB, is less than one long written answer).
+FIELD_LIMIT = 2**31 - 1
 #: The journal of a grading run, in its ``--out`` folder: one JSON line per graded submission.
 JOURNAL = ".flexlab-journal.jsonl"
 
@@ -67,8 +70,19 @@ def restore(cell):
 
 
 def printable(value):
-    """``str(value)`` that can be written as UTF-8: undecodable bytes of a file name become ``\\xNN``."""
-    text = str(value)
+    r"""``str(value)`` that can be written as UTF-8, one text per name: bytes that are not UTF-8 become ``\xNN``.
+
+    The escape cannot collide with a name that holds those characters itself: a backslash of the name is
+    written twice, so ``w\xff`` typed as four characters and ``w`` followed by the byte 0xFF stay two
+    names. Records are keyed by these texts (grades.csv, the sheet, merged shards).
+
+    Examples
+    --------
+    >>> typed, byte = "w\\xff", b"w\xff".decode("utf-8", "surrogateescape")
+    >>> print(printable(typed), printable(byte), printable("plain é"))
+    w\\xff w\xff plain é
+    """
+    text = str(value).replace("\\", "\\\\")
     try:
         text.encode("utf-8")
         return text
@@ -93,6 +107,24 @@ def quoted(text, limit=200):
     return '"' + text.replace('"', "'") + ('..."' if cut else '"')
 
 
+def visible(text):
+    r"""A name as an error message shows it: what does not show on a screen is written as ``\uXXXX``.
+
+    Zero-width and other format characters, spaces other than the plain one, control characters and
+    combining marks (the second half of a letter not in NFC) are made visible, so that two names that look
+    alike can be told apart.
+
+    Examples
+    --------
+    >>> print(visible("ann\u200b"), visible("Ane\u0301"), visible("plain é"))
+    ann\u200b Ane\u0301 plain é
+    """
+    import unicodedata
+
+    return "".join(c if c == " " or unicodedata.category(c)[0] not in "CMZ" else f"\\u{ord(c):04x}"
+                   for c in printable(text))
+
+
 def write_csv(rows, path, columns=CSV_COLUMNS):
     """Write ``rows`` (dicts) to ``path`` atomically, every cell neutralised; a reader never sees half a file."""
     buffer = io.StringIO(newline="")
@@ -110,6 +142,7 @@ def read_csv(path, encoding="utf-8"):
     -------
     (tuple of str, list of dict)
     """
+    csv.field_size_limit(FIELD_LIMIT)  # every cell the pack's writers write, a 20 MB answer included
     with open(path, newline="", encoding=encoding) as fh:
         reader = csv.DictReader(fh)
         if reader.fieldnames:
@@ -145,6 +178,7 @@ class Grade:
     submitted: str = ""
     late_days: int = 0
     penalty: float = 0.0
+    design: list = None  # task 7: the (Kp, Ki) the notebook produced, which the student's task 10 is judged on
 
     def row(self):
         """The row of ``grades.csv``."""
@@ -155,7 +189,7 @@ class Grade:
 
     def to_journal(self):
         return {"row": self.row(), "sha256": self.sha256, "results": self.results, "written": self.written,
-                "notes": self.notes}
+                "notes": self.notes, "design": self.design}
 
     @classmethod
     def from_journal(cls, entry):
@@ -164,7 +198,7 @@ class Grade:
                    float(row["score"]), float(row["max_score"]), row["status"], row["reason"], row["feedback"],
                    entry.get("results", []), entry.get("written", []), entry.get("notes", []),
                    entry.get("sha256", ""), row.get("counted", "yes") != "no", row.get("submitted", ""),
-                   int(row.get("late_days") or 0), float(row.get("penalty") or 0.0))
+                   int(row.get("late_days") or 0), float(row.get("penalty") or 0.0), entry.get("design"))
 
 
 def read_journal(out_dir):

@@ -23,7 +23,7 @@ from pathlib import Path
 from .records import read_csv
 
 __all__ = ["RosterError", "Student", "Roster", "read_roster", "read_plain_roster", "checked_students", "parse_time",
-           "LatePolicy", "read_times", "submission_time"]
+           "course_zone", "DEFAULT_TIMEZONE", "LatePolicy", "read_times", "submission_time"]
 
 
 class RosterError(ValueError):
@@ -149,8 +149,30 @@ def read_roster(path):
     return read_plain_roster(columns, rows, path.name)
 
 
-def parse_time(text, name="--deadline"):
-    """An ISO 8601 time as an aware datetime (a time without a zone is taken as this machine's local time).
+#: The course's time zone when ``--timezone`` gives none: a time written without a zone is taken in it.
+DEFAULT_TIMEZONE = "UTC"
+
+
+def course_zone(name=None):
+    """The course's time zone (``--timezone``, an IANA name such as Europe/Zurich; default :data:`DEFAULT_TIMEZONE`).
+
+    Raises
+    ------
+    RosterError
+        For a name of no zone.
+    """
+    from zoneinfo import ZoneInfo, ZoneInfoNotFoundError
+
+    try:
+        return ZoneInfo(name or DEFAULT_TIMEZONE)
+    except (ZoneInfoNotFoundError, ValueError):
+        raise RosterError(f"--timezone must be a time zone such as Europe/Zurich or UTC, got {name!r}") from None
+
+
+def parse_time(text, name="--deadline", zone=None):
+    """An ISO 8601 time as an aware datetime; a time without a zone is taken in the course's ``zone``.
+
+    Not the grading machine's own zone: a server's clock says nothing of where the course is.
 
     Raises
     ------
@@ -161,7 +183,7 @@ def parse_time(text, name="--deadline"):
         value = datetime.fromisoformat(str(text).strip().replace("Z", "+00:00"))
     except ValueError:
         raise RosterError(f"{name} must be an ISO 8601 time such as 2026-12-20T23:59:00+01:00, got {text!r}") from None
-    return value.astimezone() if value.tzinfo is None else value
+    return value.replace(tzinfo=zone or course_zone()) if value.tzinfo is None else value
 
 
 @dataclass(frozen=True)
@@ -194,13 +216,16 @@ class LatePolicy:
         return days, round(min(self.cap, days * self.penalty), 6)
 
 
-def read_times(path):
+def read_times(path, zone=None):
     """A times manifest (columns student, file, time): (student, file name) -> aware datetime.
+
+    Times without a zone are taken in the course's ``zone`` (:func:`course_zone`).
 
     Raises
     ------
     RosterError
-        For a missing file or column, or a time that is not ISO 8601 (naming the row).
+        For a missing file or column, a time that is not ISO 8601, or a student's file given twice (naming the
+        rows).
     """
     path = Path(path)
     if not path.is_file():
@@ -210,24 +235,33 @@ def read_times(path):
     if missing:
         raise RosterError(f"times manifest {path.name}: the columns {', '.join(missing)} are missing (it needs "
                           "student, file, time)")
-    times = {}
+    times, lines = {}, {}
     for line, row in enumerate(rows, start=2):
         student, file = ((row.get(c) or "").strip() for c in ("student", "file"))
         if not student or not file:
             raise RosterError(f"times manifest {path.name}, row {line}: the student or the file is empty")
-        times[(student, Path(file).name)] = parse_time(row.get("time") or "",
-                                                       f"times manifest {path.name}, row {line}, column time")
+        key = (student, Path(file).name)
+        if key in lines:
+            raise RosterError(f"times manifest {path.name}, rows {lines[key]} and {line}: {student}'s {key[1]} twice "
+                              "(which time is meant?)")
+        lines[key] = line
+        times[key] = parse_time(row.get("time") or "", f"times manifest {path.name}, row {line}, column time", zone)
     return times
 
 
 def submission_time(path, student, times=None):
-    """When a submission came: from the manifest if it names it (by the student's id or their folder's
-    name), else the file's modification time; with where the time is from."""
+    """When a submission came, and where the time is from.
+
+    From the manifest if it names it (by the student's id or their folder's name); with a manifest that does
+    not, no time ((None, "not in the times manifest"): not late until resolved, never the file's time, which an
+    archive carries over from the student's machine); without a manifest, the file's modification time.
+    """
     if times is not None:
         for who in (student, Path(path).parent.name):
             found = times.get((who, Path(path).name))
             if found is not None:
                 return found, "manifest"
+        return None, "not in the times manifest"
     try:
         return datetime.fromtimestamp(os.lstat(path).st_mtime, timezone.utc), "file time"
     except OSError:

@@ -15,7 +15,10 @@ What the sandbox gives the kernel:
 * limits: memory (``RLIMIT_AS`` for a clean ``MemoryError`` on one large allocation, and a
   memory cgroup where one can be made, which also covers forked children), processes
   (a pids cgroup, and ``RLIMIT_NPROC`` under a uid of its own), file size, open files and
-  CPU time;
+  CPU time; no core file (``RLIMIT_CORE`` 0, hard: a kernel cannot raise it, so no crash writes a run's
+  memory anywhere or hands it to a ``core_pattern`` helper);
+* a seccomp filter (:mod:`flexlab.course.seccomp`): no new namespaces, mounts, ``ptrace``, keyring, BPF,
+  ``perf_event_open``, ``userfaultfd``, modules or clock; without root, bubblewrap's ``--disable-userns`` too;
 * as root, bubblewrap drops every capability and the kernel runs under an unprivileged uid
   of its own (from a range its grader holds alone, 60000 and up), so that it cannot remount
   the read-only views.
@@ -32,9 +35,13 @@ import math
 import os
 import re
 import shutil
+import subprocess
 import sys
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
+
+from . import seccomp
 
 __all__ = ["Limits", "SandboxUnavailable", "sandbox_problem", "Sandbox", "kernel_argv", "remove_stale_runs", "GiB",
            "MiB"]
@@ -181,15 +188,32 @@ def kernel_argv(scratch, limits, uid=None, cgroup_wrapper=()):
         inner = ["setpriv", f"--reuid={uid}", f"--regid={uid}", "--clear-groups", "--inh-caps=-all",
                  "--bounding-set=-all", "--no-new-privs", "--"]
     else:
-        args += ["--unshare-user"]
-    # RLIMIT_AS counts address space, not memory: the interpreter and its libraries reserve about half a GiB
+        args += ["--unshare-user"] + (["--disable-userns"] if _bwrap_knows("--disable-userns") else [])
+    loader = []
+    program = seccomp.filter_file()
+    if program is not None:  # bubblewrap reads the filter from a descriptor, which the shell opens for it
+        args += ["--seccomp", "9"]
+        loader = ["sh", "-c", 'f=$1; shift; exec "$@" 9<"$f"', "flexlab-seccomp", str(program)]
+    # RLIMIT_AS counts address space, not memory: the interpreter and its libraries reserve about half a GiB.
+    # No core file, soft or hard: a kernel cannot raise it, so no crash writes the memory of a run anywhere (or
+    # hands it to a core_pattern helper running as root)
     rlimits = ["prlimit", f"--as={limits.memory + GiB // 2}", f"--fsize={limits.file_size}",
-               f"--nofile={limits.open_files}", f"--cpu={limits.cpu_seconds}:{limits.cpu_seconds + 5}"]
+               f"--nofile={limits.open_files}", f"--cpu={limits.cpu_seconds}:{limits.cpu_seconds + 5}", "--core=0:0"]
     if os.geteuid() == 0:
         rlimits.append(f"--nproc={limits.processes}")
     python = os.path.join(os.path.realpath(sys.prefix), "bin", "python")
-    return (_die_with_grader() + list(cgroup_wrapper) + rlimits + ["--"] + args + inner
+    return (_die_with_grader() + list(cgroup_wrapper) + rlimits + ["--"] + loader + args + inner
             + [python, "-m", "ipykernel_launcher", "-f", "{connection_file}"])
+
+
+@lru_cache(maxsize=None)
+def _bwrap_knows(option):
+    """True if this machine's bubblewrap has ``option`` (``--disable-userns`` came with 0.8)."""
+    try:
+        done = subprocess.run(["bwrap", "--help"], capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.TimeoutExpired):
+        return False
+    return option in done.stdout + done.stderr
 
 
 def _die_with_grader():
@@ -526,7 +550,7 @@ def describe_limits(limits):
     """One line for the instructor: what each run may use."""
     return (f"memory {limits.memory / GiB:g} GiB, {limits.processes} processes, files up to "
             f"{limits.file_size / MiB:g} MiB, {limits.disk / MiB:g} MiB of scratch space, "
-            f"{limits.cpu_seconds} s of CPU time")
+            f"{limits.cpu_seconds} s of CPU time, no core files, {seccomp.describe()}")
 
 
 def parse_size(text, name="--memory"):

@@ -18,11 +18,34 @@ did to its own copy:
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
-__all__ = ["Question", "questions", "WrittenAnswer", "written_answers", "is_placeholder"]
+__all__ = ["Question", "questions", "WrittenAnswer", "written_answers", "is_placeholder", "excerpt", "EXCERPT"]
+
+#: The characters of a written answer that the grader's records carry (the page, the journal, the sheet); an answer
+#: longer than this is cut there with a note (the whole of it stays in the notebook).
+EXCERPT = 20_000
+_EXCERPT_NOTE = re.compile(r"\n\n\[excerpt: the first [\d,]+ of [\d,]+ characters; the whole answer is in the notebook\]$")
+
+
+def excerpt(text, limit=EXCERPT):
+    r"""An answer as the records carry it: whole up to ``limit`` characters, else its beginning and a note.
+
+    Examples
+    --------
+    >>> excerpt("short")
+    'short'
+    >>> excerpt("x" * 30, limit=10)
+    'xxxxxxxxxx\n\n[excerpt: the first 10 of 30 characters; the whole answer is in the notebook]'
+    """
+    text = str(text)
+    if len(text) <= limit or (len(text) <= limit + 200 and _EXCERPT_NOTE.search(text)):  # whole, or cut already
+        return text
+    return (f"{text[:limit]}\n\n[excerpt: the first {limit:,} of {len(text):,} characters; the whole answer is in "
+            "the notebook]")
 
 
 @dataclass(frozen=True)
@@ -169,7 +192,8 @@ def written_answers(nb, task, folder=None):
         if found:
             written = [t for t in found if not is_placeholder(t)]
             given[question.id] = ("\n\n".join(t.strip("\n") for t in written) if written else found[0], "place")
-    answers = [WrittenAnswer(q, given[q.id][0] if q.id in given else "",
-                             q.id in given and not is_placeholder(given[q.id][0]), given[q.id][1] if q.id in given else "")
-               for q in known.values()]
+    answers = []
+    for q in known.values():
+        text, how = given.get(q.id, ("", ""))
+        answers.append(WrittenAnswer(q, text, q.id in given and not is_placeholder(text), how))
     return answers + [WrittenAnswer(None, text, True) for text in loose.values() if not is_placeholder(text)]

@@ -73,7 +73,7 @@ def read_roster(path):
                       "address, ...)")
 
 
-def export_rows(kind, book_rows, roster, tasks, assignment="flexlab", columns="total"):
+def export_rows(kind, book_rows, roster, tasks, assignment="flexlab", columns="total", extension=False):
     """(header, rows) of an LMS import file; one line per rostered student, in the roster's order.
 
     With the LMS's own export as the roster the rows go back in the form it re-imports (Canvas's gradebook
@@ -93,28 +93,30 @@ def export_rows(kind, book_rows, roster, tasks, assignment="flexlab", columns="t
     assignment : str
         The assignment's (or grade item's) name in the LMS.
     columns : {"total", "tasks"}
-        One column with the total, or one per task.
+        One column with the total, or one per task worth points (the extension left out).
+    extension : bool
+        Also a column with the extension's points (reported apart from the course's total).
 
     Raises
     ------
     ValueError
         For an unknown kind or columns, or an identifier the LMS could not match (naming the student).
     """
-    return _export(kind, book_rows, roster, tasks, assignment, columns)[:2]
+    return _export(kind, book_rows, roster, tasks, assignment, columns, extension)[:2]
 
 
-def _export(kind, book_rows, roster, tasks, assignment, columns):
+def _export(kind, book_rows, roster, tasks, assignment, columns, extension=False):
     if kind not in REGISTRY:
         raise ValueError(f"--export must be one of {', '.join(REGISTRY)}, got {kind!r}")
     if columns not in COLUMNS:
         raise ValueError(f"--export-columns must be one of {', '.join(COLUMNS)}, got {columns!r}")
-    made = REGISTRY[kind].export(book_rows, roster, tasks, assignment, columns)
+    made = REGISTRY[kind].export(book_rows, roster, tasks, assignment, columns, extension)
     return made.header, made.rows, made.notes
 
 
-def write_export(kind, book_rows, roster, tasks, out_dir, assignment="flexlab", columns="total"):
+def write_export(kind, book_rows, roster, tasks, out_dir, assignment="flexlab", columns="total", extension=False):
     """Write the LMS's import file (``OUT/canvas.csv``, ``OUT/moodle.csv``); return (its path, notes for the import)."""
-    header, rows, notes = _export(kind, book_rows, roster, tasks, assignment, columns)
+    header, rows, notes = _export(kind, book_rows, roster, tasks, assignment, columns, extension)
     path = Path(out_dir) / REGISTRY[kind].export_name
     write_csv(rows, path, header)
     return path, notes

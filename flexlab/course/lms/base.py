@@ -11,7 +11,7 @@ import unicodedata
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..records import neutralise, printable
+from ..records import FIELD_LIMIT, neutralise, printable
 from ..roster import RosterError
 
 __all__ = ["LMS", "Entry", "Export", "read_table", "number", "feedback_text", "identifier", "same_name"]
@@ -70,8 +70,8 @@ class LMS:
         """The :class:`~flexlab.course.roster.Roster` of one of this LMS's class exports."""
         raise NotImplementedError
 
-    def export(self, book_rows, roster, tasks, assignment, columns):
-        """The :class:`Export` of the gradebook's rows in this LMS's import layout."""
+    def export(self, book_rows, roster, tasks, assignment, columns, extension=False):
+        """The :class:`Export` of the gradebook's rows in this LMS's import layout (see :func:`items`)."""
         raise NotImplementedError
 
 
@@ -97,6 +97,7 @@ def read_table(path):
         raise RosterError(f"roster {path.name} is not UTF-8: save it as 'CSV UTF-8' (the LMS's export is)") from None
     first = text.split("\n", 1)[0]
     delimiter = max((",", ";", "\t"), key=lambda d: _outside_quotes(first).count(d))
+    csv.field_size_limit(FIELD_LIMIT)
     reader = csv.reader(io.StringIO(text, newline=""), delimiter=delimiter)
     try:
         table = [row for row in reader]
@@ -161,14 +162,24 @@ def feedback_text(row):
     return "; ".join(parts)
 
 
-def items(book_rows, tasks, assignment, columns):
-    """(header, points possible, row -> points) of each grade column: the total, or one per task."""
+def items(book_rows, tasks, assignment, columns, extension=False):
+    """(header, points possible, row -> points) of each grade column: the total, or one per task.
+
+    One per task leaves out the tasks worth no points and the extension (its points are the course's
+    ``extension`` column, apart from the total), unless ``extension``: then the extension gets a column of its
+    own, with either layout.
+    """
+    from ...tasks import EXTENSION_TASKS
+
+    def maximum(column):
+        return max((float(r[column]) for r in book_rows if r.get(column)), default=0.0)
+
     if columns == "total":
-        maximum = max((float(r["max"]) for r in book_rows if r.get("max")), default=0.0)
-        return [(assignment, maximum, lambda r: r["total"])]
-    found = []
-    for task in tasks:
-        maxima = [float(r[f"task{task:02d}_max"]) for r in book_rows if r.get(f"task{task:02d}_max")]
-        found.append((f"{assignment}: task {task:02d}", max(maxima, default=0.0),
-                      lambda r, t=task: r.get(f"task{t:02d}_total") or "0"))
+        found = [(assignment, maximum("max"), lambda r: r["total"])]
+    else:
+        found = [(f"{assignment}: task {task:02d}", maximum(f"task{task:02d}_max"),
+                  lambda r, t=task: r.get(f"task{t:02d}_total") or "0")
+                 for task in tasks if task not in EXTENSION_TASKS and maximum(f"task{task:02d}_max") > 0]
+    if extension:
+        found.append((f"{assignment}: extension", maximum("extension_max"), lambda r: r.get("extension") or "0"))
     return found

@@ -94,9 +94,9 @@ class Canvas(LMS):
         return Roster(checked_students(found, source), kind=self.name, columns=tuple(columns), rows=rows,
                       source=source, notes=tuple(notes))
 
-    def export(self, book_rows, roster, tasks, assignment, columns):
+    def export(self, book_rows, roster, tasks, assignment, columns, extension=False):
         by_id = {r["student"]: r for r in book_rows}
-        grades = items(book_rows, tasks, assignment, columns)
+        grades = items(book_rows, tasks, assignment, columns, extension)
         own = roster is not None and roster.kind == self.name
         titles = []
         for title, _, _ in grades:  # an assignment of the export's own is named with its id, so Canvas finds it

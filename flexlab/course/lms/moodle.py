@@ -75,11 +75,11 @@ class Moodle(LMS):
             kind = "moodle-participants"
         return Roster(checked_students(found, source), kind=kind, columns=tuple(columns), rows=rows, source=source)
 
-    def export(self, book_rows, roster, tasks, assignment, columns):
+    def export(self, book_rows, roster, tasks, assignment, columns, extension=False):
         by_id = {r["student"]: r for r in book_rows}
         if roster is not None and roster.kind == "moodle-worksheet":
-            return self._worksheet(by_id, book_rows, roster, columns)
-        grades = items(book_rows, tasks, assignment, columns)
+            return self._worksheet(by_id, book_rows, roster, columns, extension)
+        grades = items(book_rows, tasks, assignment, columns, extension)
         feedback = f"{assignment} (Feedback)"
         header = ["ID number", "Email address"] + [name for name, _, _ in grades] + [feedback]
         rows = []
@@ -96,10 +96,11 @@ class Moodle(LMS):
         return Export(header, rows, [f"on import, map {header[0]!r} (or 'Email address') to the user and give the "
                                      "grade item the pack's maximum"])
 
-    def _worksheet(self, by_id, book_rows, roster, columns):
+    def _worksheet(self, by_id, book_rows, roster, columns, extension):
         """The grading worksheet as Moodle gave it, with Grade and Feedback comments filled in."""
-        if columns != "total":
-            raise ValueError("a Moodle grading worksheet holds one grade per student: use --export-columns total")
+        if columns != "total" or extension:
+            raise ValueError("a Moodle grading worksheet holds one grade per student: use --export-columns total, "
+                             "without --export-extension")
         header = list(roster.columns) + [c for c in ("Grade", "Feedback comments") if c not in roster.columns]
         maximum = max((float(r["max"]) for r in book_rows if r.get("max")), default=0.0)
         rows, notes, locked = [], [], []
