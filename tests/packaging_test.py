@@ -78,3 +78,27 @@ def test_readme_task_map_names_every_notebook():
 @pytest.mark.parametrize("pattern", [".ipynb_checkpoints/", ".venv/", "build/", "flexlab-results.json"])
 def test_build_products_are_ignored(pattern):
     assert pattern in (ROOT / ".gitignore").read_text().split()
+
+
+def test_every_pin_installs_on_every_python_the_readme_promises():
+    """The README promises Python 3.11 or newer: no pinned package may ask for more (soupsieve 4 asks for 3.11.5,
+    which Debian 12's Python 3.11.2 is not: a student's make setup, and the hub image, failed on it)."""
+    from importlib import metadata
+
+    from packaging.specifiers import SpecifierSet
+
+    promised = PYPROJECT["project"]["requires-python"]
+    assert promised == ">=3.11"
+    pins = {}
+    for path in (ROOT / "constraints.txt", ROOT / "hub" / "requirements.txt"):
+        for line in path.read_text().splitlines():
+            if "==" in line and not line.lstrip().startswith("#"):
+                name, version = line.split("#")[0].strip().split("==")
+                pins[canonicalize_name(name)] = version
+    refused = []
+    for dist in metadata.distributions():
+        name = canonicalize_name(dist.metadata["Name"])
+        if pins.get(name) == dist.version and dist.metadata.get("Requires-Python"):
+            if not SpecifierSet(dist.metadata["Requires-Python"]).contains("3.11.0"):
+                refused.append(f"{name}=={dist.version} (Requires-Python {dist.metadata['Requires-Python']})")
+    assert not refused, refused

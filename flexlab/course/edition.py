@@ -180,7 +180,11 @@ Run `make lab` whenever you come back. With conda instead: `conda env create -f 
 `jupyter lab work`.
 
 On the course's JupyterHub there is nothing to install: the link your instructor gives you opens the
-notebooks in JupyterLab.
+notebooks in JupyterLab, in `flexlab-lab/notebooks/` (the folder is named after the course's repository).
+There you work in those notebooks themselves (there is no `work/`): clicking the link again brings a new
+version in and keeps what you wrote (where you and your instructor changed the same lines, yours wins; a
+notebook you deleted comes back). To hand in, download your notebooks and `flexlab-results.json` from
+JupyterLab's file browser (right-click, Download) and upload them as your course asks.
 
 ## How you work
 
