@@ -84,7 +84,7 @@ def shared_python():
     """A Python 3.11+ that every user may run: the hub image's interpreter (a venv below /root is not one)."""
     for candidate in (os.path.realpath(sys.executable), "/usr/bin/python3"):
         if Path(candidate).is_file() and everyone_can_reach(Path(candidate).parent) and subprocess.run(
-                [candidate, "-c", "import sys, venv; sys.exit(sys.version_info < (3, 11))"]).returncode == 0:
+                [candidate, "-c", "import sys, venv, ensurepip; sys.exit(sys.version_info < (3, 11))"]).returncode == 0:
             return candidate
     return None
 
