@@ -19,11 +19,12 @@ import grading_benchmark  # noqa: E402
 import identification_benchmark  # noqa: E402
 import rig_benchmark  # noqa: E402
 import run_benchmark  # noqa: E402
+import runall_benchmark  # noqa: E402
 import tuner_benchmark  # noqa: E402
 
 BENCHMARKS = [("rig", rig_benchmark), ("frequency", frequency_benchmark), ("tuner", tuner_benchmark),
               ("identification", identification_benchmark), ("grading", grading_benchmark),
-              ("run", run_benchmark), ("edition", edition_benchmark)]
+              ("run", run_benchmark), ("runall", runall_benchmark), ("edition", edition_benchmark)]
 
 
 def main():

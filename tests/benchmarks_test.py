@@ -24,7 +24,7 @@ def load(name):
 def test_every_goal_names_a_benchmark_and_a_figure_it_reports():
     import _common
 
-    names = {"rig", "frequency", "tuner", "grading", "run", "edition", "identification"}
+    names = {"rig", "frequency", "tuner", "grading", "run", "runall", "edition", "identification"}
     for goal in _common.goals():
         assert goal["benchmark"] in names and goal["what"] and ("at_least" in goal) != ("at_most" in goal)
     assert _common.verdicts("tuner", {"update_vs_draw": 2.0})[0][2] is False  # a goal can fail
@@ -78,3 +78,12 @@ def test_run_benchmark_runs_the_same_notebooks_both_ways(tmp_path):
     shutil.copy(BENCHMARKS.parent / "notebooks" / "03_bode_analysis.ipynb", folder)
     f = load("run_benchmark").main(repeats=1, notebooks=folder)
     assert f["notebooks"] == 1 and f["same_pages"] and f["parallel_vs_serial"] > 0
+
+
+@pytest.mark.skipif(__import__("flexlab.course.sandbox", fromlist=["x"]).sandbox_problem() is not None,
+                    reason="no sandbox here")
+def test_runall_benchmark_times_every_cell_and_grades_what_it_ran():
+    f = load("runall_benchmark").main(students=1, only=("01", "04"))
+    assert list(f["notebooks"]) == ["01", "04"] and f["graded_ok"] == 2
+    for start, imports, runall, (slowest, cell) in f["notebooks"].values():
+        assert 0 < imports <= runall and slowest <= runall and cell > 1 and start > 0

@@ -9,6 +9,7 @@ each other and with the expected verdict.
 """
 
 import json
+import re
 import math
 from dataclasses import replace
 
@@ -16,10 +17,10 @@ import control
 import numpy as np
 import pytest
 
-from flexlab import (J_INCREASED, PI, LinearPlant, Recording, ShaftParams, VirtualLab, check, closed_loop_recording,
-                     design_pi, disturbance_steps, input_steps, loop_margins, measure_frequency_response, poles,
-                     record_profile, reference_steps, run_closed_loop, run_open_loop, state_space, sweep_frequencies,
-                     transfer_functions, zeros)
+from flexlab import (J_INCREASED, PI, LinearPlant, Recording, ShaftParams, VirtualLab, check, check_design,
+                     closed_loop_recording, design_pi, disturbance_steps, input_steps, loop_margins,
+                     measure_frequency_response, poles, record_profile, reference_steps, run_closed_loop, run_open_loop,
+                     state_space, sweep_frequencies, transfer_functions, zeros)
 from flexlab import LabParams
 from flexlab.course.answers import ANSWERS, encode_answers, evaluate, self_check, verdict_line
 from flexlab.identification import fit_frequency_response, fit_rig
@@ -511,6 +512,22 @@ def test_task_10_takes_the_design_from_the_results_file_first():
     saved = {"task07": {"Kp": design.Kp, "Ki": design.Ki}}
     [right, _, _, _] = evaluate(10, forms_of(10, {"rig_reference": closed, "Kp": 1.0, "Ki": 1.0}), results=saved)
     assert right.score == 2, right.message  # the results file's design, whatever the notebook names
+    assert any("this notebook names Kp = 1, Ki = 1" in n and "the grader takes the results file's" in n
+               for n in right.notes)  # and both are named
+
+
+def test_task_10_takes_the_design_as_notebook_07_prints_it():
+    exact = RECORDINGS["design"]
+    printed = PI(float(f"{exact.Kp:.4f}"), float(f"{exact.Ki:.4f}"))  # 0.2563, 2.1150: as 07 prints them
+    assert (printed.Kp, printed.Ki) != (exact.Kp, exact.Ki)
+    r, rz = reference_steps()
+    closed = run_closed_loop(VirtualLab(), printed.discrete(), r, rz)
+    saved = {"task07": {"Kp": exact.Kp, "Ki": exact.Ki}}  # the results file holds all the figures
+    for results in (saved, None):  # 07 run first, or 10 run first with the gains typed in
+        forms = forms_of(10, {"rig_reference": closed, "Kp": printed.Kp, "Ki": printed.Ki})
+        [right, _, _, _] = evaluate(10, forms, results=results)
+        assert right.score == 2, right.message
+        assert not any("the grader takes" in n for n in right.notes)  # one design at the pack's precision
     other = {"task07": {"Kp": 0.1, "Ki": 1.0}}
     [wrong, _, _, _] = evaluate(10, forms_of(10, {"rig_reference": closed, **DESIGN}), results=other)
     assert wrong.score == 0 and "not your task-7 design" in wrong.message
@@ -553,6 +570,8 @@ def in_hertz(T):
     (8, {"measured": measure_frequency_response(VirtualLab(), sweep_frequencies(16) / (2 * np.pi), progress=False)},
      "measured", "look like Hz", "Hz for rad/s"),
     (12, {"fitted": {**FITTED12, "f": 1.3 * FITTED12["f"]}, **DATA12}, "fitted", "What mends it most is f", "fit"),
+    (12, {"fitted": {**FITTED12, "J1": 1.25 * FITTED12["J1"], "J2": 0.8 * FITTED12["J2"]}, **DATA12}, "fitted",
+     "What mends it most is J", "fit"),  # not d, where the data agree with the fit: following it would loop
     (12, {"fitted": FITTED12, **DATA12, "steps": DATA12["load_steps"]}, "fitted", "steps did not pass",
      "data not verified"),
 ])
@@ -562,6 +581,89 @@ def test_each_mistake_gets_its_own_hint(task, values, name, phrase, criterion, c
     assert graded.score == 0 and graded.criterion == criterion and phrase in graded.message, graded.message
     assert (checked.score, checked.message) == (graded.score, graded.message)
     assert "NaN" not in graded.message and "more significant figures" not in graded.message
+    assert not re.search(r"\d\s*%", graded.message), graded.message  # the mistake named, never a distance
+
+
+# ---------------------------------------------------------------------------- shapes students really write (29.5)
+
+class EulerPI:
+    """A student's own digital PI, integrating by the forward-Euler rule (the previous error), clamp included."""
+
+    def __init__(self, Kp, Ki, Ts=1e-3, u_max=18.0):
+        self.Kp, self.Ki, self.Ts, self.u_max, self.anti_windup = Kp, Ki, Ts, u_max, True
+
+    def reset(self):
+        self.integral = self.previous = 0.0
+
+    def step(self, r, y):
+        e = r - y
+        integral = self.integral + self.Ki * self.Ts * self.previous
+        u = self.Kp * (e + integral)
+        if abs(u) > self.u_max:
+            integral = self.integral if e * u > 0 else integral
+            u = math.copysign(self.u_max, u)
+        self.integral, self.previous = integral, e
+        return u
+
+
+def radians_design(wc=4.0, pm=60.0):
+    """Notebook 07's three steps with the phase margin converted to radians first (the angles stay degrees)."""
+    G_wc = complex(G(1j * wc))
+    Ki = wc * np.tan(np.radians(180.0 + np.degrees(np.angle(G_wc)) - np.radians(pm)))
+    return 1.0 / abs(G_wc * (1 - 1j * Ki / wc)), Ki
+
+
+FULL = design_pi(G, 3.0, 50)  # a full-points design (asserted below)
+
+
+@pytest.mark.parametrize("task, values, name, phrase, criterion, points", [
+    (4, {"eigenvalues_A": EIGENVALUES[EIGENVALUES.imag >= 0]}, "eigenvalues_A", "conjugate pairs",
+     "pair listed once", 0),
+    (4, {"eigenvalues_A": np.column_stack([EIGENVALUES.real, EIGENVALUES.imag])}, "eigenvalues_A",
+     "read as 4 (re, im) pairs", "", 2),
+    (4, {"zeros_G": control.tf(SYS[0, 0]).zeros()}, "zeros_G", "round-off", "round-off", 0),
+    (4, {"zeros_Gz": control.tf(SYS[0, 1]).zeros()}, "zeros_Gz", "sys[0, 1].zeros()", "round-off", 0),
+    (3, {"relative_degree_G": 1.9999999}, "relative_degree_G", "three significant figures", "", 1),
+    (7, {"Ki": FULL.Ki}, "Ki", "check(7, Kp=Kp, Ki=Ki)", "missing", 0),
+    (7, {"Kp": FULL.Kp}, "Kp", "check(7, Kp=Kp, Ki=Ki)", "missing", 0),
+    (7, {"Kp": FULL.Kp, "Ki": 1 / FULL.Ki}, "Kp", "integral time Ti", "Ti for Ki", 2),
+    (7, {"Kp": FULL.Kp, "Ki": FULL.Kp * FULL.Ki}, "Kp", "parallel form", "parallel form", 2),
+    (7, dict(zip(("Kp", "Ki"), radians_design())), "Kp", "in radians", "phase margin in radians", 0),
+    (7, dict(zip(("Kp", "Ki"), radians_design(wc=3.0))), "Kp", "pm included", "negative Ki", 0),
+    (1, {"shaft_transfer_functions": lambda p: derived(p)[0]}, "shaft_transfer_functions", "return G, Gz",
+     "returns one", 0),
+])
+def test_shapes_students_write_are_read_or_named(task, values, name, phrase, criterion, points, capsys):
+    [graded] = [r for r in evaluate(task, forms_of(task, values)) if r.answer.name == name] or [None]
+    checked = {r.answer.name: r for r in self_check(task, **values)}[name]
+    assert phrase in checked.message + " ".join(checked.notes), checked.message
+    assert checked.criterion == criterion and checked.score == points, (checked.criterion, checked.score)
+    if graded is not None and graded.message:  # a companion alone is said only by the self-check
+        assert (graded.score, graded.message) == (checked.score, checked.message)
+    assert not re.search(r"\d\s*%", checked.message), checked.message
+
+
+def test_the_design_forms_are_told_apart_only_when_the_other_reading_earns_full_points():
+    assert self_check(7, Kp=FULL.Kp, Ki=FULL.Ki)[0].score == 4  # the reading the diagnoses are measured against
+    for Ki in (1 / FULL.Ki, FULL.Kp * FULL.Ki):
+        assert check_design(PI(FULL.Kp, Ki)).grade != "full"
+    slow = design_pi(G, 1.5, 50)  # slow in its own right: no other reading of it is full
+    [result] = [r for r in self_check(7, Kp=slow.Kp, Ki=slow.Ki) if r.message]
+    assert result.criterion == "slow design" and "Ti" not in result.message and "parallel" not in result.message
+
+
+def test_a_forward_euler_pi_on_the_rig_is_named():
+    r, z = reference_steps()
+    run = run_closed_loop(VirtualLab(), EulerPI(RECORDINGS["design"].Kp, RECORDINGS["design"].Ki), r, z)
+    saved = {"task07": {"Kp": RECORDINGS["design"].Kp, "Ki": RECORDINGS["design"].Ki}}
+    [result, _, _, _] = evaluate(10, forms_of(10, {"rig_reference": run}), results=saved)
+    assert result.score == 0 and result.criterion == "not Tustin" and "forward-Euler" in result.message, result.message
+
+
+def test_a_sweep_through_standstill_is_refused_with_the_reason():
+    sweep = measure_frequency_response(VirtualLab(), [1.0, 5.0, 7.0], offset=0.0, progress=False)
+    [result] = evaluate(8, forms_of(8, {"measured": sweep}))
+    assert result.score == 0 and result.criterion == "through standstill" and "stiction" in result.message
 
 
 def test_a_derivation_that_delegates_is_told_why(capsys):

@@ -26,7 +26,7 @@ def test_run_executes_notebooks_side_by_side_and_reports_failures(tmp_path, caps
                  "--no-progress"]) == 1
     out = capsys.readouterr().out
     assert "2 of 3 notebooks ran" in out
-    assert re.search(r"FAILED 02_bad.ipynb: cell \d+: ZeroDivisionError: division by zero", out)
+    assert re.search(r"FAILED 02_bad.ipynb: cell \[\d+\] \('1 / 0'\): ZeroDivisionError: division by zero", out)
     for name in ("01_ok", "02_bad", "03_ok"):
         assert (tmp_path / "out" / f"{name}.html").exists()
     with pytest.raises(SystemExit) as exit_info:

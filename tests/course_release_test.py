@@ -205,3 +205,33 @@ def test_hand_in_zips_the_students_notebooks_and_says_what_it_left_out(tmp_path,
     with pytest.raises(SystemExit):
         main(["handin", str(tmp_path / "nowhere")])
     assert "not a folder: run make lab first" in capsys.readouterr().err
+
+
+def test_every_released_notebook_runs_through_with_its_required_answers(tmp_path):
+    """Run All, as a student does it, on every released notebook with its required answers filled in and its
+    optional ones left as released (they must not raise: 07's save cell and then notebook 10 depend on it), in
+    the order of the tasks, sharing one workspace and its results file."""
+    from nbclient import NotebookClient
+
+    from flexlab.course.notebooks import ipc_kernel_manager
+
+    work = tmp_path / "work"
+    update_workspace(work)
+    failures = []
+    for source_path in NOTEBOOKS:
+        mine = work / source_path.name
+        nb = nbformat.read(mine, as_version=4)
+        source = nbformat.read(source_path, as_version=4)
+        for cell, theirs in zip(nb.cells, source.cells):
+            optional = cell.source.lstrip().startswith("# Your code here (optional)")
+            if cell.cell_type == "code" and STUB in cell.source and not optional:
+                cell.source = theirs.source
+        assert not any(STUB in c.source for c in nb.cells if c.cell_type == "code"
+                       and c.source.lstrip().startswith("# Your code here (optional)")), "an optional stub raises"
+        NotebookClient(nb, timeout=600, kernel_name="python3", allow_errors=True,
+                       resources={"metadata": {"path": str(work)}}, kernel_manager_class=ipc_kernel_manager()).execute()
+        errors = [(i + 1, c.source.splitlines()[0], o.get("ename")) for i, c in enumerate(nb.cells)
+                  if c.cell_type == "code" for o in c.get("outputs", []) if o.get("output_type") == "error"]
+        if errors:
+            failures.append((source_path.name, errors))
+    assert not failures, failures

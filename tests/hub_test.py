@@ -247,6 +247,8 @@ def log_in(browser, hub, name):
     page.fill("input[name=password]", PASSWORD)
     page.click("input[type=submit], button[type=submit]")
     page.wait_for_url(f"**/user/{name}/**", timeout=180_000)
+    # The URL arrives before JupyterLab has started in the page: wait for the app itself.
+    page.wait_for_function("() => !!window.jupyterapp", timeout=120_000)
     return page
 
 

@@ -317,7 +317,7 @@ def _forms(value):
     for p in parts:
         texts.update({f"{p:.4g}", f"{p:.3g}", f"{p:.4f}", f"{p:.3f}", f"{abs(p):.4g}", f"{abs(p):.3f}"})
     # numbers a text uses for other things too (the filter pole at 50, the slow pole near 0.55) say nothing
-    return {t for t in texts if len(t.strip("-")) >= 4 and not re.fullmatch(r"-?(50|0\.55)0*", t)}
+    return {t for t in texts if len(t.strip("-")) >= 4 and not re.fullmatch(r"-?(50|0\.55)(\.0*)?0*", t)}
 
 
 def variables(source):
@@ -449,3 +449,27 @@ def test_no_graded_answer_in_the_help_or_the_widgets_of_a_notebook(path):
     if "PITuner" in names:
         text = flexlab.PITuner().readout.value
         assert not shown_secrets(text, secrets), f"the default PITuner of {path.name} shows {shown_secrets(text, secrets)}"
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=IDS)
+def test_no_notebook_shows_or_imports_what_another_task_grades(path):
+    """Executed with the instructor's solutions (its committed outputs, which nbval holds to a fresh run), no
+    notebook prints a graded value of another task at the precision that task's grader accepts, and none imports
+    a function that answers another task's question in one call (notebook 03 and relative_degree, say)."""
+    from flexlab.course.answers import ANSWERS
+
+    task = int(path.name[:2])
+    nb = load(path)
+    names = {a.name for a in ANSWERS.get(task, ())}
+    # what the student's own work prints (a solution, a cell on their answers, their saved results) is theirs to see
+    text = "\n".join(output_text(o) for c in code_cells(nb) if "### BEGIN SOLUTION" not in c.source
+                     and not (names | {"load_results", "get_result"}) & variables(c.source) for o in c.outputs)
+    for other in range(1, 13):
+        if other != task:
+            assert not shown_secrets(text, secrets_of(other)), (
+                f"{path.name} shows task {other}'s {shown_secrets(text, secrets_of(other))}")
+    from flexlab.course.release import release_notebook
+
+    answering = {"relative_degree": 3, "fastest_design": 7}
+    for name in imported_names(release_notebook(nb)):  # what the student's copy imports
+        assert name not in answering, f"{path.name} imports {name}, which answers task {answering[name]} in one call"

@@ -197,3 +197,22 @@ def test_check_design_gives_the_graders_verdict(Kp, Ki, grade):
     [graded, _] = grade_answers(7, {"Kp": Kp, "Ki": Ki})
     assert graded.score == report.share * graded.answer.points
     assert graded.message.startswith(report.verdict)
+
+
+def test_a_criterion_is_met_at_the_precision_the_report_prints():
+    from flexlab import PI, check_design, design_pi, loop_margins, transfer_functions
+    from flexlab.pi import FIGURE_PRECISION
+
+    G, _ = transfer_functions()
+    entered = PI(0.200817, 3.598705)  # the three steps for wc = 3 rad/s, pm = 45°, typed to seven figures
+    assert 44.9999 < loop_margins(G, entered).phase_margins.min() < 45.0
+    report = check_design(entered)
+    margin = next(c for c in report.criteria if c.name.startswith("phase margin"))
+    assert margin.passed and "45.0°" in margin.reason
+    # a little less: it prints as 44.9° and fails; never a failing figure printed as a passing one
+    exact = design_pi(G, 3.0, 45.0)
+    below = next(PI(exact.Kp, exact.Ki * k) for k in np.linspace(1.0, 1.2, 400)
+                 if loop_margins(G, PI(exact.Kp, exact.Ki * k)).phase_margins.min() < 45 - 1.2 * FIGURE_PRECISION[
+                     "phase margin"])
+    margin = next(c for c in check_design(below).criteria if c.name.startswith("phase margin"))
+    assert not margin.passed and "45.0°" not in margin.reason.split(" at ")[0] and "44.9" in margin.reason

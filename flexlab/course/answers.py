@@ -19,6 +19,7 @@ import json
 import math
 from dataclasses import dataclass, field
 
+from ..params import J_INCREASED
 from ..tasks import EXTENSION_TASKS  # noqa: F401  (re-exported: the tasks whose points are reported apart)
 from .checks import Context, judge
 from .encoding import encode
@@ -90,8 +91,10 @@ ANSWERS = {
                ("input_steps", _SIMULATOR, False)),
         Answer(5, "load_steps", 2, "recording", "run the disturbance-step profile on the simulator (u = 0)",
                ("disturbance_steps", _SIMULATOR, False))),
-    6: (Answer(6, "poles_G", 2, "roots", "the poles of G for this notebook's inertia J", "poles"),
-        Answer(6, "zeros_G", 2, "roots", "the zeros of G for this notebook's inertia J", "zeros_G")),
+    6: (Answer(6, "poles_G", 2, "roots", f"the poles of G for the increased inertia the task asks, J = "
+               f"{J_INCREASED * 1e6:g}e-6 kg m² (twice the nominal)", "poles"),
+        Answer(6, "zeros_G", 2, "roots", f"the zeros of G for the increased inertia the task asks, J = "
+               f"{J_INCREASED * 1e6:g}e-6 kg m²", "zeros_G")),
     7: (Answer(7, "Kp", 4, "design", "follow the hint procedure: crossover first, then Ki for the phase margin, "
                                      "then Kp for |L(j wc)| = 1"),
         Answer(7, "Ki", 0, "companion", "Ki is judged together with Kp")),
@@ -201,10 +204,16 @@ def evaluate(task, forms, context=None, budget=None, results=None, allow_real_ri
         context = replace(context, budget=float(budget))
     if allow_real_rig:
         context = replace(context, allow_real_rig=True)
+    both = []
     if task == 10 and design is not None:
         context = replace(context, design=tuple(design) or None)
     elif task == 10 and context.design is None:
         context = replace(context, design=task7_design(results, forms))
+        saved, named = task7_design(results, None), task7_design(None, forms)
+        if saved is not None and named is not None and not same_design(saved, named):  # really two designs
+            both.append(f"this notebook names Kp = {named[0]:.4g}, Ki = {named[1]:.4g}, your results file holds "
+                        f"Kp = {saved[0]:.4g}, Ki = {saved[1]:.4g} (your task-7 design): the grader takes the "
+                        "results file's")
     context = context.started()  # one budget for the whole submission
     results = []
     for answer in _task(task):
@@ -223,7 +232,7 @@ def evaluate(task, forms, context=None, budget=None, results=None, allow_real_ri
         if not verdict.correct:
             message += f" Hint: {_hint(answer)}"
         results.append(Result(answer, verdict.correct, message, answer.points * verdict.share, verdict.criterion,
-                              list(verdict.notes), verdict.unverified))
+                              list(verdict.notes) + (both if answer.points else []), verdict.unverified))
     return results
 
 
@@ -260,6 +269,13 @@ def self_check(task, params=None, results_file=None, **values):
     graded = default_context(task)
     context = graded if params is None else Context(params, graded.spec)
     results = {r.answer.name: r for r in grade_answers(task, values, context, _results_of(results_file))}
+    judged = [a.name for a in _task(task) if a.kind != "companion"]
+    if not set(values) & set(judged):  # only companions given: nothing would be said at all
+        together = ", ".join(f"{n}={n}" for n in judged + list(values))
+        for name in values:
+            results[name] = Result(answers[name], False, f"{name} is not judged alone: it goes with "
+                                   f"{' and '.join(judged)}. Check them together: check({task}, {together}).",
+                                   0.0, "missing")
     return [results[name] for name in values]
 
 

@@ -51,7 +51,7 @@ import numpy as np
 
 from ..pi import FAST_DESIGN_SHARE
 from .encoding import PARAMETER_SETS, unpack_array
-from .records import quoted
+from .records import printable, quoted
 
 __all__ = ["Context", "Verdict", "MAGNITUDE_TOLERANCE", "PHASE_TOLERANCE", "EXTRA_DAMPING", "BAND",
            "FAST_DESIGN_SHARE", "REPLAY_BOUNDS", "VERIFY_BUDGET", "judge", "same_roots", "same_response"]
@@ -402,8 +402,8 @@ def _coefficient_diagnosis(name, data, num, den):
                 worst_fine = max(worst_fine, error)
     if not off or len(off) > 2 or worst_fine > 2e-3:
         return None
-    listed = " and ".join(f"{where} (off by {100 * error:.0f} %)" if math.isfinite(error) else
-                          f"{where} (zero in the model, not in yours)" for where, error in off)
+    listed = " and ".join(where if math.isfinite(error) else f"{where} (zero in the model, not in yours)"
+                          for where, error in off)  # named, never how far off: that would give the coefficient
     return (f"{name} has the model's coefficients except {listed}: a term is missing or wrong there (look at each "
             "constant that enters it, e.g. the bearings' viscous friction Kv, or the damping of the zeros).")
 
@@ -427,6 +427,9 @@ def _judge_tf_function(name, data, context):
                           "transfer function earns no points (control.ss of your own G and Gz is fine).", "delegates")
         if "error" in case:
             return _wrong(f"{name} raised {quoted(case['error'])} {where}.", "raises")
+        if "returns" in case:
+            return _wrong(f"{name} returns {printable(str(case['returns']))[:60]} {where}: it must return both transfer "
+                          "functions, return G, Gz.", "returns one")
         params = replace(ShaftParams(), **changes)
         for part in ("G", "Gz"):
             verdict = _judge_tf(part, case.get(part), Context(params, context.spec), part)
@@ -494,6 +497,11 @@ def _near(got, want, share=0.02):
     return got.size == want.size != 0 and all(abs(g - w) <= share * max(abs(w), 1.0) for g, w in _pairs(got, want))
 
 
+#: A root this many times larger than the largest of the model's (or than 1 rad/s) is round-off of a conversion:
+#: the fastest time constant of the rig is the measurement filter's, tens of ms.
+ROUND_OFF_ROOT = 1e3
+
+
 def _roots_reference(answer_name, reference, params):
     from ..model import poles, state_space, zeros
 
@@ -516,6 +524,24 @@ def _judge_roots(name, data, context, reference):
     plural = f"{got.size} value{'s' if got.size != 1 else ''}"
     if _match_roots(got, want):
         return _right(f"{name} is right ({plural}).")
+    if data.get("pairs") and np.all(got.imag == 0):  # an (n, 2) table of real numbers: (re, im) per row
+        as_pairs = got.real.reshape(-1, 2) @ np.array([1.0, 1.0j])
+        if _match_roots(as_pairs, want):
+            return _right(f"{name} is right, read as {as_pairs.size} (re, im) pairs.", notes=(
+                f"{name} was given as a table of real and imaginary parts; complex numbers (-1+2j, what "
+                "np.linalg.eigvals and control's poles() return) need no reading.",))
+    paired = np.append(got, np.conj(got[got.imag != 0]))
+    if got.size < want.size and paired.size == want.size and _match_roots(paired, want):
+        return _wrong(f"{name} lists each complex pair once ({plural}): the roots of a real polynomial come in "
+                      "conjugate pairs, a ± jb, and both belong in the list.", "pair listed once")
+    huge = np.abs(got) > ROUND_OFF_ROOT * max(1.0, float(np.abs(want).max(initial=0.0)))
+    if np.any(huge) and _match_roots(got[~huge], want):
+        return _wrong(f"{name} holds {np.count_nonzero(huge)} value{'s' if np.count_nonzero(huge) > 1 else ''} of "
+                      f"size {np.abs(got[huge]).min():.0e} or more that no part of this rig has: round-off of a "
+                      "state-space model converted to a transfer function (a leading numerator coefficient such as "
+                      "1e-14 that is really 0). Take the transmission zeros of the state-space model itself "
+                      "(sys[0, 0].zeros() for G, sys[0, 1].zeros() for Gz), or the roots of a numerator without such "
+                      "coefficients.", "round-off")
     diagnoses = [
         (-got, f"{name} has the right values with the opposite sign: a pole or zero p is a root, s = p.", "sign"),
         (got * 2 * np.pi, f"{name} is off by a factor 2π: rad/s are asked, not Hz.", "Hz for rad/s"),
@@ -569,6 +595,8 @@ def _judge_whole_number(name, data, want):
         return bad
     if value == want:  # by meaning: 4.0 is as good as 4
         return _right(f"{name} is right.")
+    if same_figures(value, float(want)):  # 1.9999999 from a computed slope: the pack's precision, 3 figures
+        return _right(f"{name} is right ({value:.3g} at three significant figures).")
     return _wrong(f"{name} = {value:g} is not right.", "wrong")
 
 
@@ -582,15 +610,52 @@ def _judge_design(name, data, others, context):
         return bad
     Ki, bad = _number("Ki", others.get("Ki"))
     if bad:
-        return bad if others.get("Ki") is not None else _wrong("Ki is not defined.", "missing")
+        return bad if others.get("Ki") is not None else _wrong(
+            "Ki is not defined: Kp and Ki are judged together (check(7, Kp=Kp, Ki=Ki)).", "missing")
     try:
         design = PI(Kp, Ki)
     except (TypeError, ValueError) as exc:
+        if Kp > 0 and Ki < 0:
+            return _wrong(f"Kp and Ki are not a valid PI: {exc}. A negative Ki is the tangent of more than 90°: the "
+                          "phase the PI takes away at the crossover, 180° + ∠G(j wc) - pm, must lie between 0 and 90° "
+                          "(check that every angle in it is in degrees, pm included).", "negative Ki")
         return _wrong(f"Kp and Ki are not a valid PI: {exc}.", "invalid gains")
     report = check_design(design, context.params, context.spec)  # its grade is the one verdict everywhere
     criterion = {"full": "", "half": "no integral action" if Ki == 0 else "slow design"}.get(
         report.grade, next((c.name for c in report.criteria if not c.passed), "fails"))
+    if report.grade != "full":
+        named = _design_form(Kp, Ki, report, context)
+        if named is not None:
+            return Verdict(False, f"{report.verdict} {named[0]}", report.share, named[1])
     return Verdict(report.grade == "full", report.verdict, report.share, criterion)
+
+
+def _design_form(Kp, Ki, report, context):
+    """(what the student most likely wrote instead, criterion) for a design short of full points, or None.
+
+    The pack's PI is ``Gr(s) = Kp (1 + Ki/s)``: Ki is the inverse of the integral time. Written as the integral
+    time Ti, or as the parallel form's integral gain ``Kp Ki``, a full-points design loses its points; one
+    designed for a phase margin given in radians has a margin of a degree or two.
+    """
+    from ..pi import PI, check_design
+
+    achieved = report.margins.phase_margins
+    if not report.passed and achieved.size and 0 < float(achieved.min()) <= math.pi:
+        return (f"A phase margin of {float(achieved.min()):.2g}° looks like one meant in radians: phase margins "
+                "(pm, DesignSpec, the design procedure) are in degrees.", "phase margin in radians")
+    forms = []
+    if Ki > 0:
+        forms.append((1.0 / Ki, "Ki looks like the integral time Ti (in s): the pack's PI is Kp (1 + Ki/s), so "
+                                "Ki = 1/Ti.", "Ti for Ki"))
+        forms.append((Ki / Kp, "Ki looks like the integral gain of the parallel form Kp + Ki'/s: the pack's PI is "
+                               "Kp (1 + Ki/s), so its Ki is Ki'/Kp.", "parallel form"))
+    for other, message, criterion in forms:
+        try:
+            if check_design(PI(Kp, other), context.params, context.spec).grade == "full":
+                return message, criterion
+        except (TypeError, ValueError):
+            continue
+    return None
 
 
 # ---------------------------------------------------------------------------- recordings
@@ -664,6 +729,38 @@ def _pi_commands(columns, metadata, context):
         context.charge()
         commands += [step(a, b) for a, b in zip(r[start:start + 20_000], y[start:start + 20_000])]
     return np.array(commands)
+
+
+#: The integrator updates of discretisations other than Tustin's, as students write them: I += Ki Ts times
+#: the previous error (forward Euler) or the present one (backward Euler).
+_EULER_RULES = {"forward-Euler": lambda e, e_previous: e_previous, "backward-Euler": lambda e, e_previous: e}
+
+
+def _other_discretisation(columns, metadata, context):
+    """The name of the Euler rule whose PI gives the recorded commands (with or without the clamp), or ""."""
+    try:
+        Kp, Ki = float(metadata["Kp"]), float(metadata["Ki"])
+        Ts, u_max = float(metadata.get("Ts", 1e-3)), float(metadata.get("u_max", 18.0))
+    except (KeyError, TypeError, ValueError):
+        return ""
+    r, y, recorded = columns["r"].tolist(), columns["y"].tolist(), columns["u"]
+    for rule, error_of in _EULER_RULES.items():
+        for anti_windup in (True, False):
+            context.charge()
+            integral, e_previous, commands = 0.0, 0.0, []
+            for a, b in zip(r, y):
+                e = a - b
+                candidate = integral + Ki * Ts * error_of(e, e_previous)
+                u = Kp * (e + candidate)
+                if abs(u) > u_max:
+                    if anti_windup and e * u > 0:
+                        candidate = integral
+                    u = math.copysign(u_max, u)
+                integral, e_previous = candidate, e
+                commands.append(u)
+            if _same(np.array(commands), recorded):
+                return rule
+    return ""
 
 
 def _decode_recording(name, data):
@@ -747,6 +844,11 @@ def _judge_recording(name, data, context, profile, plant, closed):
             return _wrong(f"{name} does not say which PI ran (its metadata has no Kp and Ki): run it with "
                           "run_closed_loop and the digital PI.", "controller")
         if not _same(commands, columns["u"]):
+            rule = _other_discretisation(columns, metadata, context)
+            if rule:
+                return _wrong(f"{name}'s voltages are the commands of a {rule} PI (Kp = {metadata['Kp']:g}, "
+                              f"Ki = {metadata['Ki']:g}); the task runs the Tustin (trapezoidal) PI the control unit "
+                              "runs: controller.discrete(), or DiscretePI.", "not Tustin")
             return _wrong(f"{name}'s voltages are not the commands of the digital PI (Kp = {metadata['Kp']:g}, "
                           f"Ki = {metadata['Ki']:g}) for its reference and speeds.", "not genuine")
         if plant != "simulator":
@@ -870,6 +972,11 @@ def _judge_frequency_response(name, data, context):
     settings = replay_settings(metadata)
     if settings is None:
         return _wrong(f"{name} does not say how it was measured: use measure_frequency_response.", "form")
+    if abs(settings["offset"]) <= abs(settings["amplitude"]):
+        return _wrong(f"{name} was measured around {settings['offset']:g} V with an amplitude of "
+                      f"{settings['amplitude']:g} V: the drive voltage passes through 0 V, where the shaft stops and "
+                      "stiction distorts the response. The manual measures around a constant offset that keeps the "
+                      "shaft turning (the default offset, 6 V).", "through standstill")
     beyond = _beyond_bounds(requested, settings)
     if beyond:
         return _wrong(f"{name} could not be verified: {beyond}, more than the grader re-measures "
@@ -997,13 +1104,18 @@ def _judge_fitted(name, data, others, context, data_names):
             changed["Mc"] = min(lab.Mc, pack.values[key])
         return replace(lab, **changed)
 
-    # the mistake is the constant whose value from the data would mend the most
-    culprit = min(pack.names, key=lambda k: badness(with_the_packs(k)))
-    gap = getattr(lab, culprit) / pack.values[culprit] - 1
-    misses = "; ".join(f"{k} {theirs[k]:.3g} against {ours[k]:.3g} ({theirs[k] / ours[k]:.3g}x)" for k in worse)
-    said = (f"{name} predicts your measurements less well than the pack's own fit of the same data (RMS errors: "
-            f"{misses}; at most {FIT_FACTOR:g}x). What mends it most is {culprit}: yours is "
-            f"{100 * abs(gap):.3g} % {'above' if gap > 0 else 'below'} what the data say")
+    # the mistake is, of the constants that really differ from what the data say (beyond three of the fit's
+    # standard errors), the one whose value from the data would mend the most: once mended, it is not named again
+    def differs(key):
+        return abs(getattr(lab, key) - pack.values[key]) > 3 * max(pack.errors.get(key, 0.0), 1e-6 * abs(pack.values[key]))
+
+    suspects = [k for k in pack.names if differs(k)] or list(pack.names)
+    culprit = min(suspects, key=lambda k: badness(with_the_packs(k)))
+    high = getattr(lab, culprit) > pack.values[culprit]
+    misses = ", ".join(worse)
+    said = (f"{name} predicts your measurements ({misses}) less well than the pack's own fit of the same data (at most "
+            f"{FIT_FACTOR:g} times its errors). What mends it most is {culprit}: yours is "
+            f"{'above' if high else 'below'} what the data say")
     if all(theirs[k] * 3 <= nominal[k] for k in theirs):
         return Verdict(False, said + " (still three times closer than the nominal model: half the points).", 0.5,
                        "fit")

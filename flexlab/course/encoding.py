@@ -223,13 +223,17 @@ def _encode_tf_function(value):
                 result = value(params)
             if isinstance(result, dict):
                 result = (result.get("G"), result.get("Gz"))
-            G, Gz = result
+            if not isinstance(result, (tuple, list)) or len(result) != 2:
+                case["returns"] = (f"one {type(result).__name__}" if not isinstance(result, (tuple, list))
+                                   else f"{len(result)} values")
+            else:
+                G, Gz = result
         except Exception as exc:  # the student's function: whatever it raises becomes the verdict
             if not seen["called"]:
                 case["error"] = f"{type(exc).__name__}: {exc}"[:300]
         if seen["called"]:  # the pack's own label, whatever the function did with the exception
             case["delegated"] = seen["called"]
-        elif "error" not in case:
+        elif "error" not in case and "returns" not in case:
             case["G"], case["Gz"] = _encode_lti(G), _encode_lti(Gz)
         cases.append(case)
     return {"type": "tf_function", "cases": cases}
@@ -252,7 +256,10 @@ def _encode_roots(value):
         return error(f"must be numbers (an array of poles or zeros), got {_describe(value)}")
     if array.size > 1000:
         return error(f"holds {array.size} values")
-    return {"type": "roots", "values": [[float(z.real), float(z.imag)] for z in array]}
+    form = {"type": "roots", "values": [[float(z.real), float(z.imag)] for z in array]}
+    if np.ndim(value) == 2 and np.shape(value)[1] == 2 and not np.iscomplexobj(np.asarray(value)):
+        form["pairs"] = True  # a table of (re, im) rows, maybe: the judge reads it so if that is what is right
+    return form
 
 
 def _encode_number(value):

@@ -418,7 +418,9 @@ class KernelRun:
                     outcome.status, outcome.reason = "timeout", f"cell {index + 1} ran longer than {timeout:g} s"
                 else:
                     outcome.status = "error"
-                    outcome.reason = f"cell {index + 1} raised {quoted(name, 60)}: {quoted(value)}"
+                    first = (cell.source.strip().splitlines() or [""])[0]
+                    outcome.reason = (f"cell {index + 1} ({quoted(first, 60)}) raised {quoted(name, 60)}: "
+                                      f"{quoted(value)}")
                     if name == "MemoryError":
                         outcome.reason += f" (the memory limit is {self.sandbox.limits.memory / 2**30:g} GiB)"
         return outcome

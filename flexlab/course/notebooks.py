@@ -99,7 +99,9 @@ def _run_one(path, target, params, kernel_manager):
                                    kernel_manager_class=kernel_manager,
                                    resources={"metadata": {"path": str(path.parent)}})
     except papermill.PapermillExecutionError as exc:
-        return NotebookRun(path, target, False, f"cell {exc.exec_count}: {exc.ename}: {exc.evalue}")
+        first = (str(exc.source).strip().splitlines() or [""])[0][:80]
+        # [n] is the prompt JupyterLab shows beside the cell after a Run All
+        return NotebookRun(path, target, False, f"cell [{exc.exec_count}] ({first!r}): {exc.ename}: {exc.evalue}")
     except Exception as exc:  # a kernel that died, a corrupt file: report it, go on
         return NotebookRun(path, target if target.exists() else None, False, f"{type(exc).__name__}: {exc}")
     finally:
