@@ -3,6 +3,8 @@
 #                   then open JupyterLab there: the student's door
 #   make solutions  open JupyterLab on notebooks/, the instructor's sources with the solutions
 #   make test       set up the environment, then run the whole test suite (notebooks included)
+#   make quick      the fast part of the suite (no notebooks, browsers, hub, sandboxed classes): a minute or two
+#   make lint       ruff over the code (what CI runs before the tests)
 #   make run        execute every notebook headlessly into build/run, with HTML copies
 #   make bench      run the benchmarks (full size); exits non-zero naming every missed goal
 #   make edition    write the student edition into build/edition (and build/edition.zip): what students get
@@ -17,7 +19,7 @@ STAMP := $(VENV)/.flexlab-installed-$(DEPS)
 
 WORKSPACE ?= work
 
-.PHONY: lab solutions test run bench edition refresh lock clean
+.PHONY: lab solutions test quick lint run bench edition refresh lock clean
 
 $(STAMP):
 	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else "flexlab needs Python 3.11 or newer: run make with PYTHON=python3.11 (or newer)")'
@@ -38,6 +40,15 @@ solutions: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/python -m pytest
+
+# the slow tests left out: executed notebooks, browsers, the hub, whole classes graded in sandboxes, benchmarks
+QUICK_SKIP := $(foreach t,notebooks e2e hub course_path course_hostile course_release benchmarks slurm_example,--ignore=tests/$(t)_test.py)
+
+quick: $(STAMP)
+	$(BIN)/python -m pytest flexlab tests $(QUICK_SKIP)
+
+lint: $(STAMP)
+	$(BIN)/ruff check flexlab tests benchmarks examples hub .ci
 
 run: $(STAMP)
 	$(BIN)/flexlab run --out build/run

@@ -30,3 +30,4 @@ dependencies:
   - packaging>=23
   - pandas>=2.1
   - playwright>=1.45
+  - ruff>=0.6

@@ -11,10 +11,10 @@ import os
 for _variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_variable, "1")
 
-import statistics  # noqa: E402
-import time  # noqa: E402
-import tomllib  # noqa: E402
-from pathlib import Path  # noqa: E402
+import statistics
+import time
+import tomllib
+from pathlib import Path
 
 GOALS = Path(__file__).resolve().parent / "goals.toml"
 

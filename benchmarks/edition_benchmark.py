@@ -24,7 +24,7 @@ import urllib.request
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import _common  # noqa: E402, F401
+import _common  # first: it pins the BLAS threads before numpy is imported
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -24,14 +24,14 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import _common  # noqa: E402  (pins the BLAS threads before numpy)
+import _common  # first: it pins the BLAS threads before numpy is imported
 
-import control  # noqa: E402
-import numpy as np  # noqa: E402
-import scipy.fft  # noqa: E402
+import control
+import numpy as np
+import scipy.fft
 
-from flexlab import LinearPlant, VirtualLab, goertzel, measure_frequency_response, state_space  # noqa: E402
-from flexlab.goertzel import _weights  # noqa: E402
+from flexlab import LinearPlant, VirtualLab, goertzel, measure_frequency_response, state_space
+from flexlab.goertzel import _weights
 
 TS = 1e-3
 

@@ -26,7 +26,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import _common  # noqa: E402, F401  (pins the BLAS threads before numpy)
+import _common  # first: it pins the BLAS threads before numpy is imported
 
 NOTEBOOKS = Path(__file__).resolve().parent.parent / "notebooks"
 SOURCES = ["01_transfer_functions.ipynb", "03_bode_analysis.ipynb", "04_poles_and_zeros.ipynb", "07_pi_design.ipynb",
@@ -102,7 +102,9 @@ def main(submissions=20, repeats=2):
 
 def lines(f):
     t = f["timings"]
-    s = lambda pair: f"min {pair[0]:6.1f} s, median {pair[1]:6.1f} s"  # noqa: E731
+    def s(pair):
+        return f"min {pair[0]:6.1f} s, median {pair[1]:6.1f} s"
+
     return [f"{f['submissions']} submissions (01, 03, 04, 07, 08, 10 in rotation):",
             f"  flexlab grade --jobs 2, sandboxed:    {s(t['sandboxed'])}",
             f"  flexlab grade --jobs 2, --no-sandbox: {s(t['unsandboxed'])}",

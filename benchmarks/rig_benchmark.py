@@ -22,12 +22,12 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import _common  # noqa: E402  (pins the BLAS threads before numpy)
+import _common  # first: it pins the BLAS threads before numpy is imported
 
-import control  # noqa: E402
-import numpy as np  # noqa: E402
+import control
+import numpy as np
 
-from flexlab import (LabParams, LinearPlant, VirtualLab, closed_loop_disturbance, design_pi, input_steps,  # noqa: E402
+from flexlab import (LabParams, LinearPlant, VirtualLab, closed_loop_disturbance, design_pi, input_steps,
                      reference_steps, run_closed_loop, transfer_functions)
 
 
@@ -118,7 +118,9 @@ def main(duration=60.0, repeats=3):
 
 
 def lines(f):
-    ms = lambda pair: f"min {pair[0] * 1e3:8.1f} ms, median {pair[1] * 1e3:8.1f} ms"  # noqa: E731
+    def ms(pair):
+        return f"min {pair[0] * 1e3:8.1f} ms, median {pair[1] * 1e3:8.1f} ms"
+
     rig_times, sim_times = f["closed_loop_rig_times"], f["closed_loop_simulator_times"]
     return [
         f"open loop, {f['rig_seconds']:.0f} s of input steps:",

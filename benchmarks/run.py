@@ -11,16 +11,16 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import _common  # noqa: E402  (pins the BLAS threads before numpy)
-import edition_benchmark  # noqa: E402
+import _common  # first: it pins the BLAS threads before numpy is imported
+import edition_benchmark
 
-import frequency_benchmark  # noqa: E402
-import grading_benchmark  # noqa: E402
-import identification_benchmark  # noqa: E402
-import rig_benchmark  # noqa: E402
-import run_benchmark  # noqa: E402
-import runall_benchmark  # noqa: E402
-import tuner_benchmark  # noqa: E402
+import frequency_benchmark
+import grading_benchmark
+import identification_benchmark
+import rig_benchmark
+import run_benchmark
+import runall_benchmark
+import tuner_benchmark
 
 BENCHMARKS = [("rig", rig_benchmark), ("frequency", frequency_benchmark), ("tuner", tuner_benchmark),
               ("identification", identification_benchmark), ("grading", grading_benchmark),

@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import _common  # noqa: E402, F401  (pins the BLAS threads before numpy)
+import _common  # first: it pins the BLAS threads before numpy is imported
 
 
 def run(out, jobs, notebooks=None):

@@ -18,13 +18,13 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-import _common  # noqa: E402  (pins the BLAS threads before numpy)
+import _common  # first: it pins the BLAS threads before numpy is imported
 
-import matplotlib  # noqa: E402
+import matplotlib
 
 matplotlib.use("Agg")
 
-from flexlab import InertiaExplorer, PITuner  # noqa: E402
+from flexlab import InertiaExplorer, PITuner
 
 
 def bare_draw(live):
@@ -70,7 +70,9 @@ def main(updates=30):
 
 
 def lines(f):
-    ms = lambda pair: f"min {1e3 * pair[0]:6.1f} ms, median {1e3 * pair[1]:6.1f} ms"  # noqa: E731
+    def ms(pair):
+        return f"min {1e3 * pair[0]:6.1f} ms, median {1e3 * pair[1]:6.1f} ms"
+
     return [f"PITuner update:          {ms(f['update'])}", f"  bare canvas.draw():    {ms(f['draw'])}",
             f"InertiaExplorer update:  {ms(f['explorer_update'])}", f"  bare canvas.draw():    {ms(f['explorer_draw'])}"]
 

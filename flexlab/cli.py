@@ -19,6 +19,7 @@ traceback.
 from __future__ import annotations
 
 import argparse
+import signal
 import os
 import sys
 
@@ -62,7 +63,8 @@ file) is refused unread. One grader at a time writes into an --out folder; grade
 the next run removes what it left, and so does flexlab grade --cleanup.
 
 Exit codes: 0 every submission graded (whatever its status); 1 the grader itself failed on some;
-2 a usage error (an option, a missing sandbox, another grader on --out); 130 interrupted (Ctrl-C).
+2 a usage error (an option, a missing sandbox, another grader on --out); 130 interrupted (Ctrl-C), 143
+terminated (SIGTERM, as a scheduler sends at its time limit): the finished rows are kept, --resume grades the rest.
 """
 
 
@@ -141,6 +143,9 @@ def _parser():
     grade.add_argument("--late-cap", default="1", help="the most the late penalty takes, a fraction (default 1)")
     grade.add_argument("--cleanup", action="store_true",
                        help="instead of grading: remove the mounts, cgroups and scratch folders of killed graders")
+    grade.add_argument("--scratch", default=None, metavar="DIR",
+                       help="where the sandboxes' scratch folders are made (default: the system's temporary folder; "
+                            "on a cluster, the node's local disk, e.g. $TMPDIR or /scratch/$USER)")
     grade.add_argument("--no-sandbox", action="store_true",
                        help="run the kernels without a sandbox (only for code you trust)")
     grade.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -219,7 +224,7 @@ def _grade_held(args, fail, held):
     from .course.sandbox import Limits, SandboxUnavailable, describe_limits, parse_size
 
     if args.cleanup:
-        removed = cleanup()
+        removed = cleanup(args.scratch)
         print(f"removed what killed graders left: {removed['mounts']} mounts, {removed['cgroups']} cgroups, "
               f"{removed['folders']} scratch folders")
         return 0
@@ -304,18 +309,19 @@ def _grade_held(args, fail, held):
         options.update(allow_real_rig=args.allow_real_rig, late=late, times=times)
         grades = grade_submissions(submissions, args.out, timeout=timeout, jobs=jobs, progress=not args.no_progress,
                                    limits=limits, sandbox=not args.no_sandbox, resume=args.resume, shard=shard,
-                                   **options)
+                                   scratch=args.scratch, **options)
     except (SandboxUnavailable, GraderBusy, ValueError) as exc:
         fail(str(exc))
     except GradingInterrupted as exc:
-        print(f"\ninterrupted: {len(exc.done)} submissions graded (in {args.out}/grades.csv), {len(exc.missing)} not:",
+        how = "interrupted" if exc.signal == signal.SIGINT else f"terminated ({exc.signal.name})"
+        print(f"\n{how}: {len(exc.done)} submissions graded (in {args.out}/grades.csv), {len(exc.missing)} not:",
               file=sys.stderr)
         for key in exc.missing[:20]:
             print(f"  not graded: {_shown(key)}", file=sys.stderr)
         if len(exc.missing) > 20:
             print(f"  ... and {len(exc.missing) - 20} more", file=sys.stderr)
         print("run the same command with --resume to grade the rest", file=sys.stderr)
-        return 130
+        return 128 + exc.signal
     counts = {}
     for g in grades:
         counts[g.status] = counts.get(g.status, 0) + 1
@@ -383,9 +389,9 @@ def main(argv=None):
             notebooks = find_notebooks(args.notebooks) if args.notebooks else None
         except (ValueError, FileNotFoundError) as exc:
             fail(str(exc))
-        try:
-            import papermill  # noqa: F401  (the instructor's tool: not in the student edition)
-        except ImportError:
+        import importlib.util
+
+        if importlib.util.find_spec("papermill") is None:  # the instructor's tool: not in the student edition
             fail("flexlab run needs papermill, an instructor's tool: pip install 'flexlab[course]'")
         runs = run_notebooks(args.out, notebooks, progress=not args.no_progress, jobs=jobs)
         failed = [r for r in runs if not r.ok]

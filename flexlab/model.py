@@ -475,7 +475,10 @@ def asymptotic_slope(system, omega):
     system = _as_siso(system)
     omega = _frequencies(omega)
     pole_sizes, zero_sizes = np.abs(poles(system)), np.abs(zeros(system))
-    below = lambda sizes: (sizes[None, :] < omega[:, None]).sum(axis=1)  # noqa: E731
+
+    def below(sizes):  # how many of the sizes lie below each frequency
+        return (sizes[None, :] < omega[:, None]).sum(axis=1)
+
     return 20.0 * (below(zero_sizes) - below(pole_sizes)).astype(float)
 
 

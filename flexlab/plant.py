@@ -607,7 +607,7 @@ def _compile(plan, inputs, integral=False, layout=None):
     lines.append(f"    return [{', '.join(f'q{j}' for j in modes)}], "
                  f"[{', '.join(f'{const(plan.lam[j])} * q{j}' for j in modes)}], [{', '.join(outputs)}], a")
     namespace = dict(names)
-    exec("\n".join(lines), namespace)  # noqa: S102 - code made here from numbers, not from input
+    exec("\n".join(lines), namespace)  # code made here from numbers, not from input
     return namespace["core"]
 
 

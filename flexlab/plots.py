@@ -15,7 +15,7 @@ import numpy as np
 import control
 import matplotlib.pyplot as plt
 
-from .model import antiresonance_frequency, resonance_frequency, poles, zeros
+from .model import antiresonance_frequency, resonance_frequency
 
 __all__ = ["DEFAULT_OMEGA", "bode_diagram", "mark_resonances", "mark_margins", "loop_diagram", "pole_zero_map",
            "plot_recordings", "plot_frequency_responses"]

@@ -17,7 +17,7 @@ import numpy as np
 import control
 
 from .atomicfile import write_atomic
-from .tasks import EXTENSION_TASKS, LAST_TASK, RESULTS_FILE  # noqa: F401  (EXTENSION_TASKS: re-exported)
+from .tasks import LAST_TASK, RESULTS_FILE
 
 __all__ = ["DEFAULT_RESULTS_FILE", "to_jsonable", "save_results", "load_results", "get_result", "summarise"]
 

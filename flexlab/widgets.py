@@ -26,7 +26,6 @@ import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from .formatting import format_roots
 from .model import antiresonance_frequency, poles, resonance_frequency, transfer_functions, zeros
 from .params import ShaftParams
 from .plots import DEFAULT_OMEGA

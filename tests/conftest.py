@@ -8,8 +8,10 @@ the tests pass ``kernel_manager_class`` themselves, as ``flexlab run`` does).
 """
 
 import jupyter_client.manager
+import matplotlib
 import nbval.kernel
 
 from flexlab.course.notebooks import ipc_kernel_manager
 
 nbval.kernel.KernelManager = ipc_kernel_manager(jupyter_client.manager.KernelManager)
+matplotlib.use("Agg")  # the tests' own figures are drawn off screen (the notebooks' kernels choose their own)

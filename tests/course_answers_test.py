@@ -26,6 +26,7 @@ from flexlab.course.answers import ANSWERS, encode_answers, evaluate, self_check
 from flexlab.identification import fit_frequency_response, fit_rig
 from flexlab.course.checks import MAGNITUDE_TOLERANCE, PHASE_TOLERANCE
 from flexlab.course.encoding import PARAMETER_SETS, encode
+from golden_files import golden
 from flexlab.pi import fastest_design
 
 G, GZ = transfer_functions()
@@ -702,3 +703,13 @@ def test_a_compressed_bomb_is_refused_before_a_byte_of_it_is_decompressed():
         tracemalloc.stop()
     assert results["measured"].score == 0 and f"a packed array of {samples} values" in results["measured"].message
     assert peak < 20e6, f"{peak / 1e6:.0f} MB taken to refuse it"
+
+
+# ---------------------------------------------------------------------------- the golden verdicts (30.2)
+
+def test_every_verdict_of_the_corpus_is_the_golden_one():
+    found = {}
+    for k, (task, values, _) in enumerate(CORPUS):
+        found[f"{k:03d}-task{task:02d}"] = [[r.answer.name, round(r.score, 9), r.criterion, r.message,
+                                             sorted(r.notes)] for r in evaluate(task, forms_of(task, values))]
+    golden("corpus_verdicts", found)

@@ -22,7 +22,7 @@ import pytest
 from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook
 
 from flexlab.cli import main
-from flexlab.course.grading import collect_submissions, grade_submissions, merge_grades, parse_shard, select_shard
+from flexlab.course.grading import collect_submissions, grade_submissions, parse_shard, select_shard
 from flexlab.course.release import release_notebook
 from flexlab.course.sandbox import GiB, Limits, sandbox_problem
 

@@ -11,19 +11,17 @@ import csv
 import json
 import os
 import shutil
-import sys
 import time
 from pathlib import Path
 
 import nbformat
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from course_grading_test import answer_cell, needs_sandbox, write  # noqa: E402
+from course_grading_test import answer_cell, needs_sandbox, write
 
-from flexlab.cli import main  # noqa: E402
-from flexlab import design_pi, transfer_functions  # noqa: E402
-from flexlab.course.notebooks import NOTEBOOKS_DIR  # noqa: E402
+from flexlab.cli import main
+from flexlab import design_pi, transfer_functions
+from flexlab.course.notebooks import NOTEBOOKS_DIR
 
 pytestmark = needs_sandbox
 
@@ -105,6 +103,15 @@ def by_student(folder):
     for (student, file), row in rows(folder).items():
         found.setdefault(student, []).append(row)
     return found
+
+
+def test_the_hostile_class_grades_as_the_golden_file_says(hostile):
+    from golden_files import golden
+
+    found = {f"{student}/{Path(file).relative_to(hostile['subs'])}": [row["score"], row["max_score"], row["status"],
+                                                                       row["reason"]]
+             for (student, file), row in sorted(rows(hostile["out"]).items())}
+    golden("hostile_grades", found)
 
 
 def test_ordinary_students_keep_the_grades_they_get_alone(hostile):

@@ -10,22 +10,20 @@ import json
 import os
 import re
 import stat
-import sys
 import zipfile
 from pathlib import Path
 
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from lms_files import (ASSIGNMENT, CANVAS_ASSIGNMENT_ID, canvas_download, canvas_gradebook,  # noqa: E402
+from lms_files import (ASSIGNMENT, CANVAS_ASSIGNMENT_ID, canvas_download, canvas_gradebook,
                        moodle_download, moodle_worksheet)
 
-from flexlab.course.grading import collect_submissions  # noqa: E402
-from flexlab.course.lms import REGISTRY, export_rows, read_roster, write_export  # noqa: E402
-from flexlab.course.lms.canvas import original_name  # noqa: E402
-from flexlab.course.lms.download import RECORD, stage_download  # noqa: E402
-from flexlab.course.records import read_csv  # noqa: E402
-from flexlab.course.roster import RosterError  # noqa: E402
+from flexlab.course.grading import collect_submissions
+from flexlab.course.lms import REGISTRY, export_rows, read_roster, write_export
+from flexlab.course.lms.canvas import original_name
+from flexlab.course.lms.download import RECORD, stage_download
+from flexlab.course.records import read_csv
+from flexlab.course.roster import RosterError
 
 CANVAS, MOODLE = REGISTRY["canvas"], REGISTRY["moodle"]
 NOTEBOOK = json.dumps({"cells": [], "metadata": {}, "nbformat": 4, "nbformat_minor": 5}).encode()

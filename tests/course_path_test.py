@@ -18,26 +18,24 @@ import json
 import os
 import shutil
 import subprocess
-import sys
 import zipfile
 from pathlib import Path
 
 import nbformat
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from course_grading_test import needs_sandbox  # noqa: E402
-from lms_files import (ASSIGNMENT, CANVAS_ASSIGNMENT_ID, canvas_download, canvas_gradebook,  # noqa: E402
+from course_grading_test import needs_sandbox
+from lms_files import (ASSIGNMENT, CANVAS_ASSIGNMENT_ID, canvas_download, canvas_gradebook,
                        moodle_download, moodle_worksheet, zipped_folder)
 
-from flexlab.cli import main  # noqa: E402
-from flexlab.course.answers import ANSWERS  # noqa: E402
-from flexlab.course.edition import build_edition  # noqa: E402
-from flexlab.course.lms import read_roster  # noqa: E402
-from flexlab.course.notebooks import NOTEBOOKS_DIR, find_notebooks  # noqa: E402
-from flexlab.course.release import MANIFEST, STUB  # noqa: E402
-from flexlab.course.written import questions  # noqa: E402
-from flexlab.tasks import EXTENSION_TASKS  # noqa: E402
+from flexlab.cli import main
+from flexlab.course.answers import ANSWERS
+from flexlab.course.edition import build_edition
+from flexlab.course.lms import read_roster
+from flexlab.course.notebooks import NOTEBOOKS_DIR, find_notebooks
+from flexlab.course.release import MANIFEST, STUB
+from flexlab.course.written import questions
+from flexlab.tasks import EXTENSION_TASKS
 
 FULL = os.environ.get("FLEXLAB_FULL_PATH") == "1"
 NAMES = [p.name for p in find_notebooks()] if FULL else [

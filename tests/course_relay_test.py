@@ -15,7 +15,7 @@ import pytest
 
 zmq = pytest.importorskip("zmq")
 
-from flexlab.course import relay  # noqa: E402
+from flexlab.course import relay  # noqa: E402  (after the importorskip: the relay needs zmq)
 
 PORTS = {"shell": 1, "control": 2, "stdin": 3, "iopub": 4}
 

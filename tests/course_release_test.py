@@ -1,15 +1,13 @@
 """Tests of flexlab.course.release: the student version, generated from the sources, and the workspace."""
 
 import json
-from pathlib import Path
 
 import nbformat
 import pytest
 
 from flexlab.cli import main
 from flexlab.course.notebooks import find_notebooks
-from flexlab.course.release import (ANSWER_PLACEHOLDER, MANIFEST, STUB, release_notebook, release_notebooks,
-                                    strip_solution_code, update_workspace)
+from flexlab.course.release import (MANIFEST, STUB, release_notebook, strip_solution_code, update_workspace)
 
 NOTEBOOKS = find_notebooks()
 
@@ -28,7 +26,7 @@ def solution_lines(nb):
                 elif inside and len(line.strip()) > 12:
                     lines.add(line.strip())
         elif "solution" in cell.metadata.get("tags", []):
-            lines.update(l.strip() for l in cell.source.splitlines() if len(l.strip()) > 25)
+            lines.update(line.strip() for line in cell.source.splitlines() if len(line.strip()) > 25)
     return lines
 
 

@@ -2,18 +2,15 @@
 
 import csv
 import os
-import sys
 
-from pathlib import Path
 
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from course_grading_test import answer_cell, needs_sandbox, write  # noqa: E402
+from course_grading_test import answer_cell, needs_sandbox, write
 
-from flexlab.cli import main  # noqa: E402
-from flexlab.course.lms import export_rows  # noqa: E402
-from flexlab.course.roster import LatePolicy, Roster, RosterError, Student, parse_time, read_roster  # noqa: E402
+from flexlab.cli import main
+from flexlab.course.lms import export_rows
+from flexlab.course.roster import LatePolicy, Roster, RosterError, Student, parse_time, read_roster
 
 DEADLINE = "2026-12-20T23:59:00+00:00"
 

@@ -55,7 +55,7 @@ if _missing:
     pytest.skip(f"the hub test needs {', '.join(_missing)}; skipped", allow_module_level=True)
 
 sync_api = pytest.importorskip("playwright.sync_api")
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+# imported only where the hub test runs: e2e_test needs playwright, and skipping costs nothing then
 from e2e_test import KERNEL_IDLE, move_slider_to_its_maximum  # noqa: E402
 
 from flexlab.course.edition import build_edition  # noqa: E402

@@ -1,14 +1,10 @@
 """Tests of flexlab.plots: what is drawn, and where the marks sit."""
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
+import pytest
 
-matplotlib.use("Agg")
-
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
-
-from flexlab import antiresonance_frequency, bode_diagram, pole_zero_map, resonance_frequency, transfer_functions  # noqa: E402
+from flexlab import antiresonance_frequency, bode_diagram, pole_zero_map, resonance_frequency, transfer_functions
 
 
 @pytest.fixture(autouse=True)
@@ -40,9 +36,9 @@ def test_bode_diagram_marks_the_antiresonance_and_resonance():
 
 def test_bode_diagram_without_marks_and_of_gz_alone():
     G, Gz = transfer_functions()
-    assert not [l for l in bode_diagram(G, mark=False).axes[0, 0].get_lines() if l.get_linestyle() == "--"]
+    assert not [line for line in bode_diagram(G, mark=False).axes[0, 0].get_lines() if line.get_linestyle() == "--"]
     # Gz has only the resonance: one mark, no error
-    lines = [l for l in bode_diagram(Gz).axes[0, 0].get_lines() if l.get_linestyle() == "--"]
+    lines = [line for line in bode_diagram(Gz).axes[0, 0].get_lines() if line.get_linestyle() == "--"]
     assert len(lines) == 1 and lines[0].get_xdata()[0] == pytest.approx(resonance_frequency(Gz))
 
 
@@ -58,7 +54,7 @@ def test_pole_zero_map_shows_poles_and_zeros():
     G, Gz = transfer_functions()
     axes = pole_zero_map([G, Gz])
     assert len(axes) == 2
-    points = np.concatenate([np.column_stack(l.get_data()) for l in axes[0].get_lines() if len(l.get_xdata())])
+    points = np.concatenate([np.column_stack(line.get_data()) for line in axes[0].get_lines() if len(line.get_xdata())])
     for root in np.concatenate([G.poles(), G.zeros()]):
         assert np.min(np.hypot(points[:, 0] - root.real, points[:, 1] - root.imag)) < 1e-9
     assert axes[1].get_xlim() == (-1.2, 0.3)
@@ -78,7 +74,7 @@ def test_plot_frequency_responses_draws_measurement_points():
     G, _ = transfer_functions()
     fr = measure_frequency_response(LinearPlant(), [1.0, 5.0, 20.0], progress=False)
     cplt = plot_frequency_responses({"measured": fr}, {"G": G})
-    points = [l for l in cplt.axes[0, 0].get_lines() if l.get_marker() == "o"]
+    points = [line for line in cplt.axes[0, 0].get_lines() if line.get_marker() == "o"]
     assert len(points) == 1
     w, mag = points[0].get_data()
     np.testing.assert_allclose(w, fr.omega)
@@ -93,7 +89,7 @@ def test_plot_recordings_overlays_and_checks_columns():
     u, z = input_steps(hold=0.5)
     rig, sim = run_open_loop(VirtualLab(), u, z), run_open_loop(LinearPlant(), u, z)
     axes = plot_recordings({"rig": rig, "model": sim}, columns=("y", "u"))
-    assert [l.get_label() for l in axes[0].get_lines()] == ["rig", "model"]
+    assert [line.get_label() for line in axes[0].get_lines()] == ["rig", "model"]
     np.testing.assert_array_equal(axes[0].get_lines()[0].get_ydata(), rig.y)
     with pytest.raises(ValueError, match="columns must be among"):
         plot_recordings({"rig": rig}, columns=("speed",))

@@ -61,7 +61,7 @@ def corrupt(tmp_path, edit):
     (lambda ls: ls[:-1] + [ls[-1][: len(ls[-1]) // 2]], "expected 5 values"),
     (lambda ls: ls[:-1] + ["0.049,nan,1,x,2"], "values must be numbers"),
     (lambda ls: ["hello"] + ls[1:], "is not a flexlab recording"),
-    (lambda ls: [l.replace("t,r,u,z,y", "t,u,y") for l in ls], "column header must be"),
+    (lambda ls: [line.replace("t,r,u,z,y", "t,u,y") for line in ls], "column header must be"),
     (lambda ls: ls[:2] + ["# seed: {oops"] + ls[2:], "not valid JSON"),
     (lambda ls: ls[:2] + ["# no colon here"] + ls[2:], "metadata must read"),
     (lambda ls: ls[:-1] + ["0.049,nan,1,inf,2"], "Recording.z must be finite"),

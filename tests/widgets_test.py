@@ -1,15 +1,11 @@
 """Tests of flexlab.widgets: the callbacks, driven without a browser."""
 
-import matplotlib
+import numpy as np
+import pytest
 
-matplotlib.use("Agg")
+from flexlab import InertiaExplorer, ShaftParams
 
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
-
-from flexlab import InertiaExplorer, ShaftParams  # noqa: E402
-
-from derivations import antiresonance, resonance  # noqa: E402
+from derivations import antiresonance, resonance
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 

@@ -20,7 +20,7 @@ import math
 from dataclasses import dataclass, field
 
 from ..params import J_INCREASED
-from ..tasks import EXTENSION_TASKS  # noqa: F401  (re-exported: the tasks whose points are reported apart)
+from ..tasks import EXTENSION_TASKS  # re-exported: the tasks whose points are reported apart
 from .checks import Context, judge
 from .encoding import encode
 

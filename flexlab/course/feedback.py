@@ -46,7 +46,7 @@ def render_markdown(text):
         return _RENDER[0](text)
     except ImportError:  # mistune comes with nbconvert; without it, the text as it is
         return f"<div class='text'>{html.escape(text)}</div>"
-    except Exception:  # noqa: BLE001  (any Markdown a student writes: shown as it is, and said so)
+    except Exception:  # any Markdown a student writes: shown as it is, and said so
         return (f"<p><i>(shown as plain text: its Markdown could not be rendered)</i></p>"
                 f"<div class='text'>{html.escape(text)}</div>")
 

@@ -68,11 +68,16 @@ _TASK_NAME = re.compile(r"^(\d\d)_[^/\\]*\.ipynb$")
 
 
 class GradingInterrupted(KeyboardInterrupt):
-    """Ctrl-C during a batch: ``done`` and ``missing`` say what was and was not graded."""
+    """Ctrl-C (SIGINT) or a scheduler's SIGTERM during a batch: ``done`` and ``missing`` say what was and was not
+    graded, ``signal`` which signal stopped it."""
 
-    def __init__(self, done, missing):
+    def __init__(self, done, missing, signal_number=signal.SIGINT):
         super().__init__(f"interrupted: {len(done)} graded, {len(missing)} not")
-        self.done, self.missing = done, missing
+        self.done, self.missing, self.signal = done, missing, signal.Signals(signal_number)
+
+
+#: The signals that stop a batch cleanly: Ctrl-C, and what a scheduler (Slurm, a CI runner) sends at its time limit.
+STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 
 
 @dataclass(frozen=True)
@@ -445,6 +450,7 @@ class _Batch:
         self.grades = {}
         self.scratch_root = None
         self.interrupted = False
+        self.stop_signal = None  # the signal that stopped the batch, if one did
         self.runs = set()  # kernels alive now
         self.designs = {}  # student -> the task-7 design their 07 notebook produced in this batch (or None)
         self.awaited = {}  # student -> set once their 07 notebook is graded
@@ -685,7 +691,7 @@ class _Batch:
                 grade = self.dated(grade)
                 try:  # the page is rendered in a thread: no student's Markdown holds up the other workers
                     page = await asyncio.get_running_loop().run_in_executor(None, feedback_page, grade)
-                except Exception as exc:  # noqa: BLE001  (the page is this submission's, never the batch's)
+                except Exception as exc:  # the page is this submission's, never the batch's
                     page = None
                     grade.notes.append(f"the feedback page could not be rendered ({type(exc).__name__})")
                 self.record(grade, page)
@@ -694,14 +700,17 @@ class _Batch:
         workers = [asyncio.ensure_future(worker(k)) for k in range(max(1, min(self.jobs, len(queue))))]
         loop = asyncio.get_running_loop()
 
-        def interrupt():  # Ctrl-C: stop every kernel and worker now; a second Ctrl-C is not caught
+        def interrupt(signal_number):  # stop every kernel and worker now; a second signal is not caught
             self.interrupted = True
-            loop.remove_signal_handler(signal.SIGINT)
+            self.stop_signal = self.stop_signal or signal_number
+            for number in STOP_SIGNALS:
+                loop.remove_signal_handler(number)
             for task in workers:
                 task.cancel()
 
         try:
-            loop.add_signal_handler(signal.SIGINT, interrupt)
+            for number in STOP_SIGNALS:
+                loop.add_signal_handler(number, interrupt, number)
         except (RuntimeError, ValueError):  # not in the main thread
             pass
         try:
@@ -718,7 +727,8 @@ class _Batch:
             raise
         finally:
             try:
-                loop.remove_signal_handler(signal.SIGINT)
+                for number in STOP_SIGNALS:
+                    loop.remove_signal_handler(number)
             except (RuntimeError, ValueError):
                 pass
             bar.close()
@@ -815,6 +825,8 @@ def grade_submissions(submissions, out_dir, timeout=300.0, jobs=None, output_lim
     if out_dir.exists() and not out_dir.is_dir():
         raise NotADirectoryError(f"--out {out_dir} is a file; it must be a folder")
     scratch_parent = Path(scratch or tempfile.gettempdir())
+    if not scratch_parent.is_dir():
+        raise ValueError(f"--scratch {scratch_parent} is not a folder")
     if len(os.fsencode(os.path.realpath(scratch_parent))) > 60:  # + /flexlab-grade-PID-xxxxxxxx/NNN/k-N < 108
         raise ValueError(f"the scratch folder {scratch_parent} has too long a path for the kernels' Unix sockets "
                          "(at most 60 bytes): choose a shorter one")
@@ -846,7 +858,7 @@ def grade_submissions(submissions, out_dir, timeout=300.0, jobs=None, output_lim
             asyncio.run(batch.grade_all(submissions, done))
         except (KeyboardInterrupt, asyncio.CancelledError):
             finished = sorted(batch.grades)
-            raise GradingInterrupted(finished, sorted(keys - set(finished))) from None
+            raise GradingInterrupted(finished, sorted(keys - set(finished)), batch.stop_signal or signal.SIGINT) from None
         finally:
             shutil.rmtree(batch.scratch_root, ignore_errors=True)
             remove_left_over_cgroups()
