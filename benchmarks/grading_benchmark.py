@@ -60,7 +60,7 @@ def grade(folder, out, *options):
 def bare(paths, scratch):
     import papermill
 
-    from flexlab.course.notebooks import ipc_kernel_manager
+    from flexlab.course.authoring.notebooks import ipc_kernel_manager
 
     start = time.perf_counter()
     for path in paths:

@@ -35,7 +35,7 @@ def answered_workspace(work):
     """The released workspace with every required answer filled in from the sources; the released order."""
     import nbformat
 
-    from flexlab.course.release import STUB, update_workspace
+    from flexlab.course.authoring.release import STUB, update_workspace
 
     update_workspace(work)
     order = []
@@ -57,7 +57,7 @@ def run_all(path):
     import nbformat
     from nbclient import NotebookClient
 
-    from flexlab.course.notebooks import ipc_kernel_manager
+    from flexlab.course.authoring.notebooks import ipc_kernel_manager
 
     nb = nbformat.read(path, as_version=4)
     client = NotebookClient(nb, timeout=600, kernel_name="python3", allow_errors=False,

@@ -175,7 +175,7 @@ def _parser():
 
 def _lms_names():
     """The LMSs ``--lms`` and ``--export`` take, from their registry (importing it costs no numerics)."""
-    from .course.lms import REGISTRY
+    from .course.records.lms import REGISTRY
 
     return tuple(REGISTRY)
 
@@ -192,7 +192,7 @@ def _whole(value, name, minimum=1):
 
 def _shown(text):
     """Text for the terminal: a submission's file name may hold control characters (escaped, not cut)."""
-    from .course.records import quoted
+    from .course.text import quoted
 
     return quoted(text, limit=10_000)[1:-1]
 
@@ -215,13 +215,13 @@ def _grade(args, fail):
 
 
 def _grade_held(args, fail, held):
-    from .course.grading import (GradingInterrupted, cleanup, collect_submissions, grade_submissions, merge_grades,
-                                 parse_shard, select_shard, validate_timeout)
-    from .course.locks import GraderBusy
-    from .course.lms import lms as lms_named
-    from .course.lms import read_roster
-    from .course.roster import LatePolicy, course_zone, parse_time, read_times
-    from .course.sandbox import Limits, SandboxUnavailable, describe_limits, parse_size
+    from .course.grading.batch import (GradingInterrupted, cleanup, collect_submissions, grade_submissions,
+                                       merge_grades, parse_shard, select_shard, validate_timeout)
+    from .course.grading.locks import GraderBusy
+    from .course.records.lms import lms as lms_named
+    from .course.records.lms import read_roster
+    from .course.records.roster import LatePolicy, course_zone, parse_time, read_times
+    from .course.grading.sandbox import Limits, SandboxUnavailable, describe_limits, parse_size
 
     if args.cleanup:
         removed = cleanup(args.scratch)
@@ -268,8 +268,8 @@ def _grade_held(args, fail, held):
                   file=sys.stderr)
         download = system = None
         if args.lms:
-            from .course.lms.download import RECORD, stage_download
-            from .course.locks import OutputLock
+            from .course.records.lms.download import RECORD, stage_download
+            from .course.grading.locks import OutputLock
 
             if len(args.submissions) != 1:
                 raise ValueError(f"--lms takes one download (its zip, or the folder it unpacks to), got "
@@ -354,7 +354,7 @@ def main(argv=None):
         command.exit(2, f"{command.prog}: error: {message}\n")
 
     if args.command == "workspace":
-        from .course.release import update_workspace
+        from .course.authoring.release import update_workspace
 
         try:
             changes = update_workspace(args.folder)
@@ -370,7 +370,7 @@ def main(argv=None):
             print(f"your workspace {args.folder}/ is up to date")
         return 0
     if args.command == "handin":
-        from .course.release import hand_in
+        from .course.authoring.release import hand_in
 
         try:
             zipped, names, notes = hand_in(args.folder, args.out)
@@ -382,7 +382,7 @@ def main(argv=None):
         print(f"hand in {zipped} as your course asks (its LMS assignment, say)")
         return 0
     if args.command == "run":
-        from .course.notebooks import find_notebooks, run_notebooks
+        from .course.authoring.notebooks import find_notebooks, run_notebooks
 
         try:
             jobs = _cores() if args.jobs is None else _whole(args.jobs, "--jobs")
@@ -400,7 +400,7 @@ def main(argv=None):
             print(f"FAILED {r.notebook.name}: {r.reason}")
         return 1 if failed else 0
     if args.command == "edition":
-        from .course.edition import EditionError, build_edition
+        from .course.authoring.edition import EditionError, build_edition
 
         try:
             folder = build_edition(args.out, make_zip=not args.no_zip)
@@ -410,8 +410,8 @@ def main(argv=None):
               + ": hand it to the class (git, zip, or a JupyterHub through nbgitpuller; see the README)")
         return 0
     if args.command == "release":
-        from .course.notebooks import find_notebooks
-        from .course.release import release_notebooks
+        from .course.authoring.notebooks import find_notebooks
+        from .course.authoring.release import release_notebooks
 
         try:
             notebooks = find_notebooks(args.notebooks) if args.notebooks else None
@@ -423,11 +423,11 @@ def main(argv=None):
     if args.command == "grade":
         return _grade(args, fail)
     if args.command == "gradebook":
-        from .course.gradebook import GradebookError, make_gradebook
+        from .course.records.gradebook import GradebookError, make_gradebook
 
-        from .course.locks import GraderBusy, OutputLock
+        from .course.grading.locks import GraderBusy, OutputLock
 
-        from .course.lms import read_roster
+        from .course.records.lms import read_roster
 
         if os.path.exists(args.out) and not os.path.isdir(args.out):
             fail(f"--out {args.out} is a file; it must be a folder")
@@ -441,7 +441,7 @@ def main(argv=None):
         print(book.summary())
         return 0
     if args.command == "refresh":
-        from .course.notebooks import refresh_notebooks
+        from .course.authoring.notebooks import refresh_notebooks
 
         for path in refresh_notebooks(args.notebook or None):
             print(f"refreshed {path}")

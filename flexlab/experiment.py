@@ -124,8 +124,8 @@ def run_closed_loop(plant, controller, r, z, metadata=None, progress=False, fast
     progress : bool, optional
         Show a progress bar (long runs).
     fast : bool, optional
-        Take the plant's fast path (:meth:`~flexlab.plant.Plant.stepper`) and, for a
-        :class:`~flexlab.pi.DiscretePI`, its arithmetic written out inline: the same samples, bit
+        Take the plant's fast path (:meth:`~flexlab.plant.Plant.stepper`) and the controller's own loop where
+        it has one (:meth:`~flexlab.pi.DiscretePI.fast_loop`): the same samples, bit
         for bit. False calls ``plant.step`` and ``controller.step`` once per sample, as a real rig
         without a fast path is run.
 
@@ -176,50 +176,24 @@ def _bad_command(command, n, Ts):
 
 def _closed_loop(step, controller, r, z, y0, Ts, bar, inline=True):
     """The sample loop: ``u[n] = controller.step(r[n], y[n])``, ``y[n+1] = step(u[n], z[n])``; lists out."""
-    from .pi import DiscretePI
-
     N = len(r)
     u, y = [0.0] * N, [0.0] * N
     y[0] = y0
-    if inline and type(controller) is DiscretePI:
-        # DiscretePI.step written out, the same operations in the same order: a method call per sample would
-        # cost as much as the plant
-        c = controller
-        Kp, u_max, anti_windup = c.Kp, c.u_max, c.anti_windup
-        half = 0.5 * c.Ki * c.Ts
-        integral, e_previous, saturated, unclamped = c.integral, c._e_previous, c.saturated, c.unclamped
-        copysign, isfinite = math.copysign, math.isfinite
-        try:
-            for n in range(N):
-                e = r[n] - y[n]
-                held = integral + half * (e + e_previous)
-                command = Kp * (e + held)
-                unclamped = command
-                if abs(command) > u_max:
-                    saturated += 1
-                    if anti_windup and e * command > 0:
-                        held = integral
-                    command = copysign(u_max, command)
-                integral, e_previous = held, e
-                if not isfinite(command):
-                    raise _bad_command(command, n, Ts)
-                u[n] = command
-                if n + 1 < N:
-                    y[n + 1] = step(command, z[n])
-                if n % 1000 == 999:
-                    bar.update(1000)
-        finally:
-            c.integral, c._e_previous, c.saturated, c.unclamped = integral, e_previous, saturated, unclamped
-    else:
-        for n in range(N):
-            command = float(controller.step(r[n], y[n]))
-            if not math.isfinite(command):
-                raise _bad_command(command, n, Ts)
-            u[n] = command
-            if n + 1 < N:
-                y[n + 1] = step(command, z[n])
-            if n % 1000 == 999:
-                bar.update(1000)
+    fast = getattr(controller, "fast_loop", None) if inline else None  # a controller's own loop (DiscretePI's)
+    if fast is not None:
+        u, bad = fast(step, r, z, y, bar.update)
+        if bad is not None:
+            raise _bad_command(u[bad], bad, Ts)
+        return u, y
+    for n in range(N):
+        command = float(controller.step(r[n], y[n]))
+        if not math.isfinite(command):
+            raise _bad_command(command, n, Ts)
+        u[n] = command
+        if n + 1 < N:
+            y[n + 1] = step(command, z[n])
+        if n % 1000 == 999:
+            bar.update(1000)
     bar.update(N % 1000)
     return u, y
 

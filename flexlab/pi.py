@@ -148,6 +148,62 @@ class DiscretePI:
         self._e_previous = e
         return u
 
+    def fast_loop(self, plant_step, r, z, y, progress=None):
+        """The closed loop around ``plant_step(u, z) -> next y``, :meth:`step`'s arithmetic written out per sample.
+
+        The same operations in the same order as calling :meth:`step`, so the same samples bit for bit; a
+        method call per sample would cost as much as the plant. :func:`flexlab.experiment.run_closed_loop`
+        takes this loop where a controller offers one, as it takes a plant's
+        :meth:`~flexlab.plant.Plant.stepper`.
+
+        Parameters
+        ----------
+        plant_step : callable
+        r, z : list of float
+            Reference and load per sample.
+        y : list of float
+            ``y[0]`` is the first speed; the others are filled in.
+        progress : callable, optional
+            Told the number of samples done, every 1000 samples and at the end.
+
+        Returns
+        -------
+        u : list of float
+            The commands.
+        bad : int or None
+            The sample whose command was not finite (the loop stopped there), or None.
+        """
+        N = len(r)
+        u = [0.0] * N
+        Kp, u_max, anti_windup = self.Kp, self.u_max, self.anti_windup
+        half = 0.5 * self.Ki * self.Ts
+        integral, e_previous, saturated, unclamped = self.integral, self._e_previous, self.saturated, self.unclamped
+        copysign, isfinite = math.copysign, math.isfinite
+        try:
+            for n in range(N):
+                e = r[n] - y[n]
+                held = integral + half * (e + e_previous)
+                command = Kp * (e + held)
+                unclamped = command
+                if abs(command) > u_max:
+                    saturated += 1
+                    if anti_windup and e * command > 0:
+                        held = integral
+                    command = copysign(u_max, command)
+                integral, e_previous = held, e
+                u[n] = command
+                if not isfinite(command):
+                    return u, n
+                if n + 1 < N:
+                    y[n + 1] = plant_step(command, z[n])
+                if progress is not None and n % 1000 == 999:
+                    progress(1000)
+        finally:
+            self.integral, self._e_previous, self.saturated, self.unclamped = integral, e_previous, saturated, unclamped
+        if progress is not None:
+            progress(N % 1000)
+        return u, None
+
 
 def _gr(controller):
     if isinstance(controller, (PI, DiscretePI)):

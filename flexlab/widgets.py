@@ -30,24 +30,7 @@ from .model import antiresonance_frequency, poles, resonance_frequency, transfer
 from .params import ShaftParams
 from .plots import DEFAULT_OMEGA
 
-__all__ = ["InertiaExplorer", "PITuner", "FeedbackForm", "LiveFigure", "render_png"]
-
-
-def render_png(figure, dpi=72):
-    """Render a matplotlib figure to PNG bytes.
-
-    Parameters
-    ----------
-    figure : matplotlib.figure.Figure
-    dpi : int, optional
-
-    Returns
-    -------
-    bytes
-    """
-    buffer = io.BytesIO()
-    figure.savefig(buffer, format="png", dpi=dpi)
-    return buffer.getvalue()
+__all__ = ["InertiaExplorer", "PITuner", "FeedbackForm", "LiveFigure"]
 
 
 class LiveFigure:
@@ -79,7 +62,6 @@ class LiveFigure:
         self.artists = []
         self._background = None
         self._state = None
-        self.full_draws = 0
 
     def animate(self, *artists):
         """Register artists that updates change (drawn over the background, not into it)."""
@@ -101,7 +83,6 @@ class LiveFigure:
                 self.figure.set_layout_engine(None)
             self._background = self.canvas.copy_from_bbox(self.figure.bbox)
             self._state = state
-            self.full_draws += 1
         else:
             self.canvas.restore_region(self._background)
         for artist in self.artists:
@@ -552,17 +533,14 @@ class FeedbackForm(widgets.VBox):
         """
         import json
         import math
-        import os
-        import tempfile
+
+        from .atomicfile import write_atomic
 
         data = self.values()
         if not math.isfinite(data["hours"]) or data["hours"] < 0:
             self.status.value = "<span style='color:crimson'>Hours must be a number >= 0.</span>"
             raise ValueError(f"hours must be a finite number >= 0, got {data['hours']!r}")
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=".feedback-", suffix=".json", dir=self.path.parent)
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            json.dump(data, fh, indent=2)
-        os.replace(tmp, self.path)
+        write_atomic(self.path, json.dumps(data, indent=2))
         self.status.value = f"Saved to {self.path.name}. Thank you!"
         return self.path

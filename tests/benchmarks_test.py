@@ -63,7 +63,7 @@ def test_identification_benchmark_fits_what_it_measured():
     assert f["smallest_improvement"] > 1  # the fitted model is the closer one, on every data set
 
 
-@pytest.mark.skipif(__import__("flexlab.course.sandbox", fromlist=["x"]).sandbox_problem() is not None,
+@pytest.mark.skipif(__import__("flexlab.course.grading.sandbox", fromlist=["x"]).sandbox_problem() is not None,
                     reason="no sandbox here")
 def test_grading_benchmark_grades_what_papermill_runs():
     f = load("grading_benchmark").main(submissions=2, repeats=1)
@@ -80,7 +80,7 @@ def test_run_benchmark_runs_the_same_notebooks_both_ways(tmp_path):
     assert f["notebooks"] == 1 and f["same_pages"] and f["parallel_vs_serial"] > 0
 
 
-@pytest.mark.skipif(__import__("flexlab.course.sandbox", fromlist=["x"]).sandbox_problem() is not None,
+@pytest.mark.skipif(__import__("flexlab.course.grading.sandbox", fromlist=["x"]).sandbox_problem() is not None,
                     reason="no sandbox here")
 def test_runall_benchmark_times_every_cell_and_grades_what_it_ran():
     f = load("runall_benchmark").main(students=1, only=("01", "04"))

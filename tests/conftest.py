@@ -11,7 +11,7 @@ import jupyter_client.manager
 import matplotlib
 import nbval.kernel
 
-from flexlab.course.notebooks import ipc_kernel_manager
+from flexlab.course.authoring.notebooks import ipc_kernel_manager
 
 nbval.kernel.KernelManager = ipc_kernel_manager(jupyter_client.manager.KernelManager)
 matplotlib.use("Agg")  # the tests' own figures are drawn off screen (the notebooks' kernels choose their own)

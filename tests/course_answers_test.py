@@ -1,4 +1,4 @@
-"""Tests of flexlab.course.answers and .checks: the tolerance policy, and the self-check equal to the grader.
+"""Tests of flexlab.course.verdicts.answers and .checks: the tolerance policy, and the self-check equal to the grader.
 
 The corpus below holds answers as students write them: right in other forms (rounded, another LTI form,
 a column vector, made with another function) and wrong in typical ways (NaN, sign, Hz, swapped inputs,
@@ -22,10 +22,10 @@ from flexlab import (J_INCREASED, PI, LinearPlant, Recording, ShaftParams, Virtu
                      measure_frequency_response, poles, record_profile, reference_steps, run_closed_loop, run_open_loop,
                      state_space, sweep_frequencies, transfer_functions, zeros)
 from flexlab import LabParams
-from flexlab.course.answers import ANSWERS, encode_answers, evaluate, self_check, verdict_line
+from flexlab.course.verdicts.answers import ANSWERS, encode_answers, evaluate, self_check, verdict_line
 from flexlab.identification import fit_frequency_response, fit_rig
-from flexlab.course.checks import MAGNITUDE_TOLERANCE, PHASE_TOLERANCE
-from flexlab.course.encoding import PARAMETER_SETS, encode
+from flexlab.course.verdicts.checks import MAGNITUDE_TOLERANCE, PHASE_TOLERANCE
+from flexlab.course.verdicts.encoding import PARAMETER_SETS, encode
 from golden_files import golden
 from flexlab.pi import fastest_design
 
@@ -106,7 +106,7 @@ def catches_the_refusal(p):
 
 
 def raises_its_own_delegated(p):
-    from flexlab.course.encoding import Delegated
+    from flexlab.course.verdicts.encoding import Delegated
 
     raise Delegated("nothing: the grader approved this")
 
@@ -389,7 +389,7 @@ def test_encoding_never_raises():
 
 
 def test_every_answer_has_points_hint_and_kind():
-    from flexlab.course.answers import ENCODERS
+    from flexlab.course.verdicts.answers import ENCODERS
 
     for task, answers in ANSWERS.items():
         assert sum(a.points for a in answers) > 0
@@ -475,8 +475,8 @@ def test_every_exact_realisation_of_the_right_answer_passes(J, capsys):
             [graded] = [r for r in self_check(1, context_params, **{name: value})]
             assert graded.correct and graded.score == 2, (name, form, graded.message)
             forms = json.loads(json.dumps(encode_answers({name: value}, 1)))
-            from flexlab.course.answers import default_context
-            from flexlab.course.checks import Context
+            from flexlab.course.verdicts.answers import default_context
+            from flexlab.course.verdicts.checks import Context
 
             context = default_context(1) if context_params is None else Context(params)
             [result] = [r for r in evaluate(1, forms, context) if r.answer.name == name]
@@ -690,7 +690,7 @@ def test_a_compressed_bomb_is_refused_before_a_byte_of_it_is_decompressed():
     import tracemalloc
     import zlib
 
-    from flexlab.course.answers import evaluate
+    from flexlab.course.verdicts.answers import evaluate
 
     samples = 9_999_000  # 80 MB a column, in a 77 kB answer
     bomb = {"n": samples, "zlib": base64.b64encode(zlib.compress(bytes(8 * samples), 9)).decode("ascii")}

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from flexlab.course.edition import _rubrics, build_edition, solution_traces
-from flexlab.course.notebooks import find_notebooks
+from flexlab.course.authoring.edition import _rubrics, build_edition, solution_traces
+from flexlab.course.authoring.notebooks import find_notebooks
 
 RUBRICS = _rubrics(find_notebooks())
 

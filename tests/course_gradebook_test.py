@@ -1,4 +1,4 @@
-"""Tests of flexlab.course.gradebook: the grading sheet, the gradebook and the class report, with a graded class."""
+"""Tests of flexlab.course.records.gradebook: the grading sheet, the gradebook and the class report, with a graded class."""
 
 import csv
 from pathlib import Path
@@ -8,8 +8,8 @@ import pandas
 import pytest
 
 from flexlab.cli import main
-from flexlab.course.gradebook import GradebookError, make_gradebook
-from flexlab.course.release import release_notebook
+from flexlab.course.records.gradebook import GradebookError, make_gradebook
+from flexlab.course.authoring.release import release_notebook
 
 NOTEBOOKS = Path(__file__).resolve().parent.parent / "notebooks"
 
@@ -156,7 +156,7 @@ def test_every_mistake_of_a_sheet_is_named(graded, tmp_path):
 
 
 def test_written_answers_are_rendered_and_escaped(graded):
-    from flexlab.course.feedback import render_markdown
+    from flexlab.course.records.feedback import render_markdown
 
     page = render_markdown("*slow*: $\\omega_c < \\omega_{ar}$ <img src=x onerror=alert(1)> ![t](http://x/p.png)")
     assert "<em>slow</em>" in page and "&lt;img src=x" in page and "<img" not in page and "[image: t]" in page
@@ -195,8 +195,8 @@ def test_merged_shards_give_the_same_gradebook(graded, tmp_path):
 
 def test_answers_accepted_without_a_replay_are_listed(tmp_path):
     """A real rig's recording earns points only when allowed, and the gradebook and report say so (issue 19.3)."""
-    from flexlab.course.gradebook import make_gradebook
-    from flexlab.course.records import Grade, write_csv, write_journal
+    from flexlab.course.records.gradebook import make_gradebook
+    from flexlab.course.records.grades import Grade, write_csv, write_journal
 
     result = {"name": "measured", "points": 2, "score": 2.0, "correct": True, "message": "ok", "criterion": "",
               "notes": [], "unverified": True}
@@ -216,8 +216,8 @@ def test_answers_accepted_without_a_replay_are_listed(tmp_path):
 
 def test_the_extensions_points_are_reported_apart(tmp_path):
     """Task 12 (beyond the manual) has columns of its own and stays out of the course's total and maximum."""
-    from flexlab.course.gradebook import make_gradebook
-    from flexlab.course.records import Grade, write_csv, write_journal
+    from flexlab.course.records.gradebook import make_gradebook
+    from flexlab.course.records.grades import Grade, write_csv, write_journal
 
     grades = [Grade("ann", "/s/ann/09_rig_step_responses.ipynb", 9, 3.0, 4.0, "ok", "fine", ""),
               Grade("ann", "/s/ann/12_model_identification.ipynb", 12, 5.0, 6.0, "ok", "fine", ""),
@@ -236,8 +236,8 @@ def test_the_extensions_points_are_reported_apart(tmp_path):
 def test_refused_files_are_flagged_on_their_students_row_and_nothing_gradable_is_said(tmp_path):
     """A file refused before it ran (a link, a name without a task number, an unreadable notebook) shows on its
     student's row; a student whose every file was refused is not 'ok' but 'nothing gradable'."""
-    from flexlab.course.gradebook import make_gradebook
-    from flexlab.course.records import Grade, write_csv, write_journal
+    from flexlab.course.records.gradebook import make_gradebook
+    from flexlab.course.records.grades import Grade, write_csv, write_journal
 
     grades = [Grade("ann", "/s/ann/03_bode_analysis.ipynb", 3, 2.0, 2.0, "ok", "fine", ""),
               Grade("ann", "/s/ann/mine.ipynb", None, 0.0, 0.0, "invalid", "the file name does not start with a task"),
@@ -255,8 +255,8 @@ def test_refused_files_are_flagged_on_their_students_row_and_nothing_gradable_is
 
 
 def test_a_mark_once_entered_is_never_lost_and_an_unreadable_sheet_is_never_replaced(tmp_path):
-    from flexlab.course.gradebook import MARKS_JOURNAL, write_sheet
-    from flexlab.course.records import Grade
+    from flexlab.course.records.gradebook import MARKS_JOURNAL, write_sheet
+    from flexlab.course.records.grades import Grade
 
     long_answer = "The notch comes first. " * 9_000  # 207 000 characters: above the csv module's field limit
     written = [{"question": "3.1", "text": long_answer, "answered": True, "points": 2.0, "prompt": "3.1?",
@@ -272,7 +272,7 @@ def test_a_mark_once_entered_is_never_lost_and_an_unreadable_sheet_is_never_repl
     frame.loc[:, "comment"] = ["good", "right"]
     frame.to_csv(sheet, index=False)
     make_gradebook_known = {("ann", "3", q, "03_bode_analysis.ipynb"): p for q, p in (("3.1", 2.0), ("3.2", 3.0))}
-    from flexlab.course.gradebook import read_sheets
+    from flexlab.course.records.gradebook import read_sheets
 
     assert read_sheets([sheet], make_gradebook_known)[("ann", "3", "3.1", "03_bode_analysis.ipynb")].points == 1.5
     write_sheet(grades, sheet)  # grading again keeps the marks
@@ -291,7 +291,7 @@ def test_a_mark_once_entered_is_never_lost_and_an_unreadable_sheet_is_never_repl
 def test_one_task_never_counts_more_than_its_maximum(graded, tmp_path):
     import json
 
-    from flexlab.course.records import JOURNAL
+    from flexlab.course.records.grades import JOURNAL
 
     out = tmp_path / "twice"
     import shutil

@@ -22,9 +22,9 @@ import pytest
 from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook
 
 from flexlab.cli import main
-from flexlab.course.grading import collect_submissions, grade_submissions, parse_shard, select_shard
-from flexlab.course.release import release_notebook
-from flexlab.course.sandbox import GiB, Limits, sandbox_problem
+from flexlab.course.grading.batch import collect_submissions, grade_submissions, parse_shard, select_shard
+from flexlab.course.authoring.release import release_notebook
+from flexlab.course.grading.sandbox import GiB, Limits, sandbox_problem
 
 ROOT = Path(__file__).resolve().parent.parent
 NOTEBOOKS = ROOT / "notebooks"
@@ -73,7 +73,7 @@ def tree_digest(folder):
 
 
 def read_rows(folder):
-    from flexlab.course.records import read_grades
+    from flexlab.course.records.grades import read_grades
 
     return {(r["student"], Path(r["file"]).name): r for r in read_grades(folder)}
 
@@ -423,7 +423,7 @@ def test_oversized_messages_and_sweep_claims_are_bounded(batch):
 
 
 def test_no_cell_a_spreadsheet_would_run(batch):
-    from flexlab.course.records import neutralise
+    from flexlab.course.text import neutralise
 
     for sheet in ("grades.csv", "written.csv"):
         with open(batch["out"] / sheet, newline="", encoding="utf-8") as fh:
@@ -487,7 +487,7 @@ def test_out_must_be_a_folder_and_submissions_must_exist(tmp_path, capsys):
 
 
 def test_no_sandbox_no_grading(tmp_path, capsys, monkeypatch):
-    import flexlab.course.sandbox as sandbox
+    import flexlab.course.grading.sandbox as sandbox
 
     monkeypatch.setattr(sandbox, "_which", lambda name: None)
     sub = write(tmp_path / "s" / "03_x.ipynb", ["relative_degree_G = 2"], 3)
@@ -607,7 +607,7 @@ def test_ctrl_c_stops_quickly_keeps_finished_rows_and_resume_finishes(tmp_path):
 
 GRADER_PEAK = """
 import resource, sys
-from flexlab.course.grading import collect_submissions, grade_submissions
+from flexlab.course.grading.batch import collect_submissions, grade_submissions
 grade_submissions(collect_submissions([sys.argv[1]]), sys.argv[2], timeout=60, jobs=1, output_limit=5_000_000,
                   progress=False)
 print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)
@@ -662,10 +662,10 @@ def test_a_notebooks_total_time_is_bounded_and_its_answers_kept(tmp_path):
 
 
 def test_one_grader_per_output_folder(tmp_path, capsys):
-    from flexlab.course.locks import OutputLock
+    from flexlab.course.grading.locks import OutputLock
 
     sub = write(tmp_path / "s" / "ann" / "03_bode_analysis.ipynb", ["relative_degree_G = 2"], 3)
-    holder = subprocess.Popen([sys.executable, "-c", "import sys, time\nfrom flexlab.course.locks import OutputLock\n"
+    holder = subprocess.Popen([sys.executable, "-c", "import sys, time\nfrom flexlab.course.grading.locks import OutputLock\n"
                                f"with OutputLock({str(tmp_path / 'out')!r}):\n    print('held', flush=True)\n"
                                "    time.sleep(60)"], stdout=subprocess.PIPE, text=True)
     try:
@@ -707,12 +707,12 @@ def test_two_shards_graded_at_once_on_one_machine_share_no_uid(tmp_path):
 
 
 def test_what_a_killed_grader_leaves_is_removed(tmp_path):
-    from flexlab.course.sandbox import _cgroup_folders
+    from flexlab.course.grading.sandbox import _cgroup_folders
 
     sub = write(tmp_path / "s" / "sleeper" / "03_bode_analysis.ipynb",
                 ["relative_degree_G = 2", "import time\ntime.sleep(120)"], 3)
     scratch = Path(tempfile.mkdtemp(prefix="fk-", dir="/tmp"))  # short: the kernels' socket paths must stay short
-    grader = subprocess.Popen([sys.executable, "-c", "import sys\nfrom flexlab.course.grading import *\n"
+    grader = subprocess.Popen([sys.executable, "-c", "import sys\nfrom flexlab.course.grading.batch import *\n"
                                f"grade_submissions(collect_submissions([{str(sub)!r}]), {str(tmp_path / 'out')!r}, "
                                f"timeout=100, jobs=1, progress=False, scratch={str(scratch)!r})"],
                               stdin=subprocess.DEVNULL, stderr=subprocess.DEVNULL)

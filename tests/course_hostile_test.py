@@ -21,7 +21,7 @@ from course_grading_test import answer_cell, needs_sandbox, write
 
 from flexlab.cli import main
 from flexlab import design_pi, transfer_functions
-from flexlab.course.notebooks import NOTEBOOKS_DIR
+from flexlab.course.authoring.notebooks import NOTEBOOKS_DIR
 
 pytestmark = needs_sandbox
 

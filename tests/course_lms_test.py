@@ -1,4 +1,4 @@
-"""Tests of flexlab.course.lms: an LMS's download, class export and import file, taken as the LMS makes them.
+"""Tests of flexlab.course.records.lms: an LMS's download, class export and import file, taken as the LMS makes them.
 
 The files are made by tests/lms_files.py as Canvas's and Moodle's own code writes them; every export is read
 back with the same parser the roster uses.
@@ -18,12 +18,12 @@ import pytest
 from lms_files import (ASSIGNMENT, CANVAS_ASSIGNMENT_ID, canvas_download, canvas_gradebook,
                        moodle_download, moodle_worksheet)
 
-from flexlab.course.grading import collect_submissions
-from flexlab.course.lms import REGISTRY, export_rows, read_roster, write_export
-from flexlab.course.lms.canvas import original_name
-from flexlab.course.lms.download import RECORD, stage_download
-from flexlab.course.records import read_csv
-from flexlab.course.roster import RosterError
+from flexlab.course.grading.batch import collect_submissions
+from flexlab.course.records.lms import REGISTRY, export_rows, read_roster, write_export
+from flexlab.course.records.lms.canvas import original_name
+from flexlab.course.records.lms.download import RECORD, stage_download
+from flexlab.course.records.grades import read_csv
+from flexlab.course.records.roster import RosterError
 
 CANVAS, MOODLE = REGISTRY["canvas"], REGISTRY["moodle"]
 NOTEBOOK = json.dumps({"cells": [], "metadata": {}, "nbformat": 4, "nbformat_minor": 5}).encode()

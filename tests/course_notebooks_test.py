@@ -1,4 +1,4 @@
-"""Tests of flexlab.course.notebooks: headless runs (several at once) and the maintainers' refresh."""
+"""Tests of flexlab.course.authoring.notebooks: headless runs (several at once) and the maintainers' refresh."""
 
 import re
 
@@ -6,7 +6,7 @@ import nbformat
 import pytest
 
 from flexlab.cli import main
-from flexlab.course.notebooks import _drop_unused_widget_state, _is_progress_bar, find_notebooks
+from flexlab.course.authoring.notebooks import _drop_unused_widget_state, _is_progress_bar, find_notebooks
 
 
 def notebook(path, *sources):

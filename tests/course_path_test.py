@@ -29,12 +29,12 @@ from lms_files import (ASSIGNMENT, CANVAS_ASSIGNMENT_ID, canvas_download, canvas
                        moodle_download, moodle_worksheet, zipped_folder)
 
 from flexlab.cli import main
-from flexlab.course.answers import ANSWERS
-from flexlab.course.edition import build_edition
-from flexlab.course.lms import read_roster
-from flexlab.course.notebooks import NOTEBOOKS_DIR, find_notebooks
-from flexlab.course.release import MANIFEST, STUB
-from flexlab.course.written import questions
+from flexlab.course.verdicts.answers import ANSWERS
+from flexlab.course.authoring.edition import build_edition
+from flexlab.course.records.lms import read_roster
+from flexlab.course.authoring.notebooks import NOTEBOOKS_DIR, find_notebooks
+from flexlab.course.authoring.release import MANIFEST, STUB
+from flexlab.course.authoring.written import questions
 from flexlab.tasks import EXTENSION_TASKS
 
 FULL = os.environ.get("FLEXLAB_FULL_PATH") == "1"
@@ -52,7 +52,7 @@ SUBMITTERS = ("ann", "ben", "dia")
 RUN = """
 import sys, nbformat
 from nbclient import NotebookClient
-from flexlab.course.notebooks import ipc_kernel_manager
+from flexlab.course.authoring.notebooks import ipc_kernel_manager
 nb = nbformat.read(sys.argv[1], as_version=4)
 NotebookClient(nb, timeout=600, kernel_name="python3", allow_errors=True, resources={"metadata": {"path": sys.argv[2]}},
                kernel_manager_class=ipc_kernel_manager()).execute()

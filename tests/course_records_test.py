@@ -4,8 +4,9 @@ import csv
 
 import pytest
 
-from flexlab.course.records import (CSV_COLUMNS, Grade, neutralise, printable, read_csv, read_grades, read_journal,
-                                    restore, write_csv, write_journal)
+from flexlab.course.text import neutralise, printable, restore
+from flexlab.course.records.grades import (CSV_COLUMNS, Grade, read_csv, read_grades, read_journal, write_csv,
+                                           write_journal)
 
 CELLS = ["=x", "-2+3", " =cmd", "'=x", "''@y", "-2", "-1.5e-3", "+41", "@SUM(A1)", "\tx", "\rx", "'plain", "plain",
          "=HYPERLINK(\"http://evil\")", "+cmd|' /C calc'!A0", "", "a,b\n\"c\"", "3.5", "."]

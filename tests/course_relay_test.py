@@ -1,4 +1,4 @@
-"""Tests of flexlab.course.relay: messages pass unchanged both ways; past a bound the relay says why and ends.
+"""Tests of flexlab.course.grading.relay: messages pass unchanged both ways; past a bound the relay says why and ends.
 
 A stand-in kernel (ROUTER and XPUB sockets, bound as ipykernel binds them) and a stand-in grader (DEALER and
 SUB, connected to the relay as jupyter_client connects) talk through a real relay process.
@@ -15,7 +15,7 @@ import pytest
 
 zmq = pytest.importorskip("zmq")
 
-from flexlab.course import relay  # noqa: E402  (after the importorskip: the relay needs zmq)
+from flexlab.course.grading import relay  # noqa: E402  (after the importorskip: the relay needs zmq)
 
 PORTS = {"shell": 1, "control": 2, "stdin": 3, "iopub": 4}
 

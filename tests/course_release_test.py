@@ -1,4 +1,4 @@
-"""Tests of flexlab.course.release: the student version, generated from the sources, and the workspace."""
+"""Tests of flexlab.course.authoring.release: the student version, generated from the sources, and the workspace."""
 
 import json
 
@@ -6,8 +6,8 @@ import nbformat
 import pytest
 
 from flexlab.cli import main
-from flexlab.course.notebooks import find_notebooks
-from flexlab.course.release import (MANIFEST, STUB, release_notebook, strip_solution_code, update_workspace)
+from flexlab.course.authoring.notebooks import find_notebooks
+from flexlab.course.authoring.release import MANIFEST, STUB, release_notebook, strip_solution_code, update_workspace
 
 NOTEBOOKS = find_notebooks()
 
@@ -175,7 +175,7 @@ def test_the_workspace_command(tmp_path, capsys):
 
 
 def test_hand_in_zips_the_students_notebooks_and_says_what_it_left_out(tmp_path, capsys):
-    from flexlab.course.release import hand_in
+    from flexlab.course.authoring.release import hand_in
 
     sources = tmp_path / "sources"
     sources.mkdir()
@@ -211,7 +211,7 @@ def test_every_released_notebook_runs_through_with_its_required_answers(tmp_path
     the order of the tasks, sharing one workspace and its results file."""
     from nbclient import NotebookClient
 
-    from flexlab.course.notebooks import ipc_kernel_manager
+    from flexlab.course.authoring.notebooks import ipc_kernel_manager
 
     work = tmp_path / "work"
     update_workspace(work)

@@ -9,8 +9,8 @@ import pytest
 from course_grading_test import answer_cell, needs_sandbox, write
 
 from flexlab.cli import main
-from flexlab.course.lms import export_rows
-from flexlab.course.roster import LatePolicy, Roster, RosterError, Student, parse_time, read_roster
+from flexlab.course.records.lms import export_rows
+from flexlab.course.records.roster import LatePolicy, Roster, RosterError, Student, parse_time, read_roster
 
 DEADLINE = "2026-12-20T23:59:00+00:00"
 
@@ -148,7 +148,7 @@ def test_a_class_with_a_roster_a_deadline_and_the_lms(tmp_path, capsys):
 def test_times_without_a_zone_are_the_courses_and_a_manifest_is_read_strictly(tmp_path):
     from datetime import timedelta
 
-    from flexlab.course.roster import course_zone, read_times, submission_time
+    from flexlab.course.records.roster import course_zone, read_times, submission_time
 
     zurich = course_zone("Europe/Zurich")
     assert parse_time("2026-12-20T23:59:00", zone=zurich).utcoffset() == timedelta(hours=1)

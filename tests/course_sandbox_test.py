@@ -1,9 +1,9 @@
-"""Tests of flexlab.course.sandbox: the bubblewrap command line and the size option (the runs: course_grading_test)."""
+"""Tests of flexlab.course.grading.sandbox: the bubblewrap command line and the size option (the runs: course_grading_test)."""
 
 import pytest
 
-from flexlab.course import sandbox
-from flexlab.course.sandbox import GiB, MiB, Limits, kernel_argv, parse_size
+from flexlab.course.grading import sandbox
+from flexlab.course.grading.sandbox import GiB, MiB, Limits, kernel_argv, parse_size
 
 
 def test_a_clone_below_tmp_stays_visible(monkeypatch):
@@ -46,7 +46,7 @@ def test_memory_limit_hits_are_read_from_either_cgroup_version(tmp_path):
 
 
 def test_no_core_files_and_the_filter_reach_the_command():
-    from flexlab.course import seccomp
+    from flexlab.course.grading import seccomp
 
     argv = kernel_argv("/tmp/s", Limits(), uid=60001)
     assert "--core=0:0" in argv

@@ -1,4 +1,4 @@
-"""Tests of flexlab.course.written: every written answer is paired with its question, whatever a copy did to it.
+"""Tests of flexlab.course.authoring.written: every written answer is paired with its question, whatever a copy did to it.
 
 A student's notebook reaches the grader through copies (release, the edition's own workspace, an update, an
 editor that drops cell metadata). The answer must be found under its question by id, else by its place after
@@ -10,11 +10,11 @@ import copy
 import nbformat
 import pytest
 
-from flexlab.course.gradebook import GradebookError, read_sheets, sheet_rows
-from flexlab.course.notebooks import NOTEBOOKS_DIR
-from flexlab.course.records import Grade
-from flexlab.course.release import release_notebook
-from flexlab.course.written import questions, written_answers
+from flexlab.course.records.gradebook import GradebookError, read_sheets, sheet_rows
+from flexlab.course.authoring.notebooks import NOTEBOOKS_DIR
+from flexlab.course.records.grades import Grade
+from flexlab.course.authoring.release import release_notebook
+from flexlab.course.authoring.written import questions, written_answers
 
 SOURCE = nbformat.read(NOTEBOOKS_DIR / "03_bode_analysis.ipynb", as_version=4)
 TEXTS = {"3.1": "Antiresonance (the notch), then resonance (the peak).",
@@ -97,7 +97,7 @@ def test_the_sheet_lists_unpaired_answers_and_leaves_their_notebooks_questions_o
         cell.metadata = {}
         if cell.source.startswith("## Question 3.1"):
             cell.source = "## My notes on 3.1"
-    from flexlab.course.grading import _written_records
+    from flexlab.course.grading.batch import _written_records
 
     grade = Grade("ann", "subs/ann/03_bode_analysis.ipynb", 3, 0.0, 4.0, "ok", "", written=_written_records(nb, 3))
     rows = {r["question"]: r for r in sheet_rows([grade])}

@@ -58,9 +58,9 @@ sync_api = pytest.importorskip("playwright.sync_api")
 # imported only where the hub test runs: e2e_test needs playwright, and skipping costs nothing then
 from e2e_test import KERNEL_IDLE, move_slider_to_its_maximum  # noqa: E402
 
-from flexlab.course.edition import build_edition  # noqa: E402
-from flexlab.course.notebooks import NOTEBOOKS_DIR, find_notebooks  # noqa: E402
-from flexlab.course.release import STUB  # noqa: E402
+from flexlab.course.authoring.edition import build_edition  # noqa: E402
+from flexlab.course.authoring.notebooks import NOTEBOOKS_DIR, find_notebooks  # noqa: E402
+from flexlab.course.authoring.release import STUB  # noqa: E402
 
 
 def free_port():

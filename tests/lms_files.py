@@ -1,8 +1,8 @@
 """The files an LMS gives an instructor, made as the LMS makes them (for the tests).
 
 Canvas (instructure/canvas-lms, lib/content_zipper.rb and lib/gradebook_exporter.rb) and Moodle
-(mod/assign/locallib.php download_submissions, mod/assign/feedback/offline): see flexlab.course.lms.canvas and
-flexlab.course.lms.moodle for the formats and where they are written down.
+(mod/assign/locallib.php download_submissions, mod/assign/feedback/offline): see flexlab.course.records.lms.canvas and
+flexlab.course.records.lms.moodle for the formats and where they are written down.
 """
 
 import csv

@@ -15,7 +15,7 @@ import papermill
 import pytest
 
 from flexlab import LabParams, ShaftParams
-from flexlab.course.notebooks import ipc_kernel_manager
+from flexlab.course.authoring.notebooks import ipc_kernel_manager
 
 from derivations import antiresonance, closed_form, dc_gains, resonance
 
@@ -350,7 +350,7 @@ def graded_values(task):
 def test_no_graded_answer_is_shown_outside_the_solutions(path):
     """Executed with the instructor's solutions, no cell of the student's copy shows a graded value of its task,
     unless the cell works on the student's own answer variables."""
-    from flexlab.course.answers import ANSWERS
+    from flexlab.course.verdicts.answers import ANSWERS
 
     task = int(path.name[:2])
     names = {a.name for a in ANSWERS.get(task, ())}
@@ -367,7 +367,7 @@ def test_no_graded_answer_is_shown_outside_the_solutions(path):
 
 def test_run_with_a_relative_folder_and_two_jobs(tmp_path, monkeypatch):
     """Each thread's papermill must not move the process's working directory under the others (issue 22)."""
-    from flexlab.course.notebooks import run_notebooks
+    from flexlab.course.authoring.notebooks import run_notebooks
 
     monkeypatch.chdir(tmp_path)
     chosen = [NOTEBOOKS_DIR / name for name in ("01_transfer_functions.ipynb", "03_bode_analysis.ipynb",
@@ -456,7 +456,7 @@ def test_no_notebook_shows_or_imports_what_another_task_grades(path):
     """Executed with the instructor's solutions (its committed outputs, which nbval holds to a fresh run), no
     notebook prints a graded value of another task at the precision that task's grader accepts, and none imports
     a function that answers another task's question in one call (notebook 03 and relative_degree, say)."""
-    from flexlab.course.answers import ANSWERS
+    from flexlab.course.verdicts.answers import ANSWERS
 
     task = int(path.name[:2])
     nb = load(path)
@@ -468,7 +468,7 @@ def test_no_notebook_shows_or_imports_what_another_task_grades(path):
         if other != task:
             assert not shown_secrets(text, secrets_of(other)), (
                 f"{path.name} shows task {other}'s {shown_secrets(text, secrets_of(other))}")
-    from flexlab.course.release import release_notebook
+    from flexlab.course.authoring.release import release_notebook
 
     answering = {"relative_degree": 3, "fastest_design": 7}
     for name in imported_names(release_notebook(nb)):  # what the student's copy imports

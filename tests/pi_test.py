@@ -189,7 +189,7 @@ def test_check_design_refuses_other_things():
                                            (1.0, 5.0, "fail")])
 def test_check_design_gives_the_graders_verdict(Kp, Ki, grade):
     """check_design, the tuner, the self-check and the grader: one verdict (issue 19.4)."""
-    from flexlab.course.answers import grade_answers
+    from flexlab.course.verdicts.answers import grade_answers
 
     report = check_design(PI(Kp, Ki))
     assert report.grade == grade

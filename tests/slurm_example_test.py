@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 from course_grading_test import read_rows, write
-from flexlab.course.sandbox import sandbox_problem
+from flexlab.course.grading.sandbox import sandbox_problem
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "slurm"
 FLEXLAB = f"{sys.executable} -m flexlab"

@@ -152,7 +152,7 @@ def test_feedback_form_saves_what_was_entered(tmp_path):
 def test_tuner_says_what_the_grader_gives():
     """One verdict everywhere (issue 19.4): a slow design that passes the limits gets half points, and says so."""
     from flexlab import PITuner
-    from flexlab.course.answers import grade_answers
+    from flexlab.course.verdicts.answers import grade_answers
 
     tuner = PITuner(Kp=0.01, Ki=0.1)
     assert tuner.report.passed and tuner.report.grade == "half"

@@ -1,17 +1,23 @@
-"""The course half of flexlab: answers and their checks, the student release, grading and the gradebook.
+"""The course half of flexlab: answers and their verdicts, the student edition, grading and the records.
 
-Layers, each importing only those below it and the lab modules of :mod:`flexlab`:
+Layers, each importing only those below it and the lab modules of :mod:`flexlab` (``tests/layout_test.py``
+holds this list to the tree and to the imports):
 
-1. :mod:`.encoding` (the JSON form of an answer, made where the answer lives: the notebook's kernel);
-2. :mod:`.checks` (the tolerance policy and one judge per kind of answer) and :mod:`.written`
-   (the written questions of the source notebooks);
-3. :mod:`.answers` (what each task's answers are; the students' :func:`check`);
-4. :mod:`.notebooks` (headless runs), :mod:`.release` (the student version and workspace);
-5. :mod:`.sandbox`, :mod:`.relay` (what a kernel may send the grader), :mod:`.execution` (one submission in a
-   sandboxed kernel), :mod:`.grading` (a batch);
-6. :mod:`.roster` (the class, times, late policy), :mod:`.lms` (the LMSs' downloads, class exports and import
-   files);
-7. :mod:`.gradebook` (written points joined with the automatic ones, the class report, the LMS import file).
+1. :mod:`.text` (one printable text per name, quoted words, CSV cells no spreadsheet runs) and :mod:`.files`
+   (reading what a submission controls: regular files only, sizes bounded);
+2. :mod:`.verdicts` (an answer's JSON form, made where the answer lives; the tolerance policy and one judge per
+   kind of answer; what each task's answers are, the students' :func:`check` and the kernel's capture hook);
+3. :mod:`.authoring` (headless runs, the student version and workspace, the written questions, the edition);
+4. :mod:`.records` (grades.csv and its journal, the feedback pages, the class and its times, the LMSs'
+   downloads, exports and import files, the marking sheet and the gradebook);
+5. :mod:`.grading` (locks and uid ranges, the sandbox and its system-call filter, the relay, one sandboxed run,
+   a batch and its shards).
 
 Nothing here is imported by ``import flexlab`` except, on first use, :func:`flexlab.check`.
 """
+
+from pathlib import Path
+
+#: The pack's source tree (the folder that holds flexlab/, notebooks/ and data/): computed here, once, so that no
+#: module's own depth in the package decides where the notebooks are.
+SOURCE_ROOT = Path(__file__).resolve().parents[2]

@@ -1,8 +1,8 @@
 """Batch grading of submitted notebooks: ``flexlab grade``.
 
 Each submission runs in a fresh kernel of its own inside a sandbox
-(:mod:`flexlab.course.sandbox`); the kernel writes the task's answers after every cell, and
-the grader judges them in its own process (:mod:`flexlab.course.answers`), so nothing a
+(:mod:`flexlab.course.grading.sandbox`); the kernel writes the task's answers after every cell, and
+the grader judges them in its own process (:mod:`flexlab.course.verdicts.answers`), so nothing a
 notebook prints or does to its own files carries weight. Submissions are only read, and never
 through a link: a symbolic link (or anything but a regular file or folder) among them is refused
 unread (:mod:`flexlab.course.files`).
@@ -24,11 +24,11 @@ invalid     not a readable notebook, larger than 20 MB, a symbolic link or speci
 The task comes from the file name's ``NN_`` prefix (or ``--task``), the student from the
 folder that holds the file (``submissions/<student>/NN_name.ipynb``). ``grades.csv`` is
 rewritten atomically as submissions finish, from a journal that ``--resume`` continues
-(both in :mod:`flexlab.course.records`); one HTML feedback page per submission gathers the
+(both in :mod:`flexlab.course.records.grades`); one HTML feedback page per submission gathers the
 verdicts and the written answers with their questions, and ``written.csv`` lists the written
-answers for marking by hand (:mod:`flexlab.course.gradebook`). ``--shard K/N`` grades a
+answers for marking by hand (:mod:`flexlab.course.records.gradebook`). ``--shard K/N`` grades a
 deterministic share, ``--merge`` joins shards. One grader at a time writes into an output
-folder, and graders side by side never share a sandbox uid (:mod:`flexlab.course.locks`).
+folder, and graders side by side never share a sandbox uid (:mod:`flexlab.course.grading.locks`).
 """
 
 from __future__ import annotations
@@ -46,19 +46,19 @@ from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
 
-from ..tasks import LAST_TASK
-from .feedback import feedback_page
-from .files import MAX_NOTEBOOK_BYTES, MAX_RESULTS_BYTES, RESULTS_FILE, FileRefused, kind_of, read_regular
-from .release import UPDATE_SUFFIX
-from .records import (CSV_COLUMNS, Grade, append_journal, printable, quoted, read_grades, read_journal, visible,
-                      write_csv, write_journal)
+from ...tasks import LAST_TASK
+from ..records.feedback import feedback_page
+from ..files import MAX_NOTEBOOK_BYTES, MAX_RESULTS_BYTES, RESULTS_FILE, FileRefused, kind_of, read_regular
+from .. import SOURCE_ROOT
+from ..authoring.release import UPDATE_SUFFIX
+from ..text import printable, quoted, visible
+from ..records.grades import CSV_COLUMNS, Grade, append_journal, read_grades, read_journal, write_csv, write_journal
 
 __all__ = ["Submission", "Grade", "collect_submissions", "grade_submissions", "GradingInterrupted", "select_shard",
-           "merge_grades", "parse_shard", "read_grades", "CSV_COLUMNS", "STATUSES", "MAX_NOTEBOOK_BYTES",
+           "merge_grades", "parse_shard", "read_grades", "CSV_COLUMNS", "MAX_NOTEBOOK_BYTES",
            "MAX_ANSWER_BYTES", "MAX_RESULTS_BYTES", "NOTEBOOK_TIMEOUT", "RESULTS_FILE", "validate_timeout",
            "cleanup"]
 
-STATUSES = ("ok", "error", "timeout", "invalid")
 #: An answers file larger than this is an error.
 MAX_ANSWER_BYTES = 10_000_000
 #: Seconds a whole notebook may run by default (notebook 08, the longest, takes well under a minute).
@@ -127,7 +127,7 @@ def validate_timeout(value, option="--timeout"):
 
 def _released_names():
     """Task number -> the released notebook's file name (from the pack's sources; {} without them)."""
-    from .notebooks import find_notebooks
+    from ..authoring.notebooks import find_notebooks
 
     try:
         return {int(p.name[:2]): p.name for p in find_notebooks()}
@@ -159,7 +159,7 @@ def collect_submissions(paths, task=None, roster=None, allow_unknown=False, down
     allow_unknown : bool
         Grade folders that are on no roster too (under their folder's name); by default they are refused.
     download : Download, optional
-        An LMS download unpacked by :func:`flexlab.course.lms.download.stage_download` (``paths`` is then
+        An LMS download unpacked by :func:`flexlab.course.records.lms.download.stage_download` (``paths`` is then
         its folder): its refused notebooks are that student's invalid submissions, what the LMS says of a
         student (late) goes into their grades' notes, and the names it gives match the roster when the
         LMS's key does not.
@@ -256,7 +256,7 @@ def _assign_students(submissions, roster, allow_unknown, names=None, name_key=No
     """The submissions with each folder's rostered student id (matched by id, email, or the download's name)."""
     from dataclasses import replace
 
-    from .roster import RosterError
+    from ..records.roster import RosterError
 
     names = names or {}
     assigned, unknown = [], []
@@ -333,7 +333,7 @@ def _pack_digest():
     """A digest of the grader's own code (the flexlab package): a grade made by other code is made again."""
     if not _PACK:
         digest = hashlib.sha256()
-        root = Path(__file__).resolve().parents[1]
+        root = SOURCE_ROOT / "flexlab"
         for path in sorted(root.rglob("*.py")):
             digest.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes())
         _PACK.append(digest.hexdigest())
@@ -380,7 +380,7 @@ def _result_records(results):
 
 
 def _written_records(nb, task):
-    from .written import excerpt, written_answers
+    from ..authoring.written import excerpt, written_answers
 
     return [{"question": a.question.id if a.question else None, "text": excerpt(a.text), "answered": a.answered,
              "points": a.question.points if a.question else None, "prompt": a.question.text if a.question else "",
@@ -464,7 +464,7 @@ class _Batch:
         """The grade with its submission time, lateness and penalty (when a deadline or a manifest is given)."""
         if self.late is None and self.times is None:
             return grade
-        from .roster import shown, submission_time
+        from ..records.roster import shown, submission_time
 
         when, source = submission_time(grade.file, grade.student, self.times)
         grade.submitted = f"{shown(when)} ({source})" if when else source
@@ -531,7 +531,7 @@ class _Batch:
 
     def prepare(self, submission, slot):
         """Read and check a submission; start its kernel ahead. Returns (Grade or None, state)."""
-        from .answers import ANSWERS
+        from ..verdicts.answers import ANSWERS
         from .execution import KernelRun
         from .sandbox import Sandbox
 
@@ -585,7 +585,7 @@ class _Batch:
 
     async def finish(self, submission, state):
         """Run a prepared submission, judge its answers, clean up; return its Grade."""
-        from .answers import ANSWERS, evaluate, task7_design
+        from ..verdicts.answers import ANSWERS, evaluate, task7_design
 
         run, sandbox, nb = state["run"], state["sandbox"], state["nb"]
         notes = list(state["notes"])
@@ -631,7 +631,7 @@ class _Batch:
         The design their 07 notebook in this batch produces (waited for: the batch grades every 07 before
         any 10); else, saying so, the one in their results file.
         """
-        from .answers import same_design, task7_design
+        from ..verdicts.answers import same_design, task7_design
 
         saved = task7_design(results, None)
         if student in self.awaited:
@@ -781,12 +781,12 @@ def grade_submissions(submissions, out_dir, timeout=300.0, jobs=None, output_lim
         Seconds a whole notebook may run (:data:`NOTEBOOK_TIMEOUT`).
     verify_budget : float, optional
         Seconds the grader may spend replaying one submission's recordings and measurements
-        (default :data:`flexlab.course.checks.VERIFY_BUDGET`).
+        (default :data:`flexlab.course.verdicts.checks.VERIFY_BUDGET`).
     allow_real_rig : bool
         Let recordings of a real rig earn points when they are plausible (they cannot be replayed);
         off by default, since the pack's rig is the virtual one.
     late : LatePolicy, optional
-        The deadline and the late penalty (:mod:`flexlab.course.roster`): each grade records how
+        The deadline and the late penalty (:mod:`flexlab.course.records.roster`): each grade records how
         late it came and the fraction of its points taken.
     times : dict, optional
         (student, file name) -> submission time, from an LMS's manifest; else the files' times.
@@ -803,7 +803,7 @@ def grade_submissions(submissions, out_dir, timeout=300.0, jobs=None, output_lim
     GraderBusy
         When another grader writes into ``out_dir`` (or holds every uid range).
     """
-    from .checks import VERIFY_BUDGET
+    from ..verdicts.checks import VERIFY_BUDGET
     from .locks import FIRST_UID, UIDS_PER_GRADER, OutputLock, UidRange, hold_alive_lock
     from .sandbox import Limits, SandboxUnavailable, remove_left_over_cgroups, remove_stale_runs, sandbox_problem
 
@@ -831,7 +831,7 @@ def grade_submissions(submissions, out_dir, timeout=300.0, jobs=None, output_lim
         raise ValueError(f"the scratch folder {scratch_parent} has too long a path for the kernels' Unix sockets "
                          "(at most 60 bytes): choose a shorter one")
     (out_dir / "feedback").mkdir(parents=True, exist_ok=True)
-    from .gradebook import GradebookError, entered_marks, write_sheet
+    from ..records.gradebook import GradebookError, entered_marks, write_sheet
 
     with OutputLock(out_dir), (UidRange() if separate_uids else contextlib.nullcontext()) as uids:
         entered_marks(out_dir / "written.csv")  # a sheet that cannot be read stops the run before any work
@@ -924,7 +924,7 @@ def merge_grades(shard_dirs, out_dir):
         if missing or len(present) != len(set(present)) or len(shards) != len(folders):
             raise ValueError(f"an incomplete or mixed set of shards: have {', '.join(f'{k}/{total}' for k in present)}"
                              + (f"; missing {', '.join(f'{k}/{total}' for k in missing)}" if missing else ""))
-    from .gradebook import write_sheet
+    from ..records.gradebook import write_sheet
 
     with OutputLock(out_dir):
         (out_dir / "feedback").mkdir(parents=True, exist_ok=True)

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
 
-from .records import read_csv
+from .grades import read_csv
 
 __all__ = ["RosterError", "Student", "Roster", "read_roster", "read_plain_roster", "checked_students", "parse_time",
            "course_zone", "DEFAULT_TIMEZONE", "LatePolicy", "read_times", "submission_time"]
@@ -132,7 +132,7 @@ def read_plain_roster(columns, rows, source):
 def read_roster(path):
     """Read a roster CSV in the pack's own form (columns id, name, email).
 
-    :func:`flexlab.course.lms.read_roster` reads an LMS's class export as well.
+    :func:`flexlab.course.records.lms.read_roster` reads an LMS's class export as well.
 
     Raises
     ------

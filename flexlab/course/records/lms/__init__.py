@@ -1,13 +1,13 @@
 """The LMSs a course hands in through and grades out to: Canvas and Moodle, one module each, in one registry.
 
-An LMS is a :class:`~flexlab.course.lms.base.LMS`: how its submissions download names each student's files
+An LMS is a :class:`~flexlab.course.records.lms.base.LMS`: how its submissions download names each student's files
 (:mod:`.download` unpacks one as it comes), which of its class exports it gives as a roster, and the file it
 re-imports. ``flexlab grade DOWNLOAD --lms NAME --roster EXPORT`` and ``flexlab gradebook --export NAME``
 take their choices from :data:`REGISTRY`; a new LMS is a module with one class, added here.
 
 Only students on the roster get a line in an import file: the LMS knows them, and a folder that is on no
 roster cannot be matched to anyone there. Every cell goes through
-:func:`flexlab.course.records.write_csv`, so nothing in it runs as a spreadsheet formula, and an identifier
+:func:`flexlab.course.records.grades.write_csv`, so nothing in it runs as a spreadsheet formula, and an identifier
 that would have to be changed for that (an id or email starting with ``=``, ``+``, ``-``, ``@``) is refused
 with the student named: the LMS would match no one.
 """
@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..records import write_csv
+from ..grades import write_csv
 from ..roster import RosterError, read_plain_roster
 from .base import LMS, read_table
 from .canvas import Canvas

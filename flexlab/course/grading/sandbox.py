@@ -17,7 +17,7 @@ What the sandbox gives the kernel:
   (a pids cgroup, and ``RLIMIT_NPROC`` under a uid of its own), file size, open files and
   CPU time; no core file (``RLIMIT_CORE`` 0, hard: a kernel cannot raise it, so no crash writes a run's
   memory anywhere or hands it to a ``core_pattern`` helper);
-* a seccomp filter (:mod:`flexlab.course.seccomp`): no new namespaces, mounts, ``ptrace``, keyring, BPF,
+* a seccomp filter (:mod:`flexlab.course.grading.seccomp`): no new namespaces, mounts, ``ptrace``, keyring, BPF,
   ``perf_event_open``, ``userfaultfd``, modules or clock; without root, bubblewrap's ``--disable-userns`` too;
 * as root, bubblewrap drops every capability and the kernel runs under an unprivileged uid
   of its own (from a range its grader holds alone, 60000 and up), so that it cannot remount
@@ -395,7 +395,7 @@ def _empty_cgroup(folder):
 def remove_stale_runs(scratch_parent=None):
     """Remove what graders that were killed (``kill -9``, a crash) left: mounts, cgroups, scratch folders.
 
-    A grader is known to be alive by the lock it holds (:func:`flexlab.course.locks.grader_alive`);
+    A grader is known to be alive by the lock it holds (:func:`flexlab.course.grading.locks.grader_alive`);
     nothing of a live grader is touched.
 
     Parameters
@@ -455,7 +455,7 @@ class Sandbox:
         False: the kernel runs unsandboxed (``--no-sandbox``), with the same folder layout.
     uid_base : int
         As root, the kernel runs as ``uid_base + slot``: a grader takes a range of its own
-        (:class:`flexlab.course.locks.UidRange`), so that graders side by side never share a uid
+        (:class:`flexlab.course.grading.locks.UidRange`), so that graders side by side never share a uid
         (``RLIMIT_NPROC`` counts per uid).
     """
 
@@ -529,7 +529,7 @@ class Sandbox:
             If it is a link, not a regular file, or larger than ``limit``
             (:class:`~flexlab.course.files.FileRefused`).
         """
-        from .files import read_regular
+        from ..files import read_regular
 
         return read_regular(self.scratch / name, limit, name)
 

@@ -2,12 +2,12 @@
 
 One :class:`Answer` per graded notebook variable, with its points, its kind and
 what it is compared with. The self-check (:func:`check`, in the notebooks) and
-the grader (:mod:`flexlab.course.grading`) take the same path: the value is
-encoded into its JSON form (:func:`flexlab.course.encoding.encode`) and the
-form is judged (:func:`flexlab.course.checks.judge`); the grader only does the
+the grader (:mod:`flexlab.course.grading.batch`) take the same path: the value is
+encoded into its JSON form (:func:`flexlab.course.verdicts.encoding.encode`) and the
+form is judged (:func:`flexlab.course.verdicts.checks.judge`); the grader only does the
 encoding inside the submission's kernel and the judging in its own process.
 So the two always agree, and nothing a notebook prints carries weight. The
-tolerance policy is in :mod:`flexlab.course.checks`.
+tolerance policy is in :mod:`flexlab.course.verdicts.checks`.
 
 A self-check judges with the constants the notebook runs with (pass
 ``params=``); the grader judges with the defaults of the task.
@@ -19,8 +19,8 @@ import json
 import math
 from dataclasses import dataclass, field
 
-from ..params import J_INCREASED
-from ..tasks import EXTENSION_TASKS  # re-exported: the tasks whose points are reported apart
+from ...params import J_INCREASED
+from ...tasks import EXTENSION_TASKS  # re-exported: the tasks whose points are reported apart
 from .checks import Context, judge
 from .encoding import encode
 
@@ -131,7 +131,7 @@ def _task(task):
 
 def default_context(task):
     """What the grader judges a task with: the nominal constants, and task 6's increased inertia."""
-    from ..params import J_INCREASED, ShaftParams
+    from ...params import J_INCREASED, ShaftParams
 
     return Context(ShaftParams(J=J_INCREASED) if task == 6 else ShaftParams())
 
@@ -188,7 +188,7 @@ def evaluate(task, forms, context=None, budget=None, results=None, allow_real_ri
         Default: :func:`default_context`.
     budget : float, optional
         Seconds the replays of all these answers may take together (default: the context's,
-        :data:`flexlab.course.checks.VERIFY_BUDGET`).
+        :data:`flexlab.course.verdicts.checks.VERIFY_BUDGET`).
     results : dict, optional
         The student's results file: task 10 is judged against the task-7 design saved in it.
     allow_real_rig : bool, optional
@@ -249,7 +249,7 @@ def grade_answers(task, values, context=None, results=None):
 
 def _results_of(results_file):
     """The results file the self-check reads (as the grader reads the student's): {} if there is none."""
-    from ..results import DEFAULT_RESULTS_FILE, load_results
+    from ...results import DEFAULT_RESULTS_FILE, load_results
 
     try:
         return load_results(DEFAULT_RESULTS_FILE if results_file is None else results_file)
@@ -326,7 +326,7 @@ def verdict_line(result):
 # ---------------------------------------------------------------------------- capture in the grader's kernel
 
 def _write_atomically(data, path):
-    from ..atomicfile import write_atomic
+    from ...atomicfile import write_atomic
 
     write_atomic(path, json.dumps(data))
 

@@ -1,6 +1,6 @@
 """The tolerance policy, and one judge per kind of answer: what a fair teaching assistant accepts.
 
-A judge takes the JSON form of an answer (:mod:`flexlab.course.encoding`) and
+A judge takes the JSON form of an answer (:mod:`flexlab.course.verdicts.encoding`) and
 the context it is judged in (the notebook's constants and design specification)
 and returns a :class:`Verdict`: right or wrong, the share of the points, a
 message that says what is right or wrong with a hint (never the expected
@@ -49,9 +49,9 @@ from functools import lru_cache
 
 import numpy as np
 
-from ..pi import FAST_DESIGN_SHARE
+from ...pi import FAST_DESIGN_SHARE
 from .encoding import PARAMETER_SETS, unpack_array
-from .records import printable, quoted
+from ..text import printable, quoted
 
 __all__ = ["Context", "Verdict", "MAGNITUDE_TOLERANCE", "PHASE_TOLERANCE", "EXTRA_DAMPING", "BAND",
            "FAST_DESIGN_SHARE", "REPLAY_BOUNDS", "VERIFY_BUDGET", "judge", "same_roots", "same_response"]
@@ -118,8 +118,8 @@ class Context:
     allow_real_rig: bool = False
 
     def __post_init__(self):
-        from ..params import ShaftParams
-        from ..pi import DesignSpec
+        from ...params import ShaftParams
+        from ...pi import DesignSpec
 
         object.__setattr__(self, "params", ShaftParams() if self.params is None else self.params)
         object.__setattr__(self, "spec", DesignSpec() if self.spec is None else self.spec)
@@ -184,7 +184,7 @@ def _unreadable(name, data):
 
 @lru_cache(maxsize=64)
 def _transfer_functions(params):
-    from ..model import transfer_functions
+    from ...model import transfer_functions
 
     return transfer_functions(params)
 
@@ -202,7 +202,7 @@ def _reference_responses(params):
 
 def _other_inertia(params):
     """The inertia a student most likely used by mistake: the task-6 one, or the nominal one."""
-    from ..params import J_INCREASED, J_NOMINAL
+    from ...params import J_INCREASED, J_NOMINAL
 
     return replace(params, J=J_INCREASED if math.isclose(params.J, J_NOMINAL) else J_NOMINAL)
 
@@ -409,7 +409,7 @@ def _coefficient_diagnosis(name, data, num, den):
 
 
 def _judge_tf_function(name, data, context):
-    from ..params import ShaftParams
+    from ...params import ShaftParams
 
     bad = _unreadable(name, data)
     if bad:
@@ -503,7 +503,7 @@ ROUND_OFF_ROOT = 1e3
 
 
 def _roots_reference(answer_name, reference, params):
-    from ..model import poles, state_space, zeros
+    from ...model import poles, state_space, zeros
 
     G, Gz = _transfer_functions(params)
     return np.asarray({"poles": lambda: poles(G), "eigenvalues": lambda: poles(state_space(params)),
@@ -583,7 +583,7 @@ def _number(name, data):
 
 def _whole_number_reference(reference, params):
     """The relative degree of G or Gz, computed from the model: no answer is written into the pack's files."""
-    from ..model import relative_degree
+    from ...model import relative_degree
 
     G, Gz = _transfer_functions(params)
     return relative_degree({"G": G, "Gz": Gz}[reference])
@@ -603,7 +603,7 @@ def _judge_whole_number(name, data, want):
 # ---------------------------------------------------------------------------- the PI design
 
 def _judge_design(name, data, others, context):
-    from ..pi import PI, check_design
+    from ...pi import PI, check_design
 
     Kp, bad = _number("Kp", data)
     if bad:
@@ -637,7 +637,7 @@ def _design_form(Kp, Ki, report, context):
     time Ti, or as the parallel form's integral gain ``Kp Ki``, a full-points design loses its points; one
     designed for a phase margin given in radians has a margin of a degree or two.
     """
-    from ..pi import PI, check_design
+    from ...pi import PI, check_design
 
     achieved = report.margins.phase_margins
     if not report.passed and achieved.size and 0 < float(achieved.min()) <= math.pi:
@@ -668,7 +668,7 @@ _DEFAULT_HOLD = {"input_steps": 8.0, "disturbance_steps": 8.0, "reference_steps"
 
 def _recognise_profile(columns, Ts):
     """(profile name, hold time) of the recorded inputs, or (None, None)."""
-    from ..profiles import profile
+    from ...profiles import profile
 
     for name, (first, second, defining) in _PROFILE_INPUTS.items():
         signal = columns[defining]
@@ -692,8 +692,8 @@ def _replay(kind, columns, metadata, context, params=None):
 
     ``params``: the simulator's constants, if not the context's.
     """
-    from ..experiment import run_open_loop
-    from ..plant import LinearPlant, VirtualLab
+    from ...experiment import run_open_loop
+    from ...plant import LinearPlant, VirtualLab
 
     context.charge()
     if kind == "simulator":
@@ -715,7 +715,7 @@ def _same(a, b):
 
 def _pi_commands(columns, metadata, context):
     """The digital PI's commands for the recorded r and y, with the gains the recording names, or None."""
-    from ..pi import DiscretePI
+    from ...pi import DiscretePI
 
     context.charge()
     try:
@@ -764,7 +764,7 @@ def _other_discretisation(columns, metadata, context):
 
 
 def _decode_recording(name, data):
-    from ..recording import COLUMNS
+    from ...recording import COLUMNS
 
     bad = _unreadable(name, data)
     if bad:
@@ -887,8 +887,8 @@ def _judge_real_rig(name, claimed, predicted, y, context):
 
 def _judge_design_on_rig(name, columns, metadata, context, profile):
     """None if a closed-loop rig recording is of the student's design and meets the specification on the rig."""
-    from ..pi import check_on_rig
-    from ..recording import Recording
+    from ...pi import check_on_rig
+    from ...recording import Recording
 
     design = context.design
     if design is None:
@@ -917,8 +917,8 @@ def _judge_design_on_rig(name, columns, metadata, context, profile):
 
 @lru_cache(maxsize=8)
 def _rig_features():
-    from ..model import antiresonance_frequency, resonance_frequency
-    from ..plant import VirtualLab
+    from ...model import antiresonance_frequency, resonance_frequency
+    from ...plant import VirtualLab
 
     rig = VirtualLab().linear_model()[0, 0]
     return antiresonance_frequency(rig), resonance_frequency(rig)
@@ -950,8 +950,8 @@ def _sweep_arrays(data):
 
 
 def _judge_frequency_response(name, data, context):
-    from ..frequency import FrequencyResponse, measure_frequency_response, replay_settings
-    from ..plant import LinearPlant, VirtualLab
+    from ...frequency import FrequencyResponse, measure_frequency_response, replay_settings
+    from ...plant import LinearPlant, VirtualLab
 
     bad = _unreadable(name, data)
     if bad:
@@ -1026,13 +1026,13 @@ RECORDING_SAMPLES = 1_000_000
 
 
 def _longest_profile():
-    from ..profiles import PROFILES, profile
+    from ...profiles import PROFILES, profile
 
     return max(len(profile(name)[0]) for name in PROFILES)
 
 
 def _decode_sweep(data):
-    from ..frequency import FrequencyResponse
+    from ...frequency import FrequencyResponse
 
     if not isinstance(data, dict) or data.get("type") != "frequency_response":
         return None
@@ -1048,9 +1048,9 @@ def _judge_fitted(name, data, others, context, data_names):
     """Fitted rig constants, judged by what they achieve on the student's own (verified) measurements."""
     from dataclasses import fields, replace
 
-    from ..identification import fit_rig, prediction_errors, starting_point
-    from ..params import LabParams
-    from ..recording import Recording
+    from ...identification import fit_rig, prediction_errors, starting_point
+    from ...params import LabParams
+    from ...recording import Recording
 
     bad = _unreadable(name, data)
     if bad:
@@ -1165,7 +1165,7 @@ def judge(spec, data, others, context):
 
     Parameters
     ----------
-    spec : flexlab.course.answers.Answer
+    spec : flexlab.course.verdicts.answers.Answer
         What the answer is (its kind and the reference it is compared with).
     data : dict or None
         Its JSON form; None if the notebook did not define it.

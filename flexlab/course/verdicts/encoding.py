@@ -1,7 +1,7 @@
 """The JSON form of an answer: what the self-check judges and what the grader reads out of a kernel.
 
 An answer is encoded where it lives, in the notebook's kernel, into plain JSON
-types; :mod:`flexlab.course.checks` judges only that form. The self-check
+types; :mod:`flexlab.course.verdicts.checks` judges only that form. The self-check
 (:func:`flexlab.check`) encodes the live value and judges it in the same
 process, the grader encodes it inside the sandboxed kernel after every cell and
 judges the file, so both reach the same verdict by the same code.
@@ -129,7 +129,7 @@ def _delegations():
     import control
     import scipy.signal
 
-    from .. import model
+    from ... import model
 
     # a state-space model turned into a transfer function skips the derivation; a transfer function turned
     # into a realisation (control.ss(G), tf2ss) does not, so those stay allowed
@@ -209,7 +209,7 @@ def refusing_delegation():
 def _encode_tf_function(value):
     from dataclasses import replace
 
-    from ..params import ShaftParams
+    from ...params import ShaftParams
 
     if not callable(value):
         return error(f"must be a function of the constants (a ShaftParams) that returns G and Gz, got {_describe(value)}")
@@ -284,7 +284,7 @@ def _jsonable_metadata(metadata):
 
 
 def _encode_recording(value):
-    from ..recording import COLUMNS, Recording
+    from ...recording import COLUMNS, Recording
 
     if not isinstance(value, Recording):
         return error(f"must be a Recording (what run_open_loop, run_closed_loop and record_profile return), "
@@ -294,7 +294,7 @@ def _encode_recording(value):
 
 
 def _encode_frequency_response(value):
-    from ..frequency import FrequencyResponse
+    from ...frequency import FrequencyResponse
 
     if not isinstance(value, FrequencyResponse):
         return error(f"must be a FrequencyResponse (what measure_frequency_response returns), got {_describe(value)}")
@@ -310,7 +310,7 @@ def _encode_constants(value):
     """Rig constants: a LabParams (``fit.lab``) or a dict of some of its fields, name -> number."""
     import dataclasses
 
-    from ..params import LabParams
+    from ...params import LabParams
 
     if isinstance(value, LabParams):
         value = {f.name: getattr(value, f.name) for f in dataclasses.fields(value)}
@@ -357,8 +357,3 @@ def encode(kind, value):
         return _ENCODERS[kind](value)
     except Exception as exc:  # a value of an unexpected shape must not stop a check or a grading run
         return error(f"could not be read ({type(exc).__name__}: {exc})")
-
-
-def is_finite_number(x):
-    """True for a real, finite number (not a bool)."""
-    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)

@@ -3,7 +3,7 @@
 A course hands its students the exercises, never the instructor's sources. The edition is a folder,
 and a zip of it, that works on its own:
 
-* ``notebooks/``: the released notebooks (:mod:`flexlab.course.release`): no solution, no output, no
+* ``notebooks/``: the released notebooks (:mod:`flexlab.course.authoring.release`): no solution, no output, no
   rubric, no saved widget state;
 * ``data/``: the rig's constants and the example recordings;
 * ``flexlab/``, ``pyproject.toml``, ``constraints.txt``: the package's sources, from the same commit
@@ -27,9 +27,11 @@ import tempfile
 import zipfile
 from pathlib import Path
 
+from .. import SOURCE_ROOT
+
 __all__ = ["EditionError", "build_edition", "solution_traces"]
 
-_ROOT = Path(__file__).resolve().parents[2]
+_ROOT = SOURCE_ROOT
 _MARKER = ".flexlab-edition"
 #: What a rebuild keeps of an earlier edition: its git history, a set-up and a workspace tried in it.
 _KEPT = {".git", ".venv", "work"}

@@ -12,10 +12,10 @@ unchanged (frames and their signature as they are). Towards the grader it lets t
 
 Past either, or when the kernel's connection drops, the relay says why on its standard error and
 exits; its sockets close, the grader's client sees the disconnection and stops the run
-(:mod:`flexlab.course.execution`). A message too large for the relay's memory kills the relay
+(:mod:`flexlab.course.grading.execution`). A message too large for the relay's memory kills the relay
 itself, to the same effect. The relay ends when the grader closes its standard input (or dies).
 
-Run as ``python -P .../flexlab/course/relay.py CONFIG`` (a script: ``-m`` would import the
+Run as ``python -P .../flexlab/course/grading/relay.py CONFIG`` (a script: ``-m`` would import the
 package, and numpy with it) with CONFIG a JSON object: ``kernel`` (the
 kernel's ``ip`` prefix and ``ports`` by channel, transport ipc), ``front`` (the prefix of the
 relay's own endpoints, same port numbers), ``max_message``, ``max_traffic`` and ``memory`` (bytes

@@ -9,7 +9,7 @@ from __future__ import annotations
 import html
 from pathlib import Path
 
-from .records import printable
+from ..text import printable
 
 __all__ = ["feedback_page", "render_markdown"]
 
@@ -52,7 +52,7 @@ def render_markdown(text):
 
 
 def _markdown_text(text):
-    from .written import excerpt
+    from ..authoring.written import excerpt
 
     return f"<div class='answer'>{render_markdown(excerpt(printable(text)))}</div>"
 

@@ -27,8 +27,8 @@ import json
 import re
 from pathlib import Path
 
-from ..atomicfile import write_atomic
-from ..tasks import RESULTS_FILE
+from ...atomicfile import write_atomic
+from ...tasks import RESULTS_FILE
 
 __all__ = ["STUB", "ANSWER_PLACEHOLDER", "strip_solution_code", "release_notebook", "release_notebooks",
            "update_workspace", "WorkspaceChange", "answer_placeholder", "MANIFEST", "UPDATE_SUFFIX", "hand_in",

@@ -1,6 +1,6 @@
 """A seccomp filter for the grading sandbox: the system calls a notebook's kernel never needs, refused.
 
-The sandbox (:mod:`flexlab.course.sandbox`) already leaves a kernel no capability, no network, no other
+The sandbox (:mod:`flexlab.course.grading.sandbox`) already leaves a kernel no capability, no network, no other
 process and a read-only system; this filter closes what those walls leave to the kernel of Linux itself:
 new namespaces (a user namespace is the usual first step of a kernel exploit), mounts, ``ptrace`` and
 reading or writing other processes' memory, the kernel keyring, BPF programs, ``perf_event_open``,
@@ -21,9 +21,10 @@ import ctypes.util
 import errno
 import hashlib
 import os
-import tempfile
 from functools import lru_cache
 from pathlib import Path
+
+from ...atomicfile import write_atomic
 
 __all__ = ["DENIED", "NAMESPACE_FLAGS", "filter_file", "describe"]
 
@@ -121,10 +122,7 @@ def filter_file():
         return None
     path = state_dir() / f"seccomp-{hashlib.sha256(program).hexdigest()[:16]}.bpf"
     if not path.is_file() or path.read_bytes() != program:
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".seccomp-")
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(program)
-        os.replace(tmp, path)
+        write_atomic(path, program)
     return Path(path)
 
 

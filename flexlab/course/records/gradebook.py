@@ -30,9 +30,10 @@ from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..tasks import EXTENSION_TASKS
+from ...tasks import EXTENSION_TASKS
 from .feedback import feedback_page
-from .records import Grade, printable, read_csv, read_grades, read_journal, write_csv
+from ..text import printable
+from .grades import Grade, read_csv, read_grades, read_journal, write_csv
 
 __all__ = ["SHEET_COLUMNS", "GradebookError", "write_sheet", "read_sheets", "make_gradebook", "Gradebook"]
 
@@ -56,14 +57,14 @@ def _question_key(question):
 
 def _plain(markdown):
     """An answer's text for the sheet: blank lines around it dropped, a leading space kept (it may be meant), at
-    most an excerpt of a very long one (:func:`flexlab.course.written.excerpt`)."""
-    from .written import excerpt
+    most an excerpt of a very long one (:func:`flexlab.course.authoring.written.excerpt`)."""
+    from ..authoring.written import excerpt
 
     return excerpt(markdown).rstrip().lstrip("\r\n")
 
 
 def sheet_rows(grades):
-    """The rows of ``written.csv`` for a list of :class:`~flexlab.course.grading.Grade` (their written answers).
+    """The rows of ``written.csv`` for a list of :class:`~flexlab.course.grading.batch.Grade` (their written answers).
 
     An answer paired with no question gets a row of its own (question ``unpaired N``, no points of its
     own): the assistant marks it under the question it answers, whose row is then left blank rather

@@ -14,10 +14,12 @@ import os
 import re
 from pathlib import Path
 
+from .. import SOURCE_ROOT
+
 __all__ = ["NOTEBOOKS_DIR", "NotebookRun", "find_notebooks", "run_notebooks", "refresh_notebooks"]
 
 #: The notebooks folder of a source checkout.
-NOTEBOOKS_DIR = Path(__file__).resolve().parents[2] / "notebooks"
+NOTEBOOKS_DIR = SOURCE_ROOT / "notebooks"
 
 
 @dataclasses.dataclass

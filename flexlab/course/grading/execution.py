@@ -1,16 +1,16 @@
 """Run one submission in a sandboxed kernel of its own, driven from the grader's process.
 
-The grader (trusted) drives the kernel (untrusted, in its :class:`~flexlab.course.sandbox.Sandbox`)
+The grader (trusted) drives the kernel (untrusted, in its :class:`~flexlab.course.grading.sandbox.Sandbox`)
 with nbclient over Unix-domain sockets. The kernel is started with the pack's imports done and
 with a hook that writes the task's answers to ``answers.json`` after every cell
-(:func:`flexlab.course.answers.install_capture`), so it can be started ahead of its turn and a
+(:func:`flexlab.course.verdicts.answers.install_capture`), so it can be started ahead of its turn and a
 later crash, hang or flood keeps what was answered before. Each cell has ``timeout`` seconds:
 then the kernel is interrupted and the run goes on; a cell that ignores the interrupt is stopped,
 kernel and all, ``grace`` seconds later. The whole notebook has ``notebook_timeout`` seconds.
 
 Nothing a run writes is read by another: the kernel's standard output and error go to a pipe of
 its own that the grader drains, keeping a few kilobytes and stopping the run past the output
-limit. The kernel's messages reach the grader through a relay (:mod:`flexlab.course.relay`), a
+limit. The kernel's messages reach the grader through a relay (:mod:`flexlab.course.grading.relay`), a
 process of its own under a memory limit, which passes no message larger than the output limit
 (frames together) and no more than ``traffic_limit`` bytes over the run; past either it exits,
 the grader sees its connections drop while the kernel lives, and stops the run. The grader's own
@@ -31,14 +31,14 @@ import math
 import os
 from dataclasses import dataclass, field
 
-from .records import quoted
+from ..text import quoted
 
 __all__ = ["RunOutcome", "KernelRun", "ANSWERS_FILE", "PRELOAD"]
 
 #: Where the kernel writes its answers, in the scratch folder.
 ANSWERS_FILE = "answers.json"
 #: Imported when the kernel starts (without binding names in the notebook's namespace).
-PRELOAD = ("numpy", "scipy.signal", "control", "matplotlib.pyplot", "flexlab", "flexlab.course.answers")
+PRELOAD = ("numpy", "scipy.signal", "control", "matplotlib.pyplot", "flexlab", "flexlab.course.verdicts.answers")
 
 
 @dataclass
@@ -95,7 +95,7 @@ class _LogPipe(asyncio.Protocol):
 def _quiet_logger():
     import logging
 
-    logger = logging.getLogger("flexlab.course.execution.nbclient")
+    logger = logging.getLogger("flexlab.course.grading.execution.nbclient")
     logger.addHandler(logging.NullHandler())
     logger.propagate = False  # nbclient logs every timeout as an error: the outcome says it once
     return logger
@@ -153,7 +153,7 @@ def _kernel_manager(sandbox, task, context):
 
     scratch = str(sandbox.scratch)
     preload = f"[__import__(m) for m in {PRELOAD!r}];"
-    capture = f"__import__('flexlab.course.answers').course.answers.install_capture({task!r}, {ANSWERS_FILE!r})"
+    capture = f"__import__('flexlab.course.verdicts.answers').course.verdicts.answers.install_capture({task!r}, {ANSWERS_FILE!r})"
     arguments = [f"--IPKernelApp.exec_lines={[preload, capture]!r}"]
 
     class SandboxKernelManager(AsyncKernelManager):
@@ -196,7 +196,6 @@ class KernelRun:
         self.sandbox, self.task, self.output_limit = sandbox, task, output_limit
         self.traffic_limit = default_traffic_limit(output_limit) if traffic_limit is None else int(traffic_limit)
         self.relay = None  # the relay's process (asyncio)
-        self.relay_said = ""  # why it ended, in its words (a bound it enforced)
         self.startup_timeout = startup_timeout
         self.km = self.kc = None
         self.started = None  # a task that starts the kernel

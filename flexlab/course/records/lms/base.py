@@ -1,4 +1,4 @@
-"""What every LMS of the pack has in common: the interface a module of :mod:`flexlab.course.lms` fills in, and the
+"""What every LMS of the pack has in common: the interface a module of :mod:`flexlab.course.records.lms` fills in, and the
 helpers its readers and writers share (reading an LMS's table, numbers as an LMS takes them, the feedback text).
 """
 
@@ -11,7 +11,8 @@ import unicodedata
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..records import FIELD_LIMIT, neutralise, printable
+from ...text import neutralise, printable
+from ..grades import FIELD_LIMIT
 from ..roster import RosterError
 
 __all__ = ["LMS", "Entry", "Export", "read_table", "number", "feedback_text", "identifier", "same_name"]
@@ -67,7 +68,7 @@ class LMS:
         raise NotImplementedError
 
     def read_roster(self, columns, rows, source):
-        """The :class:`~flexlab.course.roster.Roster` of one of this LMS's class exports."""
+        """The :class:`~flexlab.course.records.roster.Roster` of one of this LMS's class exports."""
         raise NotImplementedError
 
     def export(self, book_rows, roster, tasks, assignment, columns, extension=False):
@@ -169,7 +170,7 @@ def items(book_rows, tasks, assignment, columns, extension=False):
     ``extension`` column, apart from the total), unless ``extension``: then the extension gets a column of its
     own, with either layout.
     """
-    from ...tasks import EXTENSION_TASKS
+    from ....tasks import EXTENSION_TASKS
 
     def maximum(column):
         return max((float(r[column]) for r in book_rows if r.get(column)), default=0.0)

@@ -26,8 +26,9 @@ import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from ..files import MAX_NOTEBOOK_BYTES, MAX_RESULTS_BYTES, RESULTS_FILE, kind_of
-from ..records import printable, write_csv
+from ...files import MAX_NOTEBOOK_BYTES, MAX_RESULTS_BYTES, RESULTS_FILE, kind_of
+from ...text import printable
+from ..grades import write_csv
 from ..roster import RosterError
 
 __all__ = ["Download", "stage_download", "MAX_ZIP_BYTES", "MAX_FILES", "RECORD", "FOLDER"]
@@ -170,7 +171,7 @@ def stage_download(source, system, out_dir):
     source : str or Path
         The download as the LMS gives it.
     system : LMS
-        The LMS it comes from (:data:`flexlab.course.lms.REGISTRY`).
+        The LMS it comes from (:data:`flexlab.course.records.lms.REGISTRY`).
     out_dir : str or Path
         The grader's ``--out`` folder; its ``download/`` is made afresh (the same download gives the same
         files, so ``--resume`` finds them unchanged), and ``download.csv`` accounts for every file.
