@@ -315,7 +315,7 @@ def grader_path_plain(task, values):
     ({"G": G * control.tf([0.02, 1], [1])}, "low-pass"),
     ({"G": transfer_functions(ShaftParams(J=J_INCREASED))[0]}, "J = 804e-6"),
     ({"G": control.sample_system(G, 1e-3)}, "discrete-time"),
-    ({"G": control.tf(significant(NUM, 3), significant(DEN, 3))}, "0.5 % and 0.5° are needed"),
+    ({"G": control.tf(significant(NUM, 3), significant(DEN, 3))}, "not within the 0.5 % and 0.5° needed"),
     ({"G": control.tf(SYS)}, "2 inputs"),
 ])
 def test_hints_name_the_mistake(values, phrase):
@@ -331,10 +331,24 @@ def test_roots_hints():
     assert "three significant figures" in near.message
 
 
-def test_near_miss_says_how_close():
+def test_a_near_miss_names_the_precision_needed_never_its_distance():
     three = control.tf(significant(NUM, 3), significant(DEN, 3))
     message = grader_path_plain(1, {"G": three})[0].message
-    assert "within 1.4 %" in message and f"{100 * MAGNITUDE_TOLERANCE:g} % and {PHASE_TOLERANCE:g}°" in message
+    assert "nearly matches" in message and f"{100 * MAGNITUDE_TOLERANCE:g} % and {PHASE_TOLERANCE:g}°" in message
+    assert "1.4" not in message  # how far it is (1.4 % here) would tell the answer's digits
+
+
+def test_the_prose_states_the_tolerances_the_checks_use():
+    """The README, the checks' docstring and notebook 01 state the figures of the constants, not copies of them."""
+    from pathlib import Path
+
+    import flexlab.course.verdicts.checks as checks
+
+    stated = f"{100 * MAGNITUDE_TOLERANCE:g} % and {PHASE_TOLERANCE:g}°"
+    readme = (Path(__file__).resolve().parent.parent / "README.md").read_text(encoding="utf-8")
+    assert f"within {stated} of the model's" in " ".join(readme.split())
+    assert f"within {100 * MAGNITUDE_TOLERANCE:g} % in magnitude and {PHASE_TOLERANCE:g}° in phase" in " ".join(
+        checks.__doc__.split())
 
 
 def test_three_significant_figures_is_the_edge_for_roots():

@@ -21,16 +21,14 @@ from dataclasses import dataclass, field
 
 from ...params import J_INCREASED
 from ...tasks import EXTENSION_TASKS  # re-exported: the tasks whose points are reported apart
-from .checks import Context, judge
+from .checks import KINDS, Context, judge
 from .encoding import encode
 
 __all__ = ["Answer", "ANSWERS", "EXTENSION_TASKS", "Result", "default_context", "evaluate", "grade_answers",
            "self_check", "check", "verdict_line", "encode_answers", "install_capture", "ENCODERS"]
 
-#: The JSON form each kind of answer is encoded in.
-ENCODERS = {"tf": "tf", "tf_function": "tf_function", "roots": "roots", "whole_number": "number", "design": "number",
-            "companion": "number", "recording": "recording", "frequency_response": "frequency_response",
-            "fitted_constants": "constants"}
+#: The JSON form each kind of answer is encoded in (from the one table of kinds).
+ENCODERS = {kind: entry.form for kind, entry in KINDS.items()}
 
 
 @dataclass(frozen=True)

@@ -330,11 +330,11 @@ def _judge_tf(name, data, context, reference_name):
     if term:
         return _wrong(term, "a term missing")
     if fit[0] < 0.05 and fit[1] < 5:
-        return _wrong(f"{name} nearly matches: its frequency response is within {100 * fit[0]:.1f} % and "
-                      f"{fit[1]:.1f}°, and {100 * MAGNITUDE_TOLERANCE:g} % and {PHASE_TOLERANCE:g}° are needed. "
-                      "Use more significant figures (or the exact constants).", "precision")
-    off = "by more than 100 %" if fit[0] > 1 else f"by up to {100 * fit[0]:.0f} %"
-    return _wrong(f"{name} does not match the model's frequency response (its magnitude is off {off}).", "wrong")
+        # the mistake is named (too few figures), never how far the answer is from the model's
+        return _wrong(f"{name} nearly matches the model's frequency response, but not within the "
+                      f"{100 * MAGNITUDE_TOLERANCE:g} % and {PHASE_TOLERANCE:g}° needed: use more significant figures "
+                      "(or the exact constants).", "precision")
+    return _wrong(f"{name} does not match the model's frequency response.", "wrong")
 
 
 #: Damping terms a derivation can drop whole: (constant set to nothing, hint, criterion).
@@ -1182,27 +1182,47 @@ def judge(spec, data, others, context):
         return _wrong(f"{name} is not defined.", "missing")
     if context.deadline is None:
         context = context.started()
+    kind = KINDS.get(spec.kind)
+    if kind is None or kind.judge is None:
+        raise ValueError(f"unknown answer kind {spec.kind!r}; the kinds judged are "
+                         f"{sorted(k for k, v in KINDS.items() if v.judge)}")
     try:
-        if spec.kind == "tf":
-            return _judge_tf(name, data, context, spec.reference)
-        if spec.kind == "tf_function":
-            return _judge_tf_function(name, data, context)
-        if spec.kind == "roots":
-            return _judge_roots(name, data, context, spec.reference)
-        if spec.kind == "whole_number":
-            return _judge_whole_number(name, data, _whole_number_reference(spec.reference, context.params))
-        if spec.kind == "design":
-            return _judge_design(name, data, others, context)
-        if spec.kind == "recording":
-            profile, plant, closed = spec.reference
-            return _judge_recording(name, data, context, profile, plant, closed)
-        if spec.kind == "frequency_response":
-            return _judge_frequency_response(name, data, context)
-        if spec.kind == "fitted_constants":
-            return _judge_fitted(name, data, others, context, spec.reference)
+        return kind.judge(name, data, others, context, spec.reference)
     except OutOfTime:
         return _wrong(f"{name} could not be verified in the time allowed ({context.budget:g} s for a submission's "
                       "replays): it earns no points.", "not verified in time")
     except Exception as exc:  # a judge must never stop a batch: say what could not be checked
         return _wrong(f"{name} could not be checked ({type(exc).__name__}: {exc}).", "could not be checked")
-    raise ValueError(f"unknown answer kind {spec.kind!r}")
+
+
+@dataclass(frozen=True)
+class Kind:
+    """One kind of answer: the JSON form it is encoded in (:func:`flexlab.course.verdicts.encoding.encode`) and
+    its judge, ``judge(name, data, others, context, reference) -> Verdict`` (None: judged with another answer)."""
+
+    form: str
+    judge: object = None
+
+
+def _recording_kind(name, data, others, context, reference):
+    profile, plant, closed = reference
+    return _judge_recording(name, data, context, profile, plant, closed)
+
+
+#: Every kind of answer, in one table: a new kind is a judge here (and, if it needs one, a new form in encoding).
+KINDS = {
+    "tf": Kind("tf", lambda name, data, others, context, reference: _judge_tf(name, data, context, reference)),
+    "tf_function": Kind("tf_function", lambda name, data, others, context, reference: _judge_tf_function(
+        name, data, context)),
+    "roots": Kind("roots", lambda name, data, others, context, reference: _judge_roots(name, data, context,
+                                                                                       reference)),
+    "whole_number": Kind("number", lambda name, data, others, context, reference: _judge_whole_number(
+        name, data, _whole_number_reference(reference, context.params))),
+    "design": Kind("number", lambda name, data, others, context, reference: _judge_design(name, data, others,
+                                                                                          context)),
+    "companion": Kind("number"),  # Ki of a design, or the design a task-10 notebook names: judged with another
+    "recording": Kind("recording", _recording_kind),
+    "frequency_response": Kind("frequency_response", lambda name, data, others, context, reference:
+                               _judge_frequency_response(name, data, context)),
+    "fitted_constants": Kind("constants", _judge_fitted),
+}
