@@ -249,7 +249,7 @@ class InertiaExplorer(widgets.VBox):
         pz.grid(True, linewidth=0.4)
 
     def _on_slider(self, change):
-        self.update(change["new"] * 1e-6)
+        self.update(change["new"] / 1e6)  # divided, not times 1e-6: 402 gives exactly 402e-6, the notebook's J
 
     def update(self, J):
         """Recompute the model for inertia ``J`` (kg m²) and redraw what changed.
@@ -436,7 +436,9 @@ class PITuner(widgets.VBox):
         """Recompute margins, step response and verdict for the sliders' values and redraw what changed."""
         from .pi import PI, check_design, simulate_pi_loop
 
-        params = replace(self.params, J=self.j_slider.value * 1e-6)
+        # divided, not times 1e-6: the slider's 402 is then exactly the notebook's 402e-6, so the design check's
+        # fastest design (computed once per set of constants) is the one check(7) already computed
+        params = replace(self.params, J=self.j_slider.value / 1e6)
         pi = PI(self.kp_slider.value, self.ki_slider.value)
         G, G_response = self._model(params.J)
         self.report = check_design(pi, params, self.spec)
