@@ -4,6 +4,8 @@ import json
 import sys
 from pathlib import Path
 
+from flexlab.tasks import LAST_TASK  # the one place the tasks are numbered
+
 root = Path(__file__).resolve().parent.parent
 sources = sorted((root / "notebooks").glob("[0-9][0-9]_*.ipynb"))
 problems = []
@@ -22,8 +24,8 @@ for source in sources:
             if output.get("output_type") == "error":
                 problems.append(f"{executed.name}: code cell {number} raised {output.get('ename')}: "
                                 f"{output.get('evalue')}")
-if len(sources) != 12:
-    problems.append(f"expected the 12 task notebooks (11 and the extension), found {len(sources)}")
+if len(sources) != LAST_TASK:
+    problems.append(f"expected the {LAST_TASK} task notebooks (the manual's and the extension), found {len(sources)}")
 for problem in problems:
     print(f"make run: {problem}")
 failed = {problem.split(":")[0] for problem in problems}

@@ -566,7 +566,7 @@ def closed_loop_recording(controller, r, z=None, params=None, metadata=None):
     return Recording(t=np.arange(r.size) * controller.Ts, r=r, u=u, z=z, y=y, metadata=meta)
 
 
-def check_design(controller, params=None, spec=None):
+def check_design(controller, params=None, spec=None, grade=True):
     """Check a PI design against the specification; a report with every figure and a verdict per criterion.
 
     Criteria:
@@ -585,6 +585,10 @@ def check_design(controller, params=None, spec=None):
     params : ShaftParams, optional
         The plant model; nominal by default.
     spec : DesignSpec, optional
+    grade : bool, optional
+        Also grade the design as task 7 does (its crossover against the fastest the specification allows: a
+        search of about a second, once per set of constants). False leaves ``grade`` and ``verdict`` empty, for
+        a check of the criteria alone.
 
     Returns
     -------
@@ -605,7 +609,8 @@ def check_design(controller, params=None, spec=None):
         raise TypeError(f"spec must be a DesignSpec, got {type(spec).__name__}")
     params = ShaftParams() if params is None else params
     report = _check_specification(controller, params, spec)
-    report.grade, report.verdict = _grade(report, params, spec)
+    if grade:
+        report.grade, report.verdict = _grade(report, params, spec)
     return report
 
 

@@ -113,6 +113,13 @@ def course(tmp_path_factory):
                             "print(u.find_spec('pytest') is None, u.find_spec('papermill') is None)"],
                            capture_output=True, text=True, check=True, cwd=edition).stdout.split()
     assert found[0].startswith(str(edition)) and found[1:] == ["True", "True"]  # its own package, no test tools
+    # compiled at set-up: a kernel that may not write bytecode (PYTHONDONTWRITEBYTECODE) still finds it
+    uncompiled = subprocess.run([str(python), "-c", "import importlib.util as u, pathlib, control, scipy.signal, "
+                                 "matplotlib.pyplot, flexlab.model\nfor m in (control, scipy.signal, matplotlib.pyplot, "
+                                 "flexlab.model):\n    if not pathlib.Path(u.cache_from_source(m.__file__)).is_file(): "
+                                 "print(m.__name__)"], capture_output=True, text=True, check=True, cwd=edition,
+                                env={**os.environ, "PYTHONDONTWRITEBYTECODE": "1"}).stdout.split()
+    assert uncompiled == [], f"make setup left {uncompiled} uncompiled"
     pristine = root / "pristine-work"  # what make setup made, before anyone answered: ben's and dia's start
     shutil.copytree(edition / "work", pristine)
     works, outputs = {"ann": edition / "work"}, {}  # ann works in the edition's own folder, on her laptop

@@ -15,6 +15,7 @@ import papermill
 import pytest
 
 from flexlab import LabParams, ShaftParams
+from flexlab.tasks import LAST_TASK
 from flexlab.course.authoring.notebooks import ipc_kernel_manager
 
 from derivations import antiresonance, closed_form, dc_gains, resonance
@@ -52,7 +53,7 @@ def output_text(output):
 
 def test_the_notebooks_exist():
     tasks = {int(p.name[:2]) for p in NOTEBOOKS}
-    assert tasks == set(range(1, 13))  # the manual's 11 tasks and the identification extension
+    assert tasks == set(range(1, LAST_TASK + 1))  # the manual's 11 tasks and the identification extension
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=IDS)
@@ -464,7 +465,7 @@ def test_no_notebook_shows_or_imports_what_another_task_grades(path):
     # what the student's own work prints (a solution, a cell on their answers, their saved results) is theirs to see
     text = "\n".join(output_text(o) for c in code_cells(nb) if "### BEGIN SOLUTION" not in c.source
                      and not (names | {"load_results", "get_result"}) & variables(c.source) for o in c.outputs)
-    for other in range(1, 13):
+    for other in range(1, LAST_TASK + 1):
         if other != task:
             assert not shown_secrets(text, secrets_of(other)), (
                 f"{path.name} shows task {other}'s {shown_secrets(text, secrets_of(other))}")

@@ -216,3 +216,14 @@ def test_a_criterion_is_met_at_the_precision_the_report_prints():
                      "phase margin"])
     margin = next(c for c in check_design(below).criteria if c.name.startswith("phase margin"))
     assert not margin.passed and "45.0°" not in margin.reason.split(" at ")[0] and "44.9" in margin.reason
+
+
+def test_a_check_without_the_grade_has_the_same_criteria_and_no_grade():
+    from flexlab.pi import _fastest_design
+
+    graded, plain = check_design(PI(0.12, 1.5)), check_design(PI(0.12, 1.5), grade=False)
+    assert [(c.name, c.passed, c.value) for c in plain.criteria] == [(c.name, c.passed, c.value) for c in graded.criteria]
+    assert graded.grade and plain.grade == "" and plain.verdict == "" and plain.share == 0.0
+    _fastest_design.cache_clear()
+    check_design(PI(0.12, 1.5), ShaftParams(J=500e-6), grade=False)
+    assert _fastest_design.cache_info().misses == 0  # the search is what grade=False leaves out

@@ -133,9 +133,10 @@ STAMP := $(VENV)/.flexlab-installed-$(DEPS)
 $(STAMP):
 \t@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else "the lab needs Python 3.11 or newer: run make with PYTHON=python3.11 (or newer)")'
 \t$(PYTHON) -m venv $(VENV)
-\t$(BIN)/python -m pip install --quiet --disable-pip-version-check -c constraints.txt -e ".[lab]"
-\t@# compiled here, once: a kernel where PYTHONDONTWRITEBYTECODE is set (containers, some hubs) would compile every time
-\t$(BIN)/python -m compileall -q flexlab
+\t$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-compile -c constraints.txt -e ".[lab]"
+\t@# compiled here, once, on every core (pip compiles one file after the other): a kernel where
+\t@# PYTHONDONTWRITEBYTECODE is set (containers, some hubs) would otherwise compile scipy and control every time
+\t$(BIN)/python -m compileall -q -j 0 $(VENV)/lib flexlab
 \t@rm -f $(VENV)/.flexlab-installed*
 \t@touch $@
 

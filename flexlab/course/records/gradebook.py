@@ -470,26 +470,9 @@ def make_gradebook(grades_dir, sheets=None, out_dir=None, roster=None, allow_unk
         grades = _load_grades(grades_dir)
     except (OSError, ValueError) as exc:
         raise GradebookError(str(exc)) from None
-    if roster is not None:  # as the grader matches folders: by id, else by email
-        for grade in grades:
-            match = roster.match(grade.student) if grade.student else None
-            if match is not None:
-                grade.student = match.id
-        unknown = sorted({printable(g.student) for g in grades if g.student not in roster.by_id})
-        if unknown and not allow_unknown:
-            raise GradebookError(f"{len(unknown)} graded student{'s are' if len(unknown) != 1 else ' is'} not on the "
-                                 f"roster: {', '.join(unknown[:20])}{' ...' if len(unknown) > 20 else ''}; pass "
-                                 "--allow-unknown to keep them (they are in no LMS export)")
-    known, questions_total = {}, 0
-    for grade in grades:
-        count = 0
-        for answer in grade.written:
-            if answer.get("question") is not None:
-                known[_answer_key(grade, answer["question"])] = float(answer["points"])
-                questions_total += 1
-            else:
-                count += 1
-                known[_answer_key(grade, unpaired_id(count))] = 0.0
+    if roster is not None:
+        _match_to_roster(grades, roster, allow_unknown)
+    known, questions_total = _known_answers(grades)
     if not sheets:  # the sheet flexlab grade wrote, if there is one (a class without written questions has none)
         sheets = [grades_dir / "written.csv"] if (grades_dir / "written.csv").is_file() else []
     marks = read_sheets(list(sheets), known)
@@ -500,99 +483,24 @@ def make_gradebook(grades_dir, sheets=None, out_dir=None, roster=None, allow_unk
     by_student = {}
     for grade in grades:
         by_student.setdefault(grade.student, []).append(grade)
-    people = {}
-    if roster is not None:
-        people = {s.id: s for s in roster}
-        order = [s.id for s in roster] + sorted(set(by_student) - set(people))
-    else:
-        order = sorted(by_student)
+    people = {s.id: s for s in roster} if roster is not None else {}
+    order = ([s.id for s in roster] + sorted(set(by_student) - set(people))) if roster is not None else sorted(by_student)
     maxima = {task: _task_maximum(grades, task) for task in tasks}
-    course_max = sum(m for t, m in maxima.items() if t not in EXTENSION_TASKS)
+    course_max = sum(m for t, m in maxima.items() if t not in EXTENSION_TASKS) if roster is not None else None
     rows, flags, marked_total = [], 0, 0
     for student in order:
-        mine_all = by_student.get(student, [])
-        person = people.get(student)
-        row = {"student": student, "name": person.name if person else "", "email": person.email if person else ""}
-        total_auto = total_written = total_max = total_taken = 0.0
-        extension = extension_max = 0.0  # tasks beyond the manual: reported apart, not in the course's total
-        problems, unmarked, late = [], 0, []
-        for grade in mine_all:
-            if grade.task not in tasks:  # a file refused before its task was known (its name): flagged by name
-                problems.append(f"{grade.status} {printable(Path(grade.file).name)}")
-            elif not grade.counted:
-                problems.append(f"{grade.task:02d}:not counted {printable(Path(grade.file).name)}")
-        for task in tasks:
-            mine = [g for g in mine_all if g.task == task and g.counted]
-            auto = sum(g.score for g in mine)
-            written = 0.0
-            available = 0.0
-            for g in mine:
-                for answer in g.written:
-                    if answer.get("question") is None:
-                        continue
-                    key = _answer_key(g, answer["question"])
-                    available += float(answer["points"])
-                    mark = marks.get(key)
-                    if mark is not None and mark.points is not None:
-                        written += mark.points
-                        marked_total += 1
-                    else:
-                        unmarked += 1
-                problems += [f"{task:02d}:{g.status}" for g in mine if g.status != "ok"]
-            if len(mine) > 1:  # never: one notebook of a task counts; if ever, the task still counts at most its maximum
-                auto, written = min(auto, max(g.max_score for g in mine)), min(written, available / len(mine))
-            penalty = max((g.penalty for g in mine), default=0.0)
-            taken = penalty * (auto + written)
-            for g in mine:
-                if g.late_days:
-                    late.append(f"{task:02d}: {g.late_days} day{'s' if g.late_days != 1 else ''} (-{100 * g.penalty:g} %)")
-            if len(mine) > 1:
-                problems.append(f"{task:02d}:{len(mine)} files")
-            task_max = sum(g.max_score for g in mine) + available
-            row[f"task{task:02d}_auto"] = f"{auto:g}" if mine else ""
-            row[f"task{task:02d}_written"] = f"{written:g}" if mine and available else ""
-            row[f"task{task:02d}_total"] = f"{auto + written - taken:g}" if mine else ""
-            row[f"task{task:02d}_max"] = f"{maxima[task]:g}"
-            if task in EXTENSION_TASKS:
-                extension += auto + written - taken
-                extension_max += maxima[task]
-                continue
-            total_auto += auto
-            total_written += written
-            total_taken += taken
-            total_max += task_max
-        if person is None and roster is not None:
-            status = "not on the roster"
-        elif not mine_all:
-            status = "missing"
-        elif all(g.status == "invalid" or not g.counted for g in mine_all):
-            status = "nothing gradable"  # handed in, but not one notebook that could be run
-        else:
-            status = "ok"
-        unverified = _unverified(g for g in mine_all if g.counted)
-        row.update({"auto": f"{total_auto:g}", "written": f"{total_written:g}", "late_penalty": f"{total_taken:g}",
-                    "total": f"{total_auto + total_written - total_taken:g}",
-                    "max": f"{course_max if roster is not None else total_max:g}",
-                    "extension": f"{extension:g}", "extension_max": f"{extension_max:g}", "status": status,
-                    "late": "; ".join(late), "runs_flagged": " ".join(problems), "written_unmarked": str(unmarked),
-                    "not_verified": " ".join(unverified)})
-        flags += len(problems)
+        row, flagged, marked = _student_row(student, by_student.get(student, []), people.get(student), tasks, maxima,
+                                            course_max, marks, roster is not None)
         rows.append(row)
+        flags, marked_total = flags + flagged, marked_total + marked
     columns = ["student", "name", "email",
                *[f"task{t:02d}_{part}" for t in tasks for part in ("auto", "written", "total", "max")], "auto",
                "written", "late_penalty", "total", "max", "extension", "extension_max", "status", "late",
                "runs_flagged", "written_unmarked", "not_verified"]
     write_csv(rows, out_dir / "gradebook.csv", columns)
-    for grade in grades:
-        points = {}
-        for answer in grade.written:
-            mark = marks.get(_answer_key(grade, answer.get("question")))
-            if mark is not None and mark.points is not None:
-                points[answer["question"]] = (mark.points, mark.available, mark.comment)
-        if grade.feedback and _FEEDBACK_PAGE.fullmatch(grade.feedback):  # a page's name as the grader makes it
-            (out_dir / grade.feedback).write_text(feedback_page(grade, points), encoding="utf-8")
+    _write_feedback_pages(grades, marks, out_dir)
     _report(grades, rows, marks, out_dir)
-    exported = None
+    exported, export_notes = None, []
     if export is not None:
         from .lms import write_export
 
@@ -602,7 +510,122 @@ def make_gradebook(grades_dir, sheets=None, out_dir=None, roster=None, allow_unk
         except ValueError as exc:
             raise GradebookError(str(exc)) from None
     return Gradebook(out_dir, len(rows), questions_total, marked_total, flags, rows, exported,
-                     sum(r["status"] == "missing" for r in rows), export_notes if export is not None else [])
+                     sum(r["status"] == "missing" for r in rows), export_notes)
+
+
+def _match_to_roster(grades, roster, allow_unknown):
+    """Each grade's student by the roster's id, as the grader matches folders (by id, else by email)."""
+    for grade in grades:
+        match = roster.match(grade.student) if grade.student else None
+        if match is not None:
+            grade.student = match.id
+    unknown = sorted({printable(g.student) for g in grades if g.student not in roster.by_id})
+    if unknown and not allow_unknown:
+        raise GradebookError(f"{len(unknown)} graded student{'s are' if len(unknown) != 1 else ' is'} not on the "
+                             f"roster: {', '.join(unknown[:20])}{' ...' if len(unknown) > 20 else ''}; pass "
+                             "--allow-unknown to keep them (they are in no LMS export)")
+
+
+def _known_answers(grades):
+    """(answer key -> points available, the number of paired written answers): what a sheet may mark."""
+    known, questions_total = {}, 0
+    for grade in grades:
+        count = 0
+        for answer in grade.written:
+            if answer.get("question") is not None:
+                known[_answer_key(grade, answer["question"])] = float(answer["points"])
+                questions_total += 1
+            else:
+                count += 1
+                known[_answer_key(grade, unpaired_id(count))] = 0.0
+    return known, questions_total
+
+
+def _task_points(task, mine, marks):
+    """One task of one student: its figures, the late entries, the runs flagged, and how many answers are marked."""
+    auto = sum(g.score for g in mine)
+    written = available = 0.0
+    marked = unmarked = 0
+    problems, late = [], []
+    for g in mine:
+        for answer in g.written:
+            if answer.get("question") is None:
+                continue
+            available += float(answer["points"])
+            mark = marks.get(_answer_key(g, answer["question"]))
+            if mark is not None and mark.points is not None:
+                written += mark.points
+                marked += 1
+            else:
+                unmarked += 1
+        problems += [f"{task:02d}:{g.status}" for g in mine if g.status != "ok"]
+    if len(mine) > 1:  # never: one notebook of a task counts; if ever, the task still counts at most its maximum
+        auto, written = min(auto, max(g.max_score for g in mine)), min(written, available / len(mine))
+        problems.append(f"{task:02d}:{len(mine)} files")
+    taken = max((g.penalty for g in mine), default=0.0) * (auto + written)
+    late = [f"{task:02d}: {g.late_days} day{'s' if g.late_days != 1 else ''} (-{100 * g.penalty:g} %)"
+            for g in mine if g.late_days]
+    return {"auto": auto, "written": written, "available": available, "taken": taken,
+            "max": sum(g.max_score for g in mine) + available, "late": late, "problems": problems,
+            "marked": marked, "unmarked": unmarked}
+
+
+def _student_row(student, mine_all, person, tasks, maxima, course_max, marks, rostered):
+    """(gradebook.csv's row of one student, the runs flagged, the written answers marked)."""
+    row = {"student": student, "name": person.name if person else "", "email": person.email if person else ""}
+    total = {"auto": 0.0, "written": 0.0, "taken": 0.0, "max": 0.0}
+    extension = extension_max = 0.0  # tasks beyond the manual: reported apart, not in the course's total
+    problems, late, unmarked, marked = [], [], 0, 0
+    for grade in mine_all:
+        if grade.task not in tasks:  # a file refused before its task was known (its name): flagged by name
+            problems.append(f"{grade.status} {printable(Path(grade.file).name)}")
+        elif not grade.counted:
+            problems.append(f"{grade.task:02d}:not counted {printable(Path(grade.file).name)}")
+    for task in tasks:
+        mine = [g for g in mine_all if g.task == task and g.counted]
+        points = _task_points(task, mine, marks)
+        problems += points["problems"]
+        late += points["late"]
+        marked, unmarked = marked + points["marked"], unmarked + points["unmarked"]
+        net = points["auto"] + points["written"] - points["taken"]
+        row[f"task{task:02d}_auto"] = f"{points['auto']:g}" if mine else ""
+        row[f"task{task:02d}_written"] = f"{points['written']:g}" if mine and points["available"] else ""
+        row[f"task{task:02d}_total"] = f"{net:g}" if mine else ""
+        row[f"task{task:02d}_max"] = f"{maxima[task]:g}"
+        if task in EXTENSION_TASKS:
+            extension += net
+            extension_max += maxima[task]
+            continue
+        for key in total:
+            total[key] += points[key]
+    if person is None and rostered:
+        status = "not on the roster"
+    elif not mine_all:
+        status = "missing"
+    elif all(g.status == "invalid" or not g.counted for g in mine_all):
+        status = "nothing gradable"  # handed in, but not one notebook that could be run
+    else:
+        status = "ok"
+    row.update({"auto": f"{total['auto']:g}", "written": f"{total['written']:g}",
+                "late_penalty": f"{total['taken']:g}",
+                "total": f"{total['auto'] + total['written'] - total['taken']:g}",
+                "max": f"{course_max if course_max is not None else total['max']:g}",
+                "extension": f"{extension:g}", "extension_max": f"{extension_max:g}", "status": status,
+                "late": "; ".join(late), "runs_flagged": " ".join(problems), "written_unmarked": str(unmarked),
+                "not_verified": " ".join(_unverified(g for g in mine_all if g.counted))})
+    return row, len(problems), marked
+
+
+def _write_feedback_pages(grades, marks, out_dir):
+    """Every submission's feedback page again, with its written marks and comments."""
+    for grade in grades:
+        points = {}
+        for answer in grade.written:
+            mark = marks.get(_answer_key(grade, answer.get("question")))
+            if mark is not None and mark.points is not None:
+                points[answer["question"]] = (mark.points, mark.available, mark.comment)
+        if grade.feedback and _FEEDBACK_PAGE.fullmatch(grade.feedback):  # a page's name as the grader makes it
+            (out_dir / grade.feedback).write_text(feedback_page(grade, points), encoding="utf-8")
 
 
 def _task_maximum(grades, task):
