@@ -148,6 +148,11 @@ class DiscretePI:
         self._e_previous = e
         return u
 
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        if "step" in cls.__dict__ and "fast_loop" not in cls.__dict__:
+            cls.fast_loop = None  # a subclass's own step runs as written, never this class's arithmetic
+
     def fast_loop(self, plant_step, r, z, y, progress=None):
         """The closed loop around ``plant_step(u, z) -> next y``, :meth:`step`'s arithmetic written out per sample.
 

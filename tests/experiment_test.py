@@ -5,7 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from flexlab import LabParams, LinearPlant, VirtualLab, run_closed_loop, run_open_loop, transfer_functions
+from flexlab import (LabParams, LinearPlant, VirtualLab, reference_steps, run_closed_loop, run_open_loop,
+                     transfer_functions)
 
 
 class ProportionalController:
@@ -132,3 +133,18 @@ def test_record_profile_with_the_plant_first_says_the_order():
 
     with pytest.raises(TypeError, match="the name comes first"):
         record_profile(VirtualLab(), "input_steps")
+
+
+def test_a_subclass_with_its_own_step_runs_its_own_step_not_the_tustin_fast_loop():
+    from flexlab import DiscretePI
+
+    class Halved(DiscretePI):  # a student's variant: the same gains, its own law
+        def step(self, r, y):
+            return 0.5 * super().step(r, y)
+
+    r, z = reference_steps()
+    fast = run_closed_loop(LinearPlant(), Halved(0.2, 2.0), r, z)
+    stepped = run_closed_loop(LinearPlant(), Halved(0.2, 2.0), r, z, fast=False)
+    tustin = run_closed_loop(LinearPlant(), DiscretePI(0.2, 2.0), r, z)
+    np.testing.assert_array_equal(fast.u, stepped.u)
+    assert not np.array_equal(fast.u, tustin.u)
