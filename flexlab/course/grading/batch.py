@@ -139,6 +139,77 @@ def _student_of(path):
     return path.parent.name if path.parent != Path(".") else ""
 
 
+class _Collector:
+    """The submissions found under the paths given, each file once (see :func:`collect_submissions`)."""
+
+    def __init__(self, task):
+        self.task, self.found, self.seen = task, [], set()
+
+    def add(self, path, problem="", student=None):
+        key = os.path.abspath(path)
+        if key in self.seen:
+            return  # the same file named twice (or through a folder and by name) is graded once
+        self.seen.add(key)
+        student, number = (_student_of(path) if student is None else student), self.task
+        if number is None:  # a refused file keeps the task its name gives, so it is flagged under that task
+            match = _TASK_NAME.match(path.name)
+            if match and 1 <= int(match.group(1)) <= LAST_TASK:
+                number = int(match.group(1))
+            elif not problem:
+                problem = (f"the file name {printable(path.name)!r} does not start with a task number (NN_name.ipynb, "
+                           "as released); give --task N to grade it as task N")
+        update_copy = path.name.endswith(UPDATE_SUFFIX) and not problem
+        if update_copy:
+            problem = (f"not counted: {quoted(printable(path.name))} is an update copy (a newer release of the notebook, "
+                       "written beside the student's own by make lab); the notebook with the released name is graded")
+        self.found.append(Submission(str(path), student, number, problem, counted=not update_copy))
+
+    def refuse(self, path, kind, student=None):
+        if kind == "symbolic link":
+            self.add(path, "symbolic link: not followed, not read (hand in the file itself)", student)
+        else:
+            self.add(path, "not a regular file: not read", student)
+
+    def collect(self, given):
+        """Add what one path the instructor gave holds."""
+        kind = kind_of(given)
+        if kind == "symbolic link":  # a path the instructor typed is theirs to trust; links inside it are not
+            given = Path(os.path.realpath(given))
+            kind = kind_of(given)
+        if kind == "missing":
+            raise FileNotFoundError(f"submission {given} does not exist")
+        if kind == "special file":
+            self.refuse(given, kind)
+        elif kind == "file":
+            self.add(given)
+        else:
+            self.walk(given)
+
+    def walk(self, given):
+        for folder, folders, files in os.walk(given, onerror=None, followlinks=False):
+            here = Path(folder)
+            # the student is the folder directly under the one given, however deep inside it a notebook lies
+            # (a student who zipped their work/ folder); a notebook directly in it is its folder's
+            below = here.relative_to(given).parts
+            student = below[0] if below else None
+            for name in sorted(folders):
+                if name == ".ipynb_checkpoints":
+                    folders.remove(name)
+                elif kind_of(here / name) == "symbolic link":  # listed by os.walk, never entered
+                    folders.remove(name)
+                    self.add(here / name, "symbolic link: a linked folder is not followed, not read",
+                             student=student or name)
+            folders.sort()
+            for name in sorted(files):
+                if name.endswith(".ipynb"):
+                    path = here / name
+                    kind = kind_of(path)
+                    if kind == "file":
+                        self.add(path, student=student)
+                    else:
+                        self.refuse(path, kind, student)
+
+
 def collect_submissions(paths, task=None, roster=None, allow_unknown=False, download=None, lms=None):
     """The submissions named by ``paths`` (files, or folders searched for ``*.ipynb``), each once.
 
@@ -178,73 +249,16 @@ def collect_submissions(paths, task=None, roster=None, allow_unknown=False, down
     RosterError
         For student folders that match no one on the roster (naming them), unless ``allow_unknown``.
     """
-    found, seen = [], set()
-
-    def add(path, problem="", student=None):
-        key = os.path.abspath(path)
-        if key in seen:
-            return  # the same file named twice (or through a folder and by name) is graded once
-        seen.add(key)
-        student, number = (_student_of(path) if student is None else student), task
-        if number is None:  # a refused file keeps the task its name gives, so it is flagged under that task
-            match = _TASK_NAME.match(path.name)
-            if match and 1 <= int(match.group(1)) <= LAST_TASK:
-                number = int(match.group(1))
-            elif not problem:
-                problem = (f"the file name {printable(path.name)!r} does not start with a task number (NN_name.ipynb, "
-                           "as released); give --task N to grade it as task N")
-        update_copy = path.name.endswith(UPDATE_SUFFIX) and not problem
-        if update_copy:
-            problem = (f"not counted: {quoted(printable(path.name))} is an update copy (a newer release of the notebook, "
-                       "written beside the student's own by make lab); the notebook with the released name is graded")
-        found.append(Submission(str(path), student, number, problem, counted=not update_copy))
-
-    def refuse(path, kind, student=None):
-        if kind == "symbolic link":
-            add(path, "symbolic link: not followed, not read (hand in the file itself)", student)
-        else:
-            add(path, "not a regular file: not read", student)
-
+    collector = _Collector(task)
     for given in map(Path, paths):
-        kind = kind_of(given)
-        if kind == "symbolic link":  # a path the instructor typed is theirs to trust; links inside it are not
-            given = Path(os.path.realpath(given))
-            kind = kind_of(given)
-        if kind == "missing":
-            raise FileNotFoundError(f"submission {given} does not exist")
-        if kind == "special file":
-            refuse(given, kind)
-            continue
-        if kind == "file":
-            add(given)
-            continue
-        for folder, folders, files in os.walk(given, onerror=None, followlinks=False):
-            here = Path(folder)
-            # the student is the folder directly under the one given, however deep inside it a notebook lies
-            # (a student who zipped their work/ folder); a notebook directly in it is its folder's
-            below = here.relative_to(given).parts
-            student = below[0] if below else None
-            for name in sorted(folders):
-                if name == ".ipynb_checkpoints":
-                    folders.remove(name)
-                elif kind_of(here / name) == "symbolic link":  # listed by os.walk, never entered
-                    folders.remove(name)
-                    add(here / name, "symbolic link: a linked folder is not followed, not read", student=student or name)
-            folders.sort()
-            for name in sorted(files):
-                if name.endswith(".ipynb"):
-                    path = here / name
-                    kind = kind_of(path)
-                    if kind == "file":
-                        add(path, student=student)
-                    else:
-                        refuse(path, kind, student)
+        collector.collect(given)
+    found = collector.found
     names = {}
     if download is not None:
         from dataclasses import replace
 
         for path, student, reason in download.refused:
-            add(Path(path), reason, student)
+            collector.add(Path(path), reason, student)
         found = [replace(s, notes=tuple(download.notes.get(s.student, ()))) for s in found]
         names = download.names
     if roster is not None:
@@ -665,39 +679,46 @@ class _Batch:
                 self.awaited[student].set()
         bar = tqdm(total=len(queue), desc="grading", unit="notebook", disable=not self.progress)
         pending = list(queue)
+        workers = [asyncio.ensure_future(self.work(k, pending, bar)) for k in range(max(1, min(self.jobs, len(queue))))]
+        try:
+            await self.until_done_or_stopped(workers)
+        finally:
+            bar.close()
 
-        async def worker(index):
-            slots = [2 * index, 2 * index + 1]
-            ahead = None  # (submission, grade or state) prepared while the previous one runs
-            while pending or ahead:
-                if ahead is None:
-                    submission = pending.pop(0)
-                    ahead = (submission, *self.prepare_safely(submission, slots[0]))
-                submission, grade, state = ahead
-                ahead = None
-                slots.reverse()
-                if pending:  # start the next kernel now, so that it is ready when this run ends
-                    following = pending.pop(0)
-                    ahead = (following, *self.prepare_safely(following, slots[0]))
-                if grade is None:
-                    try:
-                        grade = await self.finish(submission, state)
-                    except asyncio.CancelledError:
-                        raise
-                    except Exception as exc:  # never lose the batch to one submission
-                        grade = Grade(submission.student, submission.path, submission.task, 0.0, state["max"],
-                                      "error", f"the grader could not grade it ({type(exc).__name__}: {exc})",
-                                      _feedback_name(submission), sha256=state["sha"])
-                grade = self.dated(grade)
-                try:  # the page is rendered in a thread: no student's Markdown holds up the other workers
-                    page = await asyncio.get_running_loop().run_in_executor(None, feedback_page, grade)
-                except Exception as exc:  # the page is this submission's, never the batch's
-                    page = None
-                    grade.notes.append(f"the feedback page could not be rendered ({type(exc).__name__})")
-                self.record(grade, page)
-                bar.update(1)
+    async def work(self, index, pending, bar):
+        """One worker: grade from ``pending`` until it is empty, each kernel started while the previous one runs."""
+        slots = [2 * index, 2 * index + 1]
+        ahead = None  # (submission, grade or state) prepared while the previous one runs
+        while pending or ahead:
+            if ahead is None:
+                submission = pending.pop(0)
+                ahead = (submission, *self.prepare_safely(submission, slots[0]))
+            submission, grade, state = ahead
+            ahead = None
+            slots.reverse()
+            if pending:  # start the next kernel now, so that it is ready when this run ends
+                following = pending.pop(0)
+                ahead = (following, *self.prepare_safely(following, slots[0]))
+            if grade is None:
+                try:
+                    grade = await self.finish(submission, state)
+                except asyncio.CancelledError:
+                    raise
+                except Exception as exc:  # never lose the batch to one submission
+                    grade = Grade(submission.student, submission.path, submission.task, 0.0, state["max"],
+                                  "error", f"the grader could not grade it ({type(exc).__name__}: {exc})",
+                                  _feedback_name(submission), sha256=state["sha"])
+            grade = self.dated(grade)
+            try:  # the page is rendered in a thread: no student's Markdown holds up the other workers
+                page = await asyncio.get_running_loop().run_in_executor(None, feedback_page, grade)
+            except Exception as exc:  # the page is this submission's, never the batch's
+                page = None
+                grade.notes.append(f"the feedback page could not be rendered ({type(exc).__name__})")
+            self.record(grade, page)
+            bar.update(1)
 
-        workers = [asyncio.ensure_future(worker(k)) for k in range(max(1, min(self.jobs, len(queue))))]
+    async def until_done_or_stopped(self, workers):
+        """Wait for the workers; on Ctrl-C or SIGTERM stop them and every kernel at once, then raise."""
         loop = asyncio.get_running_loop()
 
         def interrupt(signal_number):  # stop every kernel and worker now; a second signal is not caught
@@ -731,7 +752,6 @@ class _Batch:
                     loop.remove_signal_handler(number)
             except (RuntimeError, ValueError):
                 pass
-            bar.close()
 
 
 def cleanup(scratch=None):
@@ -781,7 +801,7 @@ def grade_submissions(submissions, out_dir, timeout=300.0, jobs=None, output_lim
         Seconds a whole notebook may run (:data:`NOTEBOOK_TIMEOUT`).
     verify_budget : float, optional
         Seconds the grader may spend replaying one submission's recordings and measurements
-        (default :data:`flexlab.course.verdicts.checks.VERIFY_BUDGET`).
+        (default :data:`flexlab.course.verdicts.policy.VERIFY_BUDGET`).
     allow_real_rig : bool
         Let recordings of a real rig earn points when they are plausible (they cannot be replayed);
         off by default, since the pack's rig is the virtual one.
@@ -803,9 +823,36 @@ def grade_submissions(submissions, out_dir, timeout=300.0, jobs=None, output_lim
     GraderBusy
         When another grader writes into ``out_dir`` (or holds every uid range).
     """
-    from ..verdicts.checks import VERIFY_BUDGET
-    from .locks import FIRST_UID, UIDS_PER_GRADER, OutputLock, UidRange, hold_alive_lock
-    from .sandbox import Limits, SandboxUnavailable, remove_left_over_cgroups, remove_stale_runs, sandbox_problem
+    from .locks import FIRST_UID, OutputLock, UidRange
+    from .sandbox import Limits
+
+    settings = _batch_settings(submissions, out_dir, timeout, jobs, sandbox, scratch, notebook_timeout, verify_budget)
+    out_dir = Path(out_dir)
+    (out_dir / "feedback").mkdir(parents=True, exist_ok=True)
+    with OutputLock(out_dir), (UidRange() if settings.separate_uids else contextlib.nullcontext()) as uids:
+        batch = _Batch(out_dir, settings.timeout, settings.jobs, output_limit, limits or Limits(), sandbox, progress,
+                       settings.notebook_timeout, settings.verify_budget, uids.base if uids else FIRST_UID,
+                       bool(allow_real_rig), late, times)
+        done = _open_batch(batch, submissions, resume, shard)
+        _run_batch(batch, submissions, done, settings.scratch)
+    return sorted(batch.grades.values(), key=lambda g: _order(g.student, g.file))
+
+
+@dataclass(frozen=True)
+class _Settings:
+    timeout: float
+    notebook_timeout: float
+    verify_budget: float
+    jobs: int
+    separate_uids: bool
+    scratch: Path
+
+
+def _batch_settings(submissions, out_dir, timeout, jobs, sandbox, scratch, notebook_timeout, verify_budget):
+    """A batch's settings, each checked (:class:`ValueError` naming the option) before any work starts."""
+    from ..verdicts.policy import VERIFY_BUDGET
+    from .locks import UIDS_PER_GRADER
+    from .sandbox import SandboxUnavailable, sandbox_problem
 
     timeout = validate_timeout(timeout)
     notebook_timeout = _seconds(notebook_timeout, "--notebook-timeout", NOTEBOOK_TIMEOUT)
@@ -824,57 +871,66 @@ def grade_submissions(submissions, out_dir, timeout=300.0, jobs=None, output_lim
     out_dir = Path(out_dir)
     if out_dir.exists() and not out_dir.is_dir():
         raise NotADirectoryError(f"--out {out_dir} is a file; it must be a folder")
-    scratch_parent = Path(scratch or tempfile.gettempdir())
-    if not scratch_parent.is_dir():
-        raise ValueError(f"--scratch {scratch_parent} is not a folder")
-    if len(os.fsencode(os.path.realpath(scratch_parent))) > 60:  # + /flexlab-grade-PID-xxxxxxxx/NNN/k-N < 108
-        raise ValueError(f"the scratch folder {scratch_parent} has too long a path for the kernels' Unix sockets "
+    scratch = Path(scratch or tempfile.gettempdir())
+    if not scratch.is_dir():
+        raise ValueError(f"--scratch {scratch} is not a folder")
+    if len(os.fsencode(os.path.realpath(scratch))) > 60:  # + /flexlab-grade-PID-xxxxxxxx/NNN/k-N < 108
+        raise ValueError(f"the scratch folder {scratch} has too long a path for the kernels' Unix sockets "
                          "(at most 60 bytes): choose a shorter one")
-    (out_dir / "feedback").mkdir(parents=True, exist_ok=True)
-    from ..records.gradebook import GradebookError, entered_marks, write_sheet
+    return _Settings(timeout, notebook_timeout, verify_budget, jobs, separate_uids, scratch)
 
-    with OutputLock(out_dir), (UidRange() if separate_uids else contextlib.nullcontext()) as uids:
-        entered_marks(out_dir / "written.csv")  # a sheet that cannot be read stops the run before any work
-        hold_alive_lock()
-        batch = _Batch(out_dir, timeout, jobs, output_limit, limits or Limits(), sandbox, progress, notebook_timeout,
-                       verify_budget, uids.base if uids else FIRST_UID, bool(allow_real_rig), late, times)
+
+def _open_batch(batch, submissions, resume, shard):
+    """Write the batch's files before its first run; return the keys of the grades kept from a previous run."""
+    from ..records.gradebook import entered_marks
+    from .locks import hold_alive_lock
+
+    out_dir = batch.out_dir
+    entered_marks(out_dir / "written.csv")  # a sheet that cannot be read stops the run before any work
+    hold_alive_lock()
+    done = set()
+    if resume:
+        by_key = {s.key: s for s in submissions}
+        for key, grade in read_journal(out_dir).items():
+            if key in by_key and batch.unchanged(by_key[key], grade):
+                batch.grades[key] = batch.dated(grade)  # this run's deadline and times
+                done.add(key)
+    write_journal(out_dir, batch.grades.values())
+    (out_dir / BATCH).write_text(json.dumps({"shard": list(shard) if shard else None,
+                                             "submissions": sorted(printable(s.key) for s in submissions)},
+                                            indent=1) + "\n", encoding="utf-8")
+    batch.write_csv()
+    return done
+
+
+def _run_batch(batch, submissions, done, scratch):
+    """Grade what is not ``done``, in a scratch folder of its own; write the sheet, drop stale pages."""
+    from ..records.gradebook import GradebookError, write_sheet
+    from .sandbox import remove_left_over_cgroups, remove_stale_runs
+
+    remove_stale_runs(scratch)
+    batch.scratch_root = Path(tempfile.mkdtemp(prefix=f"flexlab-grade-{os.getpid()}-", dir=scratch))
+    os.chmod(batch.scratch_root, 0o711)
+    try:
+        asyncio.run(batch.grade_all(submissions, done))
+    except (KeyboardInterrupt, asyncio.CancelledError):
+        finished = sorted(batch.grades)
         keys = {s.key for s in submissions}
-        done = set()
-        if resume:
-            by_key = {s.key: s for s in submissions}
-            for key, grade in read_journal(out_dir).items():
-                if key in by_key and batch.unchanged(by_key[key], grade):
-                    batch.grades[key] = batch.dated(grade)  # this run's deadline and times
-                    done.add(key)
-        write_journal(out_dir, batch.grades.values())
-        (out_dir / BATCH).write_text(json.dumps({"shard": list(shard) if shard else None,
-                                                 "submissions": sorted(printable(k) for k in keys)}, indent=1) + "\n",
-                                     encoding="utf-8")
-        batch.write_csv()
-        remove_stale_runs(scratch_parent)
-        batch.scratch_root = Path(tempfile.mkdtemp(prefix=f"flexlab-grade-{os.getpid()}-", dir=scratch_parent))
-        os.chmod(batch.scratch_root, 0o711)
+        raise GradingInterrupted(finished, sorted(keys - set(finished)), batch.stop_signal or signal.SIGINT) from None
+    finally:
+        shutil.rmtree(batch.scratch_root, ignore_errors=True)
+        remove_left_over_cgroups()
         try:
-            asyncio.run(batch.grade_all(submissions, done))
-        except (KeyboardInterrupt, asyncio.CancelledError):
-            finished = sorted(batch.grades)
-            raise GradingInterrupted(finished, sorted(keys - set(finished)), batch.stop_signal or signal.SIGINT) from None
-        finally:
-            shutil.rmtree(batch.scratch_root, ignore_errors=True)
-            remove_left_over_cgroups()
-            try:
-                write_sheet(batch.grades.values(), out_dir / "written.csv")  # it orders its rows by question
-                sheet_problem = None
-            except GradebookError as exc:  # the sheet broke during the run: grades.csv is whole, the sheet kept
-                sheet_problem = exc
-        if sheet_problem is not None:
-            raise sheet_problem
-        # pages of earlier runs that are not in this grades.csv
-        current = {g.feedback for g in batch.grades.values()}
-        for page in (out_dir / "feedback").glob("*.html"):
-            if f"feedback/{page.name}" not in current:
-                page.unlink()
-    return sorted(batch.grades.values(), key=lambda g: _order(g.student, g.file))
+            write_sheet(batch.grades.values(), batch.out_dir / "written.csv")  # it orders its rows by question
+            sheet_problem = None
+        except GradebookError as exc:  # the sheet broke during the run: grades.csv is whole, the sheet kept
+            sheet_problem = exc
+    if sheet_problem is not None:
+        raise sheet_problem
+    current = {g.feedback for g in batch.grades.values()}  # pages of earlier runs that are not in grades.csv
+    for page in (batch.out_dir / "feedback").glob("*.html"):
+        if f"feedback/{page.name}" not in current:
+            page.unlink()
 
 
 # ---------------------------------------------------------------------------- shards

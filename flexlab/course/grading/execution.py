@@ -3,7 +3,7 @@
 The grader (trusted) drives the kernel (untrusted, in its :class:`~flexlab.course.grading.sandbox.Sandbox`)
 with nbclient over Unix-domain sockets. The kernel is started with the pack's imports done and
 with a hook that writes the task's answers to ``answers.json`` after every cell
-(:func:`flexlab.course.verdicts.answers.install_capture`), so it can be started ahead of its turn and a
+(:func:`flexlab.course.verdicts.capture.install_capture`), so it can be started ahead of its turn and a
 later crash, hang or flood keeps what was answered before. Each cell has ``timeout`` seconds:
 then the kernel is interrupted and the run goes on; a cell that ignores the interrupt is stopped,
 kernel and all, ``grace`` seconds later. The whole notebook has ``notebook_timeout`` seconds.
@@ -38,7 +38,7 @@ __all__ = ["RunOutcome", "KernelRun", "ANSWERS_FILE", "PRELOAD"]
 #: Where the kernel writes its answers, in the scratch folder.
 ANSWERS_FILE = "answers.json"
 #: Imported when the kernel starts (without binding names in the notebook's namespace).
-PRELOAD = ("numpy", "scipy.signal", "control", "matplotlib.pyplot", "flexlab", "flexlab.course.verdicts.answers")
+PRELOAD = ("numpy", "scipy.signal", "control", "matplotlib.pyplot", "flexlab", "flexlab.course.verdicts.capture")
 
 
 @dataclass
@@ -53,6 +53,18 @@ class RunOutcome:
 
 class _OutputLimitExceeded(RuntimeError):
     pass
+
+
+@dataclass(frozen=True)
+class _CellRun:
+    """One code cell's run: its client (whose ``timeout`` is this cell's), its place, the limits it runs under."""
+
+    client: object
+    cell: object
+    index: int
+    timeout: float  # the per-cell timeout of the run (client.timeout is less when the notebook's time runs out)
+    whole: str  # how the notebook's own time limit is said ("" when it has none)
+    hits_before: int  # the sandbox's memory-limit hits before the cell: a cell stalled there is not merely slow
 
 
 class _LogPipe(asyncio.Protocol):
@@ -153,7 +165,7 @@ def _kernel_manager(sandbox, task, context):
 
     scratch = str(sandbox.scratch)
     preload = f"[__import__(m) for m in {PRELOAD!r}];"
-    capture = f"__import__('flexlab.course.verdicts.answers').course.verdicts.answers.install_capture({task!r}, {ANSWERS_FILE!r})"
+    capture = f"__import__('flexlab.course.verdicts.capture').course.verdicts.capture.install_capture({task!r}, {ANSWERS_FILE!r})"
     arguments = [f"--IPKernelApp.exec_lines={[preload, capture]!r}"]
 
     class SandboxKernelManager(AsyncKernelManager):
@@ -336,8 +348,6 @@ class KernelRun:
         import time
 
         grace = min(grace, 0.5 * timeout)  # ``stopping()``: the batch is being stopped (Ctrl-C)
-        from nbclient.exceptions import DeadKernelError
-
         await self.start()
         if self.failure:
             return RunOutcome("error", self.failure)
@@ -358,71 +368,87 @@ class KernelRun:
                 return RunOutcome("timeout", f"{whole}: stopped before cell {index + 1}", outcome.cells_run)
             cell_timeout = min(timeout, left)
             client.timeout = max(1, math.ceil(cell_timeout)) if cell_timeout < timeout else timeout
-            # nbclient turns any cancellation of a cell into DeadKernelError: so at the deadline the kernel is
-            # killed, and the flag tells that death from the others
-            overdue = {"hit": False}
-            hits_before = self.sandbox.memory_limit_hits()  # a cell stalled at the memory limit is not merely slow
-
-            def stalled(how):
-                return (f"cell {index + 1} ran into the memory limit of {self.sandbox.limits.memory / 2**30:g} GiB "
-                        f"and stalled there for more than {client.timeout:g} s: {how}")
-
-            loop = asyncio.get_running_loop()
-            running = asyncio.ensure_future(client.async_execute_cell(cell, index,
-                                                                      execution_count=client.code_cells_executed + 1))
-            running.add_done_callback(lambda task: task.cancelled() or task.exception())  # retrieved, if given up
-
-            def stop_overdue():
-                overdue["hit"] = True
-                # a kernel stopped with SIGSTOP dies only when killed, and nbclient would wait for its reply another
-                # whole timeout: the cell is given up a moment after the kill
-                self._killing().add_done_callback(lambda _: loop.call_later(1.0, running.cancel))
-
-            watchdog = loop.call_later(client.timeout + grace, stop_overdue)
-            try:
-                try:
-                    await asyncio.wait({running})
-                except asyncio.CancelledError:
-                    running.cancel()
-                    raise
-                if running.cancelled():
-                    raise DeadKernelError("the cell was given up after the kernel was stopped")
-                running.result()
-            except _OutputLimitExceeded as exc:
-                await self.stop()
-                return RunOutcome("error", str(exc), outcome.cells_run)
-            except DeadKernelError:
-                if stopping():  # nbclient reports a cancelled cell as a dead kernel
-                    raise asyncio.CancelledError() from None
-                if overdue["hit"]:
-                    if self.sandbox.memory_limit_hits() > hits_before:
-                        return RunOutcome("error", stalled("the kernel was stopped"), outcome.cells_run)
-                    said = (f"{whole}: cell {index + 1}" if client.timeout < timeout
-                            else f"cell {index + 1} ran longer than {timeout:g} s and")
-                    return RunOutcome("timeout", f"{said} ignored the interrupt: the kernel was stopped",
-                                      outcome.cells_run)
-                return RunOutcome("error", await self._death(index, kills_before), outcome.cells_run)
-            finally:
-                watchdog.cancel()
+            cell_run = _CellRun(client, cell, index, timeout, whole, self.sandbox.memory_limit_hits())
+            ended = await self._run_cell(cell_run, grace, stopping, kills_before)
+            if ended is not None:
+                ended.cells_run = outcome.cells_run
+                return ended
             outcome.cells_run += 1
-            errors = [o for o in cell.get("outputs", []) if o.get("output_type") == "error"]
-            interrupted = any(o.get("ename") == "KeyboardInterrupt" for o in errors)
-            if interrupted and client.timeout < timeout:  # the notebook's time is up: no cell after this one
-                return RunOutcome("timeout", f"{whole}: cell {index + 1} was interrupted", outcome.cells_run)
-            if errors and outcome.status == "ok":
-                name, value = str(errors[0].get("ename", "an error")), str(errors[0].get("evalue", ""))
-                if interrupted and self.sandbox.memory_limit_hits() > hits_before:
-                    outcome.status, outcome.reason = "error", stalled("it was interrupted")
-                elif interrupted:  # interrupted at the timeout; the cells after it still run
-                    outcome.status, outcome.reason = "timeout", f"cell {index + 1} ran longer than {timeout:g} s"
-                else:
-                    outcome.status = "error"
-                    first = (cell.source.strip().splitlines() or [""])[0]
-                    outcome.reason = (f"cell {index + 1} ({quoted(first, 60)}) raised {quoted(name, 60)}: "
-                                      f"{quoted(value)}")
-                    if name == "MemoryError":
-                        outcome.reason += f" (the memory limit is {self.sandbox.limits.memory / 2**30:g} GiB)"
+            ended = self._read_errors(cell_run, outcome)
+            if ended is not None:
+                return ended
         return outcome
+
+    def _stalled(self, run, how):
+        return (f"cell {run.index + 1} ran into the memory limit of {self.sandbox.limits.memory / 2**30:g} GiB "
+                f"and stalled there for more than {run.client.timeout:g} s: {how}")
+
+    async def _run_cell(self, run, grace, stopping, kills_before):
+        """Run one cell under its watchdog; None if it ran to its end, else the outcome that ends the notebook."""
+        from nbclient.exceptions import DeadKernelError
+
+        client, index, timeout = run.client, run.index, run.timeout
+        # nbclient turns any cancellation of a cell into DeadKernelError: so at the deadline the kernel is
+        # killed, and the flag tells that death from the others
+        overdue = {"hit": False}
+        loop = asyncio.get_running_loop()
+        running = asyncio.ensure_future(client.async_execute_cell(run.cell, index,
+                                                                  execution_count=client.code_cells_executed + 1))
+        running.add_done_callback(lambda task: task.cancelled() or task.exception())  # retrieved, if given up
+
+        def stop_overdue():
+            overdue["hit"] = True
+            # a kernel stopped with SIGSTOP dies only when killed, and nbclient would wait for its reply another
+            # whole timeout: the cell is given up a moment after the kill
+            self._killing().add_done_callback(lambda _: loop.call_later(1.0, running.cancel))
+
+        watchdog = loop.call_later(client.timeout + grace, stop_overdue)
+        try:
+            try:
+                await asyncio.wait({running})
+            except asyncio.CancelledError:
+                running.cancel()
+                raise
+            if running.cancelled():
+                raise DeadKernelError("the cell was given up after the kernel was stopped")
+            running.result()
+        except _OutputLimitExceeded as exc:
+            await self.stop()
+            return RunOutcome("error", str(exc))
+        except DeadKernelError:
+            if stopping():  # nbclient reports a cancelled cell as a dead kernel
+                raise asyncio.CancelledError() from None
+            if overdue["hit"]:
+                if self.sandbox.memory_limit_hits() > run.hits_before:
+                    return RunOutcome("error", self._stalled(run, "the kernel was stopped"))
+                said = (f"{run.whole}: cell {index + 1}" if client.timeout < timeout
+                        else f"cell {index + 1} ran longer than {timeout:g} s and")
+                return RunOutcome("timeout", f"{said} ignored the interrupt: the kernel was stopped")
+            return RunOutcome("error", await self._death(index, kills_before))
+        finally:
+            watchdog.cancel()
+        return None
+
+    def _read_errors(self, run, outcome):
+        """Note the first error a cell showed in ``outcome``; the outcome that ends the notebook, if its time is up."""
+        index, timeout = run.index, run.timeout
+        errors = [o for o in run.cell.get("outputs", []) if o.get("output_type") == "error"]
+        interrupted = any(o.get("ename") == "KeyboardInterrupt" for o in errors)
+        if interrupted and run.client.timeout < timeout:  # the notebook's time is up: no cell after this one
+            return RunOutcome("timeout", f"{run.whole}: cell {index + 1} was interrupted", outcome.cells_run)
+        if errors and outcome.status == "ok":
+            name, value = str(errors[0].get("ename", "an error")), str(errors[0].get("evalue", ""))
+            if interrupted and self.sandbox.memory_limit_hits() > run.hits_before:
+                outcome.status, outcome.reason = "error", self._stalled(run, "it was interrupted")
+            elif interrupted:  # interrupted at the timeout; the cells after it still run
+                outcome.status, outcome.reason = "timeout", f"cell {index + 1} ran longer than {timeout:g} s"
+            else:
+                outcome.status = "error"
+                first = (run.cell.source.strip().splitlines() or [""])[0]
+                outcome.reason = f"cell {index + 1} ({quoted(first, 60)}) raised {quoted(name, 60)}: {quoted(value)}"
+                if name == "MemoryError":
+                    outcome.reason += f" (the memory limit is {self.sandbox.limits.memory / 2**30:g} GiB)"
+        return None
 
     async def _death(self, index, kills_before):
         code = await self.km.provisioner.poll() if self.km and self.km.provisioner else None

@@ -480,19 +480,7 @@ def make_gradebook(grades_dir, sheets=None, out_dir=None, roster=None, allow_unk
     (out_dir / "feedback").mkdir(exist_ok=True)
 
     tasks = sorted({g.task for g in grades if g.task is not None})
-    by_student = {}
-    for grade in grades:
-        by_student.setdefault(grade.student, []).append(grade)
-    people = {s.id: s for s in roster} if roster is not None else {}
-    order = ([s.id for s in roster] + sorted(set(by_student) - set(people))) if roster is not None else sorted(by_student)
-    maxima = {task: _task_maximum(grades, task) for task in tasks}
-    course_max = sum(m for t, m in maxima.items() if t not in EXTENSION_TASKS) if roster is not None else None
-    rows, flags, marked_total = [], 0, 0
-    for student in order:
-        row, flagged, marked = _student_row(student, by_student.get(student, []), people.get(student), tasks, maxima,
-                                            course_max, marks, roster is not None)
-        rows.append(row)
-        flags, marked_total = flags + flagged, marked_total + marked
+    rows, flags, marked_total = _rows(grades, roster, tasks, marks)
     columns = ["student", "name", "email",
                *[f"task{t:02d}_{part}" for t in tasks for part in ("auto", "written", "total", "max")], "auto",
                "written", "late_penalty", "total", "max", "extension", "extension_max", "status", "late",
@@ -511,6 +499,24 @@ def make_gradebook(grades_dir, sheets=None, out_dir=None, roster=None, allow_unk
             raise GradebookError(str(exc)) from None
     return Gradebook(out_dir, len(rows), questions_total, marked_total, flags, rows, exported,
                      sum(r["status"] == "missing" for r in rows), export_notes)
+
+
+def _rows(grades, roster, tasks, marks):
+    """(gradebook rows, runs flagged, written answers marked): one row per student, the roster's order first."""
+    by_student = {}
+    for grade in grades:
+        by_student.setdefault(grade.student, []).append(grade)
+    people = {s.id: s for s in roster} if roster is not None else {}
+    order = ([s.id for s in roster] + sorted(set(by_student) - set(people))) if roster is not None else sorted(by_student)
+    maxima = {task: _task_maximum(grades, task) for task in tasks}
+    course_max = sum(m for t, m in maxima.items() if t not in EXTENSION_TASKS) if roster is not None else None
+    rows, flags, marked_total = [], 0, 0
+    for student in order:
+        row, flagged, marked = _student_row(student, by_student.get(student, []), people.get(student), tasks, maxima,
+                                            course_max, marks, roster is not None)
+        rows.append(row)
+        flags, marked_total = flags + flagged, marked_total + marked
+    return rows, flags, marked_total
 
 
 def _match_to_roster(grades, roster, allow_unknown):

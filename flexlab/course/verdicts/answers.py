@@ -3,11 +3,11 @@
 One :class:`Answer` per graded notebook variable, with its points, its kind and
 what it is compared with. The self-check (:func:`check`, in the notebooks) and
 the grader (:mod:`flexlab.course.grading.batch`) take the same path: the value is
-encoded into its JSON form (:func:`flexlab.course.verdicts.encoding.encode`) and the
-form is judged (:func:`flexlab.course.verdicts.checks.judge`); the grader only does the
+encoded into its JSON form (:func:`flexlab.course.verdicts.kinds.encode`) and the
+form is judged (:func:`flexlab.course.verdicts.kinds.judge`); the grader only does the
 encoding inside the submission's kernel and the judging in its own process.
 So the two always agree, and nothing a notebook prints carries weight. The
-tolerance policy is in :mod:`flexlab.course.verdicts.checks`.
+tolerance policy is in :mod:`flexlab.course.verdicts.policy`.
 
 A self-check judges with the constants the notebook runs with (pass
 ``params=``); the grader judges with the defaults of the task.
@@ -21,11 +21,11 @@ from dataclasses import dataclass, field
 
 from ...params import J_INCREASED
 from ...tasks import EXTENSION_TASKS  # re-exported: the tasks whose points are reported apart
-from .checks import KINDS, Context, judge
-from .encoding import encode
+from .kinds import KINDS, encode, judge
+from .verdict import Context
 
 __all__ = ["Answer", "ANSWERS", "EXTENSION_TASKS", "Result", "default_context", "evaluate", "grade_answers",
-           "self_check", "check", "verdict_line", "encode_answers", "install_capture", "ENCODERS"]
+           "self_check", "check", "verdict_line", "encode_answers", "ENCODERS"]
 
 #: The JSON form each kind of answer is encoded in (from the one table of kinds).
 ENCODERS = {kind: entry.form for kind, entry in KINDS.items()}
@@ -169,7 +169,7 @@ def task7_design(results=None, forms=None):
 
 def same_design(a, b):
     """True if two designs (Kp, Ki) are one at the pack's precision (three significant figures each)."""
-    from .checks import same_figures
+    from .policy import same_figures
 
     return all(same_figures(x, y) for x, y in zip(a, b))
 
@@ -186,7 +186,7 @@ def evaluate(task, forms, context=None, budget=None, results=None, allow_real_ri
         Default: :func:`default_context`.
     budget : float, optional
         Seconds the replays of all these answers may take together (default: the context's,
-        :data:`flexlab.course.verdicts.checks.VERIFY_BUDGET`).
+        :data:`flexlab.course.verdicts.policy.VERIFY_BUDGET`).
     results : dict, optional
         The student's results file: task 10 is judged against the task-7 design saved in it.
     allow_real_rig : bool, optional
@@ -319,34 +319,3 @@ def verdict_line(result):
         return ""
     mark = "✔" if result.correct else ("◐" if result.score > 0 else "✘")
     return f"{mark} {result.message}"
-
-
-# ---------------------------------------------------------------------------- capture in the grader's kernel
-
-def _write_atomically(data, path):
-    from ...atomicfile import write_atomic
-
-    write_atomic(path, json.dumps(data))
-
-
-def install_capture(task, path):
-    """Write the task's answers to ``path`` after every cell (the grader starts its kernels with this).
-
-    A later crash, hang or output flood then keeps what was answered before it. Each write replaces
-    the file atomically, so a run killed mid-write leaves the previous answers.
-    """
-    from IPython import get_ipython
-
-    shell = get_ipython()
-    cells = {"count": 0}
-
-    def capture(result=None):
-        cells["count"] += 1
-        try:
-            forms = encode_answers(shell.user_ns, task)
-        except Exception as exc:  # never disturb the notebook: record the problem instead
-            forms = {"_capture_error": f"{type(exc).__name__}: {exc}"}
-        _write_atomically({"task": task, "cells": cells["count"], "answers": forms}, path)
-
-    shell.events.register("post_run_cell", capture)
-    capture()

@@ -193,63 +193,76 @@ def stage_download(source, system, out_dir):
     shutil.rmtree(folder, ignore_errors=True)
     folder.mkdir(parents=True)
     download = Download(folder)
-    students = {}
     opened = []
     try:
-        if kind_of(source) == "folder":
-            items = list(_folder_items(source))
-        elif kind_of(source) == "file" and zipfile.is_zipfile(source):
-            archive = zipfile.ZipFile(source)
-            opened.append(archive)
-            items = list(_zip_items(archive, source.name))
-        else:
-            raise RosterError(f"the download {source} is neither a zip file nor a folder")
-        entries = [(item, system.parse(item.parts)) for item in items]
-        if items and not any(entry for _, entry in entries):  # unpacked into a folder of its own name, say
-            tops = {item.parts[0] for item in items}
-            if len(tops) == 1 and all(len(item.parts) > 1 for item in items):
-                entries = [(item, system.parse(item.parts[1:])) for item in items]
-        if not any(entry for _, entry in entries):
-            shown = ", ".join(sorted({printable("/".join(i.parts)) for i in items})[:3]) or "nothing"
-            raise RosterError(f"{source.name} holds no file named as a {system.title} download names them "
-                              f"(it holds {shown}): is it the download of another LMS?")
-        latest = {}
-        for item, entry in entries:
-            if entry is not None:
-                key = (entry.student, entry.parts)
-                latest[key] = max(latest.get(key, 0), entry.again)
-
-        def record(student, entry_name, lms_file, inside, action, graded_as="", reason=""):
-            download.records.append({"student": student, "name": entry_name, "lms_file": lms_file, "inside": inside,
-                                     "action": action, "graded_as": graded_as, "reason": reason})
-
-        for item, entry in entries:
-            lms_file = item.shown
-            if entry is None:
-                record("", "", lms_file, "", "listed", reason=f"not named as a {system.title} submission file")
-                continue
-            download.names.setdefault(entry.student, entry.name)
-            for note in entry.notes:
-                if note not in download.notes.setdefault(entry.student, []):
-                    download.notes[entry.student].append(note)
-            if entry.listed:
-                record(entry.student, entry.name, lms_file, "", "listed", reason=entry.listed)
-                continue
-            if entry.again < latest[(entry.student, entry.parts)]:
-                record(entry.student, entry.name, lms_file, "", "listed",
-                       reason="an earlier upload of a file uploaded again (the latest is graded)")
-                continue
-            student = students.get(entry.student) or students.setdefault(entry.student,
-                                                                          _Student(folder, entry.student))
-            if entry.parts[-1].lower().endswith(".zip"):
-                _unzip(item, entry, student, lms_file, record, download, opened)
-            else:
-                _place(item, entry.parts, student, lms_file, "", record, download)
+        entries = _entries(_items(source, opened), system, source)
+        _stage_entries(entries, download, system, opened)
     finally:
         for archive in opened:
             archive.close()
     write_csv(download.records, out_dir / RECORD, RECORD_COLUMNS)
     return download
+
+
+def _items(source, opened):
+    """The files of a download (a folder, or a zip file added to ``opened``)."""
+    if kind_of(source) == "folder":
+        return list(_folder_items(source))
+    if kind_of(source) == "file" and zipfile.is_zipfile(source):
+        archive = zipfile.ZipFile(source)
+        opened.append(archive)
+        return list(_zip_items(archive, source.name))
+    raise RosterError(f"the download {source} is neither a zip file nor a folder")
+
+
+def _entries(items, system, source):
+    """Each file with what its LMS name says (None: not a submission file); RosterError if none is one."""
+    entries = [(item, system.parse(item.parts)) for item in items]
+    if items and not any(entry for _, entry in entries):  # unpacked into a folder of its own name, say
+        tops = {item.parts[0] for item in items}
+        if len(tops) == 1 and all(len(item.parts) > 1 for item in items):
+            entries = [(item, system.parse(item.parts[1:])) for item in items]
+    if not any(entry for _, entry in entries):
+        shown = ", ".join(sorted({printable("/".join(i.parts)) for i in items})[:3]) or "nothing"
+        raise RosterError(f"{source.name} holds no file named as a {system.title} download names them "
+                          f"(it holds {shown}): is it the download of another LMS?")
+    return entries
+
+
+def _stage_entries(entries, download, system, opened):
+    """Place each student's latest files in their folder, and account for every file in ``download.records``."""
+    latest, students = {}, {}
+    for item, entry in entries:
+        if entry is not None:
+            key = (entry.student, entry.parts)
+            latest[key] = max(latest.get(key, 0), entry.again)
+
+    def record(student, entry_name, lms_file, inside, action, graded_as="", reason=""):
+        download.records.append({"student": student, "name": entry_name, "lms_file": lms_file, "inside": inside,
+                                 "action": action, "graded_as": graded_as, "reason": reason})
+
+    for item, entry in entries:
+        lms_file = item.shown
+        if entry is None:
+            record("", "", lms_file, "", "listed", reason=f"not named as a {system.title} submission file")
+            continue
+        download.names.setdefault(entry.student, entry.name)
+        for note in entry.notes:
+            if note not in download.notes.setdefault(entry.student, []):
+                download.notes[entry.student].append(note)
+        if entry.listed:
+            record(entry.student, entry.name, lms_file, "", "listed", reason=entry.listed)
+            continue
+        if entry.again < latest[(entry.student, entry.parts)]:
+            record(entry.student, entry.name, lms_file, "", "listed",
+                   reason="an earlier upload of a file uploaded again (the latest is graded)")
+            continue
+        student = students.get(entry.student) or students.setdefault(entry.student,
+                                                                      _Student(download.folder, entry.student))
+        if entry.parts[-1].lower().endswith(".zip"):
+            _unzip(item, entry, student, lms_file, record, download, opened)
+        else:
+            _place(item, entry.parts, student, lms_file, "", record, download)
 
 
 def _what(parts):
