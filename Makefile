@@ -42,7 +42,8 @@ test: $(STAMP)
 	$(BIN)/python -m pytest
 
 # the slow tests left out: executed notebooks, browsers, the hub, whole classes graded in sandboxes, benchmarks
-QUICK_SKIP := $(foreach t,notebooks e2e hub course_path course_hostile course_release benchmarks slurm_example,--ignore=tests/$(t)_test.py)
+QUICK_SKIP := $(foreach t,notebooks e2e hub course/course_path course/hostile_class course/authoring/release benchmarks \
+	slurm_example,--ignore=tests/$(t)_test.py)
 
 quick: $(STAMP)
 	$(BIN)/python -m pytest flexlab tests $(QUICK_SKIP)

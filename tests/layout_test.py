@@ -105,3 +105,26 @@ def test_the_course_layer_list_names_every_module_and_imports_go_only_downward()
             if other in layers and other != own and layers[other] > layers[own]:
                 upward.append(f"{path.relative_to(ROOT)} imports {other} (layer {layers[other]} above {layers[own]})")
     assert not upward, upward
+
+
+#: Tests of the course's whole path rather than of one module (the edition to the LMS import; a hostile class).
+WHOLE_PATH_TESTS = {"course/course_path_test.py", "course/hostile_class_test.py"}
+
+
+def test_the_course_tests_mirror_the_course_modules():
+    """tests/course/ has a test file for every module of flexlab/course/ (a package's modules may share one, named
+    after the package), and no test file named after a module that is not there."""
+    tests = ROOT / "tests"
+    have = {str(p.relative_to(tests)) for p in (tests / "course").rglob("*_test.py")}
+    expected = set()
+    for path in COURSE.rglob("*.py"):
+        if path.name == "__init__.py":
+            continue
+        relative = path.relative_to(COURSE).with_suffix("")
+        own = f"course/{relative}_test.py"
+        package = f"course/{relative.parent}_test.py"  # records/lms/canvas.py: records/lms_test.py
+        expected.add(package if own not in have and package in have else own)
+    missing = sorted(expected - have)
+    assert not missing, f"course modules without their test file: {missing}"
+    stray = sorted(have - expected - WHOLE_PATH_TESTS)
+    assert not stray, f"test files named after no course module: {stray}"

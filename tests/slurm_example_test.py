@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from course_grading_test import read_rows, write
+from submissions import read_rows, write
 from flexlab.course.grading.sandbox import sandbox_problem
 
 EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "slurm"

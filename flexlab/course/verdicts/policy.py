@@ -40,7 +40,7 @@ value), and a short criterion for the class report. The policy:
   cannot be verified within it earns nothing, and its message says so.
 
 The prose that states these figures (the README, notebook 01, the hints) is held to the constants by
-``tests/course_policy_test.py``.
+``tests/course/verdicts/policy_test.py``.
 """
 
 from __future__ import annotations

@@ -47,7 +47,7 @@ def test_nothing_in_the_folder_or_the_zip_gives_a_solution_away(edition, tmp_pat
 
 
 # The edition set up in an empty folder with its own make setup, answered, handed in and graded: the whole path,
-# in course_path_test.py.
+# in tests/course/course_path_test.py.
 
 
 def test_a_rebuild_keeps_the_published_repositorys_history(tmp_path):

@@ -1,4 +1,4 @@
-"""Tests of flexlab.course.grading.sandbox: the bubblewrap command line and the size option (the runs: course_grading_test)."""
+"""Tests of flexlab.course.grading.sandbox: the bubblewrap command line and the size option (the runs: batch_test)."""
 
 import pytest
 

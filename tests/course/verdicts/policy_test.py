@@ -14,7 +14,7 @@ from flexlab.course.verdicts.policy import (BAND, EXTRA_DAMPING, FAST_DESIGN_SHA
                                             PHASE_TOLERANCE, REAL_RIG_TOLERANCE, RECORDING_SAMPLES, REPLAY_BOUNDS,
                                             VERIFY_BUDGET, same_figures)
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[3]
 
 
 def _words(text):

@@ -1,6 +1,6 @@
 """A hostile class, third round: no student costs another their marks, their time or the grader's memory.
 
-The walls of the sandbox were tried in course_grading_test.py; these are the grader's own bookkeeping and work:
+The walls of the sandbox were tried in course/grading/batch_test.py; these are the grader's own bookkeeping and work:
 a very long written answer (the sheet, the marks, the gradebook), names that print alike, an answer of
 pathological Markdown, a kernel that stops itself (SIGSTOP), a results file nested too deep to parse, a borrowed
 task-7 design, a kernel that tries to raise its core limit or make a namespace. Ordinary students graded in the
@@ -17,7 +17,7 @@ from pathlib import Path
 import nbformat
 import pytest
 
-from course_grading_test import answer_cell, needs_sandbox, write
+from submissions import answer_cell, needs_sandbox, write
 
 from flexlab.cli import main
 from flexlab import design_pi, transfer_functions

@@ -19,34 +19,16 @@ from pathlib import Path
 
 import nbformat
 import pytest
-from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook
 
 from flexlab.cli import main
 from flexlab.course.grading.batch import collect_submissions, grade_submissions, parse_shard, select_shard
 from flexlab.course.authoring.release import release_notebook
-from flexlab.course.grading.sandbox import GiB, Limits, sandbox_problem
+from flexlab.course.grading.sandbox import GiB, Limits
+from submissions import answer_cell, needs_sandbox, read_rows, write
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[3]
 NOTEBOOKS = ROOT / "notebooks"
-needs_sandbox = pytest.mark.skipif(sandbox_problem() is not None, reason=f"no sandbox here: {sandbox_problem()}")
 MARK = "flexlab-escape-987654"  # a process that outlives its run would show this on the host
-
-
-def write(path, cells, task=None):
-    nb = new_notebook(cells=[new_code_cell(c) if isinstance(c, str) else c for c in cells])
-    nb.metadata["kernelspec"] = {"name": "python3", "display_name": "Python 3", "language": "python"}
-    if task is not None:
-        nb.metadata["flexlab"] = {"task": task}
-    path.parent.mkdir(parents=True, exist_ok=True)
-    nbformat.write(nb, path)
-    return path
-
-
-def answer_cell(text, question="3.2"):
-    cell = new_markdown_cell(text)
-    cell.metadata["tags"] = ["answer"]  # as in the released notebooks
-    cell.metadata["flexlab"] = {"question": question, "points": 3}
-    return cell
 
 
 def probe(check_escape_G, check_escape_Gz=None):
@@ -70,12 +52,6 @@ def tree_digest(folder):
             elif p.is_file():
                 digest[str(p.relative_to(folder))] = hashlib.sha256(p.read_bytes()).hexdigest()
     return digest
-
-
-def read_rows(folder):
-    from flexlab.course.records.grades import read_grades
-
-    return {(r["student"], Path(r["file"]).name): r for r in read_grades(folder)}
 
 
 @pytest.fixture(scope="module")
@@ -601,109 +577,6 @@ def test_ctrl_c_stops_quickly_keeps_finished_rows_and_resume_finishes(tmp_path):
     assert main(["grade", str(subs), "--out", str(out), "--resume", "--no-progress", "--timeout", "120"]) == 0
     assert len(read_rows(out)) == 5
     assert (out / rows[("quick", "03_bode_analysis.ipynb")]["feedback"]).stat().st_mtime_ns == quick_page
-
-
-# ---------------------------------------------------------------------------- bounds of the grader itself
-
-GRADER_PEAK = """
-import resource, sys
-from flexlab.course.grading.batch import collect_submissions, grade_submissions
-grade_submissions(collect_submissions([sys.argv[1]]), sys.argv[2], timeout=60, jobs=1, output_limit=5_000_000,
-                  progress=False)
-print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)
-"""
-
-
-def grader_peak(tmp_path, name, cells):
-    write(tmp_path / name / "s" / "03_bode_analysis.ipynb", cells, 3)
-    done = subprocess.run([sys.executable, "-c", GRADER_PEAK, str(tmp_path / name), str(tmp_path / f"{name}-out")],
-                          capture_output=True, text=True, timeout=300)
-    assert done.returncode == 0, done.stderr[-2000:]
-    return int(done.stdout.split()[-1]), read_rows(tmp_path / f"{name}-out")[("s", "03_bode_analysis.ipynb")]
-
-
-def test_the_graders_memory_stays_within_the_output_limit_whatever_the_kernel_sends(tmp_path):
-    ordinary, _ = grader_peak(tmp_path, "ordinary", ["relative_degree_G = 2"])
-    hostile, row = grader_peak(tmp_path, "hostile", ["relative_degree_G = 2",
-                                                     "display({'text/plain': 'm' * 400_000_000}, raw=True)"])
-    assert row["status"] == "error" and "message larger than the output limit" in row["reason"]
-    assert hostile <= ordinary + 5_000_000 + 100 * 2**20, (ordinary, hostile)
-
-
-COMM = """from comm import create_comm
-channel = create_comm(target_name="flood")
-"""
-
-
-@pytest.mark.parametrize("name, cell, reason", [
-    # 200 buffers of 4 MB in one comm message: every frame below ZeroMQ's frame limit, 800 MB in all
-    ("buffers", COMM + "channel.send({}, buffers=[b'x' * 4_000_000] * 200)", "larger than the output limit"),
-    # comm messages below the limit, one after another: nbclient keeps every widget state it is sent
-    ("states", COMM + "for k in range(300):\n    channel.send({'state': {f'k{k}': 'x' * 4_000_000}})",
-     "the traffic limit"),
-])
-def test_the_graders_memory_is_bounded_per_message_not_per_frame(tmp_path, name, cell, reason):
-    ordinary, _ = grader_peak(tmp_path, "ordinary", ["relative_degree_G = 2"])
-    hostile, row = grader_peak(tmp_path, name, ["relative_degree_G = 2", cell, "print('after')"])
-    assert row["status"] == "error" and reason in row["reason"] and "cell 2" in row["reason"], row
-    assert float(row["score"]) == 1  # what was answered before is kept
-    assert hostile <= ordinary + 5_000_000 + 100 * 2**20, (ordinary, hostile)
-
-
-def test_a_notebooks_total_time_is_bounded_and_its_answers_kept(tmp_path):
-    sub = write(tmp_path / "s" / "slowpoke" / "03_bode_analysis.ipynb",
-                ["relative_degree_G = 2"] + ["import time\ntime.sleep(2.5)"] * 20, 3)
-    started = time.monotonic()
-    [grade] = grade_submissions(collect_submissions([sub]), tmp_path / "out", timeout=6, notebook_timeout=10,
-                                progress=False)
-    assert time.monotonic() - started < 40
-    assert grade.status == "timeout" and grade.reason.startswith("the notebook ran longer than 10 s in all")
-    assert grade.score == 1
-
-
-def test_one_grader_per_output_folder(tmp_path, capsys):
-    from flexlab.course.grading.locks import OutputLock
-
-    sub = write(tmp_path / "s" / "ann" / "03_bode_analysis.ipynb", ["relative_degree_G = 2"], 3)
-    holder = subprocess.Popen([sys.executable, "-c", "import sys, time\nfrom flexlab.course.grading.locks import OutputLock\n"
-                               f"with OutputLock({str(tmp_path / 'out')!r}):\n    print('held', flush=True)\n"
-                               "    time.sleep(60)"], stdout=subprocess.PIPE, text=True)
-    try:
-        assert holder.stdout.readline().strip() == "held"
-        for argv in (["grade", str(sub), "--out", str(tmp_path / "out"), "--no-progress"],
-                     ["gradebook", str(tmp_path / "out"), "--out", str(tmp_path / "out")]):
-            with pytest.raises(SystemExit) as exit_info:
-                main(argv)
-            err = capsys.readouterr().err
-            assert exit_info.value.code == 2 and f"another grader (PID {holder.pid}) is writing into" in err
-    finally:
-        holder.kill()
-        holder.communicate()  # waits, and closes its pipe
-    with OutputLock(tmp_path / "out"):  # free again once its holder is gone
-        pass
-
-
-def test_two_shards_graded_at_once_on_one_machine_share_no_uid(tmp_path):
-    subs = tmp_path / "subs"
-    write(subs / "a-threads" / "03_bode_analysis.ipynb",  # holds 230 threads (of its 256) while the other shard starts kernels
-          ["relative_degree_G = 2", "import threading, time\nstop = threading.Event()\n"
-           "threads = [threading.Thread(target=stop.wait) for _ in range(230)]\n"
-           "[t.start() for t in threads]\ntime.sleep(25)\nstop.set()"], 3)
-    for k in range(5):
-        write(subs / f"b{k}" / "03_bode_analysis.ipynb", ["relative_degree_G = 2\nrelative_degree_Gz = 4"], 3)
-    # sorted keys: a-threads, b0..b4; shard 1/2 = a-threads, b1, b3; shard 2/2 = b0, b2, b4
-    commands = [[sys.executable, "-m", "flexlab", "grade", str(subs), "--out", str(tmp_path / f"shard{k}"),
-                 "--shard", f"{k}/2", "--jobs", "1", "--timeout", "60", "--no-progress"] for k in (1, 2)]
-    first = subprocess.Popen(commands[0], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    time.sleep(6)  # the threads are up
-    second = subprocess.run(commands[1], capture_output=True, text=True, timeout=240)
-    first.communicate(timeout=240)
-    assert first.returncode == 0 and second.returncode == 0, second.stderr[-2000:]
-    rows = {**read_rows(tmp_path / "shard1"), **read_rows(tmp_path / "shard2")}
-    for k in range(5):
-        row = rows[(f"b{k}", "03_bode_analysis.ipynb")]
-        assert row["status"] == "ok" and float(row["score"]) == 2, row
-    assert rows[("a-threads", "03_bode_analysis.ipynb")]["status"] == "ok"
 
 
 def test_what_a_killed_grader_leaves_is_removed(tmp_path):

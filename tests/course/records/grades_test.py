@@ -1,10 +1,10 @@
-"""The records: CSV cells no spreadsheet runs, a round trip that keeps every cell, the journal."""
+"""Tests of flexlab.course.records.grades: grades.csv with cells no spreadsheet runs, kept whole, and its journal."""
 
 import csv
 
 import pytest
 
-from flexlab.course.text import neutralise, printable, restore
+from flexlab.course.text import printable
 from flexlab.course.records.grades import (CSV_COLUMNS, Grade, read_csv, read_grades, read_journal, write_csv,
                                            write_journal)
 
@@ -39,11 +39,6 @@ def test_a_header_is_neutralised_and_read_back_as_written(tmp_path):
     assert header == ["Student", "'=Lab 3.7A", "'@Lab: task 01", "-2"]
     back, rows = read_csv(tmp_path / "t.csv")
     assert back == columns and rows == [dict(zip(columns, ("ann", "1", "2", "3")))]
-
-
-def test_restore_undoes_exactly_the_apostrophe():
-    assert restore("'=x") == "=x" and restore("'plain") == "'plain" and restore("''=x") == "'=x"
-    assert all(restore(neutralise(c)) == c for c in CELLS)
 
 
 def test_names_that_are_not_utf8_are_written_with_escapes(tmp_path):

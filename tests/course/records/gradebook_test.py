@@ -11,7 +11,7 @@ from flexlab.cli import main
 from flexlab.course.records.gradebook import GradebookError, make_gradebook
 from flexlab.course.authoring.release import release_notebook
 
-NOTEBOOKS = Path(__file__).resolve().parent.parent / "notebooks"
+NOTEBOOKS = Path(__file__).resolve().parents[3] / "notebooks"
 
 ANSWERS = {  # student -> (relative degrees, written answers by question id)
     "ann": ((2, 4), {"3.1": "Antiresonance, then resonance.", "3.2": "Poles: 0.55, 50, a pair near 7.\nZeros: a pair "

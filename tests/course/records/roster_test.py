@@ -6,7 +6,7 @@ import os
 
 import pytest
 
-from course_grading_test import answer_cell, needs_sandbox, write
+from submissions import answer_cell, needs_sandbox, write
 
 from flexlab.cli import main
 from flexlab.course.records.lms import export_rows

@@ -24,7 +24,7 @@ from pathlib import Path
 import nbformat
 import pytest
 
-from course_grading_test import needs_sandbox
+from submissions import needs_sandbox
 from lms_files import (ASSIGNMENT, CANVAS_ASSIGNMENT_ID, canvas_download, canvas_gradebook,
                        moodle_download, moodle_worksheet, zipped_folder)
 

@@ -1,0 +1,74 @@
+"""Tests of flexlab.course.grading.execution: one sandboxed run bounds the grader's memory and the notebook's time.
+
+The grader's own memory stays within the output limit whatever a kernel sends (one huge message, many
+frames, a flood of widget states), and a notebook's total time is bounded with the answers before it kept.
+"""
+
+import subprocess
+import sys
+import time
+
+import pytest
+
+from flexlab.course.grading.batch import collect_submissions, grade_submissions
+from submissions import needs_sandbox, read_rows, write
+
+pytestmark = needs_sandbox
+
+
+GRADER_PEAK = """
+import resource, sys
+from flexlab.course.grading.batch import collect_submissions, grade_submissions
+grade_submissions(collect_submissions([sys.argv[1]]), sys.argv[2], timeout=60, jobs=1, output_limit=5_000_000,
+                  progress=False)
+print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)
+"""
+
+
+def grader_peak(tmp_path, name, cells):
+    write(tmp_path / name / "s" / "03_bode_analysis.ipynb", cells, 3)
+    done = subprocess.run([sys.executable, "-c", GRADER_PEAK, str(tmp_path / name), str(tmp_path / f"{name}-out")],
+                          capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    return int(done.stdout.split()[-1]), read_rows(tmp_path / f"{name}-out")[("s", "03_bode_analysis.ipynb")]
+
+
+def test_the_graders_memory_stays_within_the_output_limit_whatever_the_kernel_sends(tmp_path):
+    ordinary, _ = grader_peak(tmp_path, "ordinary", ["relative_degree_G = 2"])
+    hostile, row = grader_peak(tmp_path, "hostile", ["relative_degree_G = 2",
+                                                     "display({'text/plain': 'm' * 400_000_000}, raw=True)"])
+    assert row["status"] == "error" and "message larger than the output limit" in row["reason"]
+    assert hostile <= ordinary + 5_000_000 + 100 * 2**20, (ordinary, hostile)
+
+
+COMM = """from comm import create_comm
+channel = create_comm(target_name="flood")
+"""
+
+
+@pytest.mark.parametrize("name, cell, reason", [
+    # 200 buffers of 4 MB in one comm message: every frame below ZeroMQ's frame limit, 800 MB in all
+    ("buffers", COMM + "channel.send({}, buffers=[b'x' * 4_000_000] * 200)", "larger than the output limit"),
+    # comm messages below the limit, one after another: nbclient keeps every widget state it is sent
+    ("states", COMM + "for k in range(300):\n    channel.send({'state': {f'k{k}': 'x' * 4_000_000}})",
+     "the traffic limit"),
+])
+def test_the_graders_memory_is_bounded_per_message_not_per_frame(tmp_path, name, cell, reason):
+    ordinary, _ = grader_peak(tmp_path, "ordinary", ["relative_degree_G = 2"])
+    hostile, row = grader_peak(tmp_path, name, ["relative_degree_G = 2", cell, "print('after')"])
+    assert row["status"] == "error" and reason in row["reason"] and "cell 2" in row["reason"], row
+    assert float(row["score"]) == 1  # what was answered before is kept
+    assert hostile <= ordinary + 5_000_000 + 100 * 2**20, (ordinary, hostile)
+
+
+def test_a_notebooks_total_time_is_bounded_and_its_answers_kept(tmp_path):
+    sub = write(tmp_path / "s" / "slowpoke" / "03_bode_analysis.ipynb",
+                ["relative_degree_G = 2"] + ["import time\ntime.sleep(2.5)"] * 20, 3)
+    started = time.monotonic()
+    [grade] = grade_submissions(collect_submissions([sub]), tmp_path / "out", timeout=6, notebook_timeout=10,
+                                progress=False)
+    assert time.monotonic() - started < 40
+    assert grade.status == "timeout" and grade.reason.startswith("the notebook ran longer than 10 s in all")
+    assert grade.score == 1
+
+

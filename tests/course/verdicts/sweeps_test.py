@@ -1,0 +1,43 @@
+"""Tests of flexlab.course.verdicts.sweeps: a sweep re-measured on the rig, within stated bounds."""
+
+import json
+
+import numpy as np
+import pytest
+
+from flexlab import (VirtualLab, measure_frequency_response, sweep_frequencies)
+from flexlab.course.verdicts.answers import evaluate
+from flexlab.course.verdicts.kinds import encode
+from answer_corpus import (forms_of, assert_own_hint)
+
+
+@pytest.mark.parametrize("setting, value, said", [
+    ("settle_time", 1e4, "its settle_time is 10000 (at most 120)"),
+    ("max_settle", 600.0, "its max_settle is 600 (at most 120)"),
+    ("min_periods", 1000, "its min_periods is 1000 (at most 100)"),
+])
+def test_a_sweep_is_re_measured_only_within_stated_bounds(setting, value, said):
+    import time
+
+    fr = measure_frequency_response(VirtualLab(), [1.0, 5.0], progress=False)
+    form = json.loads(json.dumps(encode("frequency_response", fr)))
+    form["metadata"][setting] = value
+    started = time.monotonic()
+    [result] = evaluate(8, {"measured": form})
+    assert time.monotonic() - started < 5  # refused before anything is re-measured
+    assert not result.correct and said in result.message and result.criterion == "not verified"
+
+
+def test_a_sweep_through_standstill_is_refused_with_the_reason():
+    sweep = measure_frequency_response(VirtualLab(), [1.0, 5.0, 7.0], offset=0.0, progress=False)
+    [result] = evaluate(8, forms_of(8, {"measured": sweep}))
+    assert result.score == 0 and result.criterion == "through standstill" and "stiction" in result.message
+
+
+@pytest.mark.parametrize("task, values, name, phrase, criterion", [
+    (8, {"measured": measure_frequency_response(VirtualLab(), sweep_frequencies(16) / (2 * np.pi), progress=False)},
+     "measured", "look like Hz", "Hz for rad/s"),
+])
+def test_each_mistake_gets_its_own_hint(task, values, name, phrase, criterion, capsys):
+    """Sweeps: the mistake named, the same in the self-check and the grader, never a distance."""
+    assert_own_hint(task, values, name, phrase, criterion)
