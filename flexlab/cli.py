@@ -123,6 +123,13 @@ def _parser():
     grade.add_argument("--allow-real-rig", action="store_true",
                        help="let plausible recordings of a real rig earn points (they cannot be replayed; off by "
                             "default: the pack's rig is the virtual one)")
+    grade.add_argument("--rig", default="variant", choices=("variant", "shipped"),
+                       help="the virtual rig each notebook runs on: 'variant' (default), one of its own per student, "
+                            "its mechanical constants 0.5 to 1.5 %% from the shipped ones, drawn from a secret kept in "
+                            "--out/rig-secret; 'shipped': the constants the students' own rig has")
+    grade.add_argument("--rig-secret", default=None, metavar="FILE",
+                       help="the file with that secret (default --out/rig-secret, made on the first run); give every "
+                            "shard the same one")
     grade.add_argument("--lms", default=None, choices=_lms_names(),
                        help="SUBMISSION is this LMS's download as it gives it (its zip, or the folder it unpacks to): "
                             "each file is given to its student by the LMS's file names")
@@ -306,7 +313,8 @@ def _grade_held(args, fail, held):
     try:
         options = {k: v for k, v in (("notebook_timeout", notebook_timeout), ("verify_budget", verify_budget))
                    if v is not None}
-        options.update(allow_real_rig=args.allow_real_rig, late=late, times=times)
+        options.update(allow_real_rig=args.allow_real_rig, late=late, times=times, rig=args.rig,
+                       rig_secret=args.rig_secret)
         grades = grade_submissions(submissions, args.out, timeout=timeout, jobs=jobs, progress=not args.no_progress,
                                    limits=limits, sandbox=not args.no_sandbox, resume=args.resume, shard=shard,
                                    scratch=args.scratch, **options)

@@ -11,15 +11,46 @@ from __future__ import annotations
 
 import math
 import numbers
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
 
-__all__ = ["ShaftParams", "LabParams", "J_NOMINAL", "J_INCREASED", "check_number"]
+__all__ = ["ShaftParams", "LabParams", "J_NOMINAL", "J_INCREASED", "check_number", "VARIED", "VARIANT_SPREAD",
+           "RIG_VARIANT_ENV", "rig_variant_seed", "default_rig"]
 
 #: Inertia of each flywheel with its half shaft, kg m² (the manual's value).
 J_NOMINAL = 402e-6
 
 #: Task 6's increased inertia, kg m²: twice the nominal value.
 J_INCREASED = 804e-6
+
+#: The constants in which one rig differs from another of the kit (:meth:`LabParams.variant`): the mechanics.
+#: The motor's data-sheet constants (R, L, Kt, Ku), the control unit's (T1, Ts) and the limits are the same.
+VARIED = ("J1", "J2", "f", "d", "Kv1", "Kv2", "Mc", "Ms")
+#: How far a variant's constants lie from the shipped ones: each moved by this share at least and at most, up
+#: or down. At least 0.5 %, ten times the fit's standard error of the inertias and the spring: a fit tells
+#: the rigs apart. At most 1.5 %: a design right on the shipped rig (the fastest the specification allows
+#: included) stays right on every variant (tests/params_test.py tries 30).
+VARIANT_SPREAD = (0.005, 0.015)
+#: The environment variable that makes :class:`flexlab.VirtualLab` a variant: its seed (``flexlab grade`` sets
+#: it in each submission's kernel, from a secret of the grading run and the student).
+RIG_VARIANT_ENV = "FLEXLAB_RIG_VARIANT"
+
+
+def rig_variant_seed():
+    """The seed of the rig variant this process runs on (:data:`RIG_VARIANT_ENV`), or None: the shipped rig.
+
+    Raises
+    ------
+    ValueError
+        If the variable is set to anything but a whole number >= 0.
+    """
+    import os
+
+    text = os.environ.get(RIG_VARIANT_ENV, "").strip()
+    if not text:
+        return None
+    if not text.isdigit():
+        raise ValueError(f"{RIG_VARIANT_ENV} must be a whole number >= 0 (a rig variant's seed), got {text!r}")
+    return int(text)
 
 
 def check_number(name, value, *, minimum=0.0, inclusive=False, unit=""):
@@ -266,7 +297,45 @@ class LabParams:
             raise ValueError(f"{path}: unknown rig constants {unknown}; allowed are {sorted(known)}")
         return cls(**table)
 
+    def variant(self, seed):
+        """Another rig of the kit: each of :data:`VARIED` moved by 0.5 to 1.5 % (:data:`VARIANT_SPREAD`), up or down.
+
+        The same seed gives the same rig. Stiction stays at least the Coulomb friction.
+
+        Parameters
+        ----------
+        seed : int
+            A whole number >= 0.
+
+        Examples
+        --------
+        >>> shipped = LabParams()
+        >>> rig = shipped.variant(7)
+        >>> rig == shipped.variant(7), all(0.005 <= abs(getattr(rig, n) / getattr(shipped, n) - 1) <= 0.015
+        ...                                 for n in ("J1", "J2", "f"))
+        (True, True)
+        """
+        import numpy as np
+
+        if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0:
+            raise ValueError(f"seed must be a whole number >= 0, got {seed!r}")
+        rng = np.random.default_rng([int(seed), 0x7269])  # a stream of its own, apart from the ripple's seeds
+        least, most = VARIANT_SPREAD
+        shares = rng.uniform(least, most, len(VARIED)) * rng.choice([-1.0, 1.0], len(VARIED))
+        changed = {name: getattr(self, name) * (1.0 + float(share)) for name, share in zip(VARIED, shares)}
+        changed["Ms"] = max(changed["Ms"], changed["Mc"])
+        return replace(self, **changed)
+
     def nominal(self):
         """The closest nominal model: :class:`ShaftParams` with averaged inertias and friction."""
         return ShaftParams(J=(self.J1 + self.J2) / 2, R=self.R, Kt=self.Kt, Ku=self.Ku,
                            Kv=(self.Kv1 + self.Kv2) / 2, f=self.f, T1=self.T1)
+
+
+def default_rig():
+    """The constants of the rig this process measures, :class:`flexlab.VirtualLab`'s by default.
+
+    The shipped ones (``data/lab_params.toml``), or the variant :data:`RIG_VARIANT_ENV` names (in a graded run).
+    """
+    seed = rig_variant_seed()
+    return LabParams() if seed is None else LabParams().variant(seed)

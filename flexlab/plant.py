@@ -277,7 +277,8 @@ class VirtualLab(Plant):
     Parameters
     ----------
     lab : LabParams, optional
-        Rig constants; those of ``data/lab_params.toml`` by default.
+        Rig constants; by default those of ``data/lab_params.toml``, or, where the environment names a variant
+        (:data:`flexlab.params.RIG_VARIANT_ENV`: the grader sets it in each submission's kernel), that variant.
     seed : int, optional
         Seed of the torque ripple; the same seed gives the same recording.
 
@@ -295,7 +296,11 @@ class VirtualLab(Plant):
     CHUNK = 4096  # samples simulated ahead per pass; an event discards at most this much
 
     def __init__(self, lab=None, seed=0):
-        self.lab = LabParams() if lab is None else lab
+        from .params import default_rig, rig_variant_seed
+
+        #: The variant of the kit this rig is (:meth:`LabParams.variant`), or None: the constants given, or shipped.
+        self.variant = rig_variant_seed() if lab is None else None
+        self.lab = default_rig() if lab is None else lab
         if not isinstance(self.lab, LabParams):
             raise TypeError(f"lab must be a LabParams or None, got {type(self.lab).__name__}")
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
@@ -402,8 +407,8 @@ class VirtualLab(Plant):
         return self._run(u, z)
 
     def metadata(self):
-        return {"plant": self.name, "Ts": self.Ts, "seed": self.seed, "clipped_u": self.clipped["u"],
-                "clipped_z": self.clipped["z"]}
+        return {"plant": self.name, "Ts": self.Ts, "seed": self.seed, "variant": self.variant,
+                "clipped_u": self.clipped["u"], "clipped_z": self.clipped["z"]}
 
     def stepper(self, count):
         return _RigStepper(self, count)

@@ -21,7 +21,7 @@ from flexlab import (J_INCREASED, PI, LinearPlant, Recording, ShaftParams, Virtu
                      transfer_functions, zeros)
 from flexlab import LabParams
 from flexlab.course.verdicts.answers import encode_answers, evaluate, self_check
-from flexlab.identification import fit_frequency_response, fit_rig
+from flexlab.identification import breakaway_ramp, fit_frequency_response, fit_rig
 from flexlab.pi import fastest_design
 
 G, GZ = transfer_functions()
@@ -159,11 +159,13 @@ SIM_SWEEP = measure_frequency_response(LinearPlant(), OMEGAS, progress=False)
 
 # task 12: a student's measurements of the rig (short, to keep the corpus quick) and fits of them
 _RIG12 = VirtualLab(seed=0)
-DATA12 = {"sweep": measure_frequency_response(_RIG12, sweep_frequencies(12), progress=False),
+DATA12 = {"sweep": measure_frequency_response(_RIG12, sweep_frequencies(16), progress=False),
           "steps": record_profile("input_steps", _RIG12, hold=4.0),
           "load_steps": record_profile("disturbance_steps", _RIG12, hold=4.0)}
-FIT12 = fit_rig(DATA12["sweep"], [DATA12["steps"], DATA12["load_steps"]])
+RAMP12 = run_open_loop(_RIG12, *breakaway_ramp())  # not an answer: the fit's stiction comes from it
+FIT12 = fit_rig(DATA12["sweep"], [DATA12["steps"], DATA12["load_steps"]], ramp=RAMP12)
 FITTED12 = {name: FIT12.values[name] for name in FIT12.names}
+NO_RAMP12 = fit_rig(DATA12["sweep"], [DATA12["steps"], DATA12["load_steps"]])  # stiction left at the fit's guess
 _N = ShaftParams()
 NOMINAL12 = {"J1": _N.J, "J2": _N.J, "f": _N.f, "Kv1": _N.Kv, "Kv2": _N.Kv, "T1": _N.T1}
 FASTEST = fastest_design()
@@ -250,7 +252,9 @@ CORPUS = [
     # task 12: fitted constants judged by what they predict on the student's own (verified) measurements
     (12, {"fitted": FIT12.lab, **DATA12}, {"fitted": 1, "sweep": 1, "steps": 1, "load_steps": 1}),
     (12, {"fitted": FITTED12, **DATA12}, {"fitted": 1}),  # a dict of what was fitted, the rest as a fit starts
-    (12, {"fitted": LabParams(), **DATA12}, {"fitted": 1}),  # the rig's own constants (they ship with the pack)
+    (12, {"fitted": LabParams(), **DATA12}, {"fitted": 0}),  # the constants that ship with the pack: no fit
+    (12, {"fitted": {k: float(f"{getattr(LabParams(), k):.4g}") for k in FITTED12}, **DATA12}, {"fitted": 0}),
+    (12, {"fitted": NO_RAMP12.lab, **DATA12}, {"fitted": 0.5}),  # everything but the stiction
     (12, {"fitted": dict(fit_frequency_response(DATA12["sweep"]).values), **DATA12}, {"fitted": 0.5}),  # no friction
     (12, {"fitted": NOMINAL12, **DATA12}, {"fitted": 0}),
     (12, {"fitted": {**FITTED12, "J1": 2 * FITTED12["J1"]}, **DATA12}, {"fitted": 0}),

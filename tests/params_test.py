@@ -73,3 +73,60 @@ def test_check_number_inclusive_bound():
     assert math.isclose(check_number("x", 2.5, minimum=1.0), 2.5)
     with pytest.raises(ValueError, match=r"x must be a finite real number > 1 \(in V\), got 1.0"):
         check_number("x", 1, minimum=1.0, unit="V")
+
+
+# ---------------------------------------------------------------------------- the rig's variants (issue 31.6)
+
+def test_a_variant_moves_every_mechanical_constant_within_its_spread_and_nothing_else():
+    from flexlab import LabParams
+    from flexlab.params import VARIANT_SPREAD, VARIED
+
+    shipped = LabParams()
+    least, most = VARIANT_SPREAD
+    seen = set()
+    for seed in range(40):
+        rig = shipped.variant(seed)
+        assert rig == shipped.variant(seed) and rig.Ms >= rig.Mc
+        for field in fields(LabParams):
+            share = getattr(rig, field.name) / getattr(shipped, field.name) - 1
+            if field.name in VARIED and field.name != "Ms":
+                assert least - 1e-12 <= abs(share) <= most + 1e-12, (seed, field.name, share)
+                seen.add((field.name, share > 0))
+            elif field.name != "Ms":
+                assert share == 0, (seed, field.name)  # the motor's data sheet, the control unit, the limits
+    assert len(seen) == 2 * (len(VARIED) - 1)  # every constant both up and down
+    assert len({shipped.variant(seed).J1 for seed in range(40)}) == 40
+    with pytest.raises(ValueError, match="seed must be a whole number >= 0, got -1"):
+        shipped.variant(-1)
+
+
+def test_the_environment_names_the_rig_a_notebook_measures(monkeypatch):
+    from flexlab import LabParams, VirtualLab
+    from flexlab.params import RIG_VARIANT_ENV, default_rig
+
+    assert VirtualLab().lab == LabParams() and VirtualLab().metadata()["variant"] is None
+    monkeypatch.setenv(RIG_VARIANT_ENV, "17")
+    rig = VirtualLab(seed=3)
+    assert rig.lab == LabParams().variant(17) == default_rig() and rig.metadata()["variant"] == 17
+    assert VirtualLab(LabParams()).variant is None  # constants given are those constants
+    monkeypatch.setenv(RIG_VARIANT_ENV, "many")
+    with pytest.raises(ValueError, match="FLEXLAB_RIG_VARIANT must be a whole number >= 0"):
+        VirtualLab()
+
+
+def test_a_design_right_on_the_shipped_rig_stays_right_on_its_variants():
+    """The fastest design the specification allows (settling 3.0 s of 3.5 s on the shipped rig) meets task 10's
+    criteria on the rig's variants too: the spread is small enough that right work keeps its verdict."""
+    from flexlab import LabParams, VirtualLab, run_closed_loop
+    from flexlab.pi import check_on_rig, fastest_design
+    from flexlab.profiles import closed_loop_disturbance, reference_steps
+
+    design = fastest_design()
+    missed = []
+    for seed in range(30):
+        rig = LabParams().variant(seed)
+        for profile, signals in (("reference_steps", reference_steps), ("closed_loop_disturbance",
+                                                                        closed_loop_disturbance)):
+            run = run_closed_loop(VirtualLab(rig), design.discrete(), *signals())
+            missed += [(seed, c.name, c.reason) for c in check_on_rig(run, profile) if not c.passed]
+    assert not missed, missed

@@ -23,6 +23,16 @@ shard=${SLURM_ARRAY_TASK_ID:?run as a job array: sbatch --array=1-N grade.sbatch
 count=${SLURM_ARRAY_TASK_COUNT:?run as a job array: sbatch --array=1-N grade.sbatch ...}
 # the node's local disk for the sandboxes' scratch folders (Slurm's TMPDIR where the cluster sets one)
 scratch=${TMPDIR:-/tmp}
+# one secret for every shard, so that a student's rig variant does not depend on the shard that grades them:
+# the first task makes it (complete before it appears: a hard link either lands whole or fails)
+mkdir -p "$out"
+if [ ! -e "$out/rig-secret" ]; then
+    made=$(mktemp "$out/.rig-secret.XXXXXX")
+    od -An -tx1 -N32 /dev/urandom | tr -d ' \n' > "$made"
+    chmod 600 "$made"
+    ln "$made" "$out/rig-secret" 2>/dev/null || true
+    rm -f "$made"
+fi
 # FLEXLAB: how to call the pack (default: flexlab on the PATH, e.g. the course's venv activated)
 exec ${FLEXLAB:-flexlab} grade "$download" --out "$out/shard-$shard" --shard "$shard/$count" \
-    --jobs "${SLURM_CPUS_PER_TASK:-2}" --scratch "$scratch" --resume --no-progress "$@"
+    --jobs "${SLURM_CPUS_PER_TASK:-2}" --scratch "$scratch" --rig-secret "$out/rig-secret" --resume --no-progress "$@"

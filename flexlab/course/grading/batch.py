@@ -46,6 +46,7 @@ from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
 
+from ...params import RIG_VARIANT_ENV
 from ...tasks import LAST_TASK
 from ..records.feedback import feedback_page
 from ..files import MAX_NOTEBOOK_BYTES, MAX_RESULTS_BYTES, RESULTS_FILE, FileRefused, kind_of, read_regular
@@ -454,8 +455,9 @@ class _Batch:
     """The state of one grading run: options, journal, CSV and feedback pages."""
 
     def __init__(self, out_dir, timeout, jobs, output_limit, limits, sandboxed, progress, notebook_timeout,
-                 verify_budget, uid_base, allow_real_rig=False, late=None, times=None):
+                 verify_budget, uid_base, allow_real_rig=False, late=None, times=None, rig_secret=None):
         self.out_dir = Path(out_dir)
+        self.rig_secret = rig_secret  # bytes: each student's rig a variant drawn from it; None: the shipped rig
         self.timeout, self.jobs, self.output_limit = timeout, jobs, output_limit
         self.limits, self.sandboxed, self.progress = limits, sandboxed, progress
         self.notebook_timeout, self.verify_budget, self.uid_base = notebook_timeout, verify_budget, uid_base
@@ -508,17 +510,32 @@ class _Batch:
             self.designs.setdefault(grade.student, tuple(grade.design) if grade.design else None)
             self.awaited[grade.student].set()
 
-    def inputs(self, notebook, results):
+    def inputs(self, notebook, results, student):
         """The key of a run: a digest of everything its grade depends on (``--resume`` keeps a grade only if equal).
 
-        The notebook, the student's results file (task 10 reads task 7's design there), the settings that
-        change a verdict (time limits, the verification budget, real-rig recordings allowed, the memory) and
-        the grader's own code.
+        The notebook, the student's results file (task 10 reads task 7's design there), the rig it runs on,
+        the settings that change a verdict (time limits, the verification budget, real-rig recordings allowed,
+        the memory) and the grader's own code.
         """
         digest = hashlib.sha256()
-        for part in (notebook, results or b"", self.settings.encode("utf-8")):
+        rig = str(self.rig_variant(student)).encode("ascii")
+        for part in (notebook, results or b"", rig, self.settings.encode("utf-8")):
             digest.update(hashlib.sha256(part).digest())
         return digest.hexdigest()
+
+    def rig_variant(self, student):
+        """The seed of the rig variant ``student``'s notebooks run on (from the run's secret), or None: shipped."""
+        if self.rig_secret is None:
+            return None
+        name = student.encode("utf-8", "surrogateescape")
+        return int.from_bytes(hashlib.sha256(self.rig_secret + b"\0" + name).digest()[:4], "big")
+
+    def rig_of(self, student):
+        """The constants of the rig ``student``'s notebooks run on."""
+        from ...params import LabParams
+
+        seed = self.rig_variant(student)
+        return LabParams() if seed is None else LabParams().variant(seed)
 
     @property
     def settings(self):
@@ -536,7 +553,7 @@ class _Batch:
         except FileRefused:
             return False
         results, _ = _results_file(submission)
-        return data is not None and self.inputs(data, results) == grade.sha256
+        return data is not None and self.inputs(data, results, submission.student) == grade.sha256
 
     # -------------------------------------------------------------- grading one
     def invalid(self, submission, reason, sha=""):
@@ -558,7 +575,7 @@ class _Batch:
         if data is None:
             return self.invalid(submission, "the file disappeared before it was graded"), None
         results, problem = _results_file(submission)
-        sha = self.inputs(data, results)
+        sha = self.inputs(data, results, submission.student)
         try:
             nb = _read_notebook(data)
         except ValueError as exc:
@@ -571,7 +588,9 @@ class _Batch:
         notes += [note for note in (problem, unreadable) if note]
         scratch = self.scratch_root / f"{slot:03d}"
         shutil.rmtree(scratch, ignore_errors=True)
-        sandbox = Sandbox(scratch, self.limits, slot, self.sandboxed, self.uid_base)
+        seed = self.rig_variant(submission.student)
+        sandbox = Sandbox(scratch, self.limits, slot, self.sandboxed, self.uid_base,
+                          {RIG_VARIANT_ENV: None if seed is None else str(seed)})
         try:
             sandbox.prepare()
             (scratch / "submission.ipynb").write_bytes(data)
@@ -622,7 +641,7 @@ class _Batch:
                 loop = asyncio.get_running_loop()
                 results = await loop.run_in_executor(None, partial(
                     evaluate, submission.task, forms, None, self.verify_budget, state["results"], self.allow_real_rig,
-                    design=design if submission.task == 10 else None))
+                    design=design if submission.task == 10 else None, rig=self.rig_of(submission.student)))
         finally:
             await run.stop()
             self.runs.discard(run)
@@ -772,7 +791,7 @@ def cleanup(scratch=None):
 def grade_submissions(submissions, out_dir, timeout=300.0, jobs=None, output_limit=5_000_000, progress=True,
                       limits=None, sandbox=True, resume=False, shard=None, scratch=None,
                       notebook_timeout=NOTEBOOK_TIMEOUT, verify_budget=None, allow_real_rig=False, late=None,
-                      times=None):
+                      times=None, rig="variant", rig_secret=None):
     """Grade submissions, ``jobs`` at a time; keep ``grades.csv`` and the feedback pages up to date.
 
     Parameters
@@ -810,6 +829,13 @@ def grade_submissions(submissions, out_dir, timeout=300.0, jobs=None, output_lim
         late it came and the fraction of its points taken.
     times : dict, optional
         (student, file name) -> submission time, from an LMS's manifest; else the files' times.
+    rig : {"variant", "shipped"}
+        The virtual rig each notebook runs on: by default one of its own per student
+        (:meth:`flexlab.LabParams.variant`, drawn from a secret of the run), so that what is measured and
+        fitted is the student's own work; "shipped": the constants that ship with the pack.
+    rig_secret : str or Path, optional
+        The file holding that secret; default ``out_dir/rig-secret``, made on the first run and kept (so
+        ``--resume`` finds every student's rig again). Give every shard the same file.
 
     Returns
     -------
@@ -832,10 +858,42 @@ def grade_submissions(submissions, out_dir, timeout=300.0, jobs=None, output_lim
     with OutputLock(out_dir), (UidRange() if settings.separate_uids else contextlib.nullcontext()) as uids:
         batch = _Batch(out_dir, settings.timeout, settings.jobs, output_limit, limits or Limits(), sandbox, progress,
                        settings.notebook_timeout, settings.verify_budget, uids.base if uids else FIRST_UID,
-                       bool(allow_real_rig), late, times)
+                       bool(allow_real_rig), late, times, _rig_secret(rig, rig_secret, out_dir))
         done = _open_batch(batch, submissions, resume, shard)
         _run_batch(batch, submissions, done, settings.scratch)
     return sorted(batch.grades.values(), key=lambda g: _order(g.student, g.file))
+
+
+#: The secret the rig variants are drawn from, in the output folder unless ``--rig-secret`` names another file.
+RIG_SECRET = "rig-secret"
+
+
+def _rig_secret(rig, path, out_dir):
+    """The secret bytes of a run's rig variants (made in ``out_dir`` on its first run), or None: the shipped rig."""
+    import secrets
+
+    from ...atomicfile import write_atomic
+
+    if rig == "shipped":
+        if path is not None:
+            raise ValueError("--rig-secret is for --rig variant; --rig shipped grades on the shipped rig")
+        return None
+    if rig != "variant":
+        raise ValueError(f"--rig must be 'variant' or 'shipped', got {rig!r}")
+    given = path is not None
+    path = Path(path) if given else Path(out_dir) / RIG_SECRET
+    if kind_of(path) == "missing":
+        if given:
+            raise ValueError(f"--rig-secret {path} does not exist (leave it out, and the first run makes one in --out)")
+        write_atomic(path, secrets.token_hex(32) + "\n")
+        os.chmod(path, 0o600)
+    try:
+        text = read_regular(path, 4096, "--rig-secret").decode("ascii").strip()
+    except (FileRefused, UnicodeDecodeError) as exc:
+        raise ValueError(f"--rig-secret {path} cannot be read: {exc}") from None
+    if len(text) < 16:
+        raise ValueError(f"--rig-secret {path} holds {len(text)} characters: a secret needs at least 16")
+    return text.encode("ascii")
 
 
 @dataclass(frozen=True)

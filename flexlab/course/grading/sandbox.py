@@ -150,7 +150,7 @@ def _environment(scratch):
     }
 
 
-def kernel_argv(scratch, limits, uid=None, cgroup_wrapper=()):
+def kernel_argv(scratch, limits, uid=None, cgroup_wrapper=(), environment=None):
     """The command that starts a sandboxed ipykernel with ``{connection_file}`` in ``scratch``.
 
     Parameters
@@ -162,6 +162,8 @@ def kernel_argv(scratch, limits, uid=None, cgroup_wrapper=()):
         As root: the unprivileged uid the kernel runs under.
     cgroup_wrapper : sequence of str
         A prefix that moves the process into its cgroups before the rest is executed.
+    environment : dict, optional
+        Variables of this run's own, besides the sandbox's (the rig variant the kernel measures).
     """
     binds = _package_paths()
     args = ["bwrap"] + _system_binds()
@@ -178,7 +180,7 @@ def kernel_argv(scratch, limits, uid=None, cgroup_wrapper=()):
     args += ["--bind", scratch, scratch, "--chdir", scratch,
              "--unshare-pid", "--unshare-net", "--unshare-ipc", "--unshare-uts", "--unshare-cgroup-try",
              "--die-with-parent", "--new-session", "--clearenv"]
-    for key, value in _environment(scratch).items():
+    for key, value in {**_environment(scratch), **(environment or {})}.items():
         args += ["--setenv", key, value]
     inner = []
     if os.geteuid() == 0:
@@ -457,6 +459,8 @@ class Sandbox:
         As root, the kernel runs as ``uid_base + slot``: a grader takes a range of its own
         (:class:`flexlab.course.grading.locks.UidRange`), so that graders side by side never share a uid
         (``RLIMIT_NPROC`` counts per uid).
+    run_environment : dict
+        Variables of this run's own (the rig variant its kernel measures); a variable set to None is removed.
     """
 
     scratch: Path
@@ -464,6 +468,7 @@ class Sandbox:
     slot: int = 0
     enabled: bool = True
     uid_base: int = 60000
+    run_environment: dict = field(default_factory=dict)
 
     def __post_init__(self):
         self.scratch = Path(os.path.realpath(self.scratch))
@@ -505,12 +510,18 @@ class Sandbox:
         if not self.enabled:
             return _die_with_grader() + [sys.executable, "-m", "ipykernel_launcher", "-f", "{connection_file}"]
         wrapper = self._cgroups.wrapper() if self._cgroups else []
-        return kernel_argv(str(self.scratch), self.limits, self.uid, wrapper)
+        own = {k: v for k, v in self.run_environment.items() if v is not None}
+        return kernel_argv(str(self.scratch), self.limits, self.uid, wrapper, own)
 
     def environment(self):
         """Environment of an unsandboxed kernel (the sandbox sets its own)."""
         env = {k: v for k, v in os.environ.items() if not k.startswith("JPY_")}
         env.update({k: v for k, v in _environment(str(self.scratch)).items() if k not in ("PATH", "HOME")})
+        for key, value in self.run_environment.items():
+            if value is None:
+                env.pop(key, None)
+            else:
+                env[key] = value
         return env
 
     def oom_kills(self):

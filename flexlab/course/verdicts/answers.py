@@ -19,7 +19,7 @@ import json
 import math
 from dataclasses import dataclass, field
 
-from ...params import J_INCREASED
+from ...params import J_INCREASED, rig_variant_seed
 from ...tasks import EXTENSION_TASKS  # re-exported: the tasks whose points are reported apart
 from .kinds import KINDS, encode, judge
 from .verdict import Context
@@ -117,7 +117,8 @@ ANSWERS = {
          Answer(12, "load_steps", 1, "recording", "record the disturbance-step profile on the rig",
                 ("disturbance_steps", _RIG, False)),
          Answer(12, "fitted", 3, "fitted_constants", "fit the constants with fit_rig on sweep, steps and load_steps "
-                                                     "and hand in fit.lab", ("sweep", ("steps", "load_steps")))),
+                                                     "(and the breakaway ramp, for the stiction) and hand in fit.lab",
+                ("sweep", ("steps", "load_steps")))),
 }
 
 
@@ -174,7 +175,7 @@ def same_design(a, b):
     return all(same_figures(x, y) for x, y in zip(a, b))
 
 
-def evaluate(task, forms, context=None, budget=None, results=None, allow_real_rig=False, design=None):
+def evaluate(task, forms, context=None, budget=None, results=None, allow_real_rig=False, design=None, rig=None):
     """Judge the JSON forms of a task's answers; one :class:`Result` per answer of the task.
 
     Parameters
@@ -194,6 +195,9 @@ def evaluate(task, forms, context=None, budget=None, results=None, allow_real_ri
     design : (float, float) or (), optional
         Task 10: the task-7 design to judge against (the one the student's 07 notebook in the same batch
         produced; ``()`` when it produced none), instead of the results file's.
+    rig : LabParams, optional
+        The virtual rig's constants the notebook ran on (the grader's variant for its student); default the
+        context's.
     """
     from dataclasses import replace
 
@@ -202,6 +206,8 @@ def evaluate(task, forms, context=None, budget=None, results=None, allow_real_ri
         context = replace(context, budget=float(budget))
     if allow_real_rig:
         context = replace(context, allow_real_rig=True)
+    if rig is not None:
+        context = replace(context, rig=rig)
     both = []
     if task == 10 and design is not None:
         context = replace(context, design=tuple(design) or None)
@@ -311,6 +317,22 @@ def check(task, params=None, results_file=None, **values):
             print(verdict_line(result))
         for note in result.notes:
             print(f"  note: {note}")
+    if task not in _RIG_NOTED and any(_on_the_rig(r.answer) for r in results) and rig_variant_seed() is None:
+        _RIG_NOTED.add(task)  # said once a session: it holds for every rig answer of the task
+        print(f"  note: {RIG_NOTE}")
+
+
+#: What the self-check says once of a task measured on the rig (the grader's rig is another).
+RIG_NOTE = ("the grader runs this notebook on a rig of its own, a little off the one you measure here (each "
+            "student's is another): measure and fit in the notebook, and right work stays right there; a "
+            "measurement loaded from a file does not count.")
+_RIG_NOTED = set()
+
+
+def _on_the_rig(answer):
+    """Whether an answer is measured on the virtual rig (so the grader's own rig gives it other numbers)."""
+    return answer.kind in ("frequency_response", "fitted_constants") or (
+        answer.kind == "recording" and answer.reference[1] == _RIG)
 
 
 def verdict_line(result):

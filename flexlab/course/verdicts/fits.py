@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 import numbers
+from functools import lru_cache
 
 import numpy as np
 
@@ -44,29 +45,72 @@ def encode_constants(value):
 
 # ---------------------------------------------------------------------------- judge
 
-def judge_fitted(name, data, others, context, data_names):
-    """Fitted rig constants, judged by what they achieve on the student's own (verified) measurements."""
+#: The ripple's seed of the grader's own fresh measurements (apart from any a notebook uses).
+FRESH_SEED = 1_000_003
+
+
+@lru_cache(maxsize=8)
+def fresh_measurements(rig):
+    """What the grader measures on ``rig`` itself to judge a fit: a sweep, both step profiles and a breakaway ramp.
+
+    New data (another ripple's seed than the student's), which no fit has seen: short, a third of a second.
+    """
+    from ...experiment import record_profile, run_open_loop
+    from ...frequency import measure_frequency_response, sweep_frequencies
+    from ...identification import breakaway_ramp
+    from ...plant import VirtualLab
+
+    plant = VirtualLab(rig, seed=FRESH_SEED)
+    sweep = measure_frequency_response(plant, sweep_frequencies(12), progress=False)
+    steps = [record_profile(profile, plant, hold=4.0) for profile in ("input_steps", "disturbance_steps")]
+    return sweep, steps, run_open_loop(plant, *breakaway_ramp())
+
+
+def _is_shipped(values):
+    """Whether the answer holds the rig's shipped constants (data/lab_params.toml) where it names the mechanics."""
+    from ...params import VARIED, LabParams
+
+    shipped = LabParams()
+    named = [k for k in VARIED if k in values]
+    return len(named) >= 3 and all(math.isclose(values[k], getattr(shipped, k), rel_tol=1e-9) for k in named)
+
+
+def _breaks_away_where_the_rig_does(lab, ramp):
+    """Whether the stiction ``lab`` says puts the breakaway voltage where a ramp on the rig finds it."""
+    from ...identification import breakaway_voltage
+
+    voltage, resolution = breakaway_voltage(ramp)
+    return abs(lab.Ms * lab.R / lab.Kt - voltage) <= 2 * resolution
+
+
+def _read_constants(name, data):
+    """(the answer's LabParams, the values it names) or (None, the verdict that says why it cannot be read)."""
     from dataclasses import fields, replace
 
-    from ...identification import fit_rig, prediction_errors, starting_point
+    from ...identification import starting_point
     from ...params import LabParams
-    from ...recording import Recording
 
     bad = unreadable(name, data)
     if bad:
-        return bad
+        return None, bad
     if data.get("type") != "constants" or not isinstance(data.get("values"), dict):
-        return wrong(f"{name} must be a LabParams (fit.lab) or a dict of the rig's constants.", "form")
+        return None, wrong(f"{name} must be a LabParams (fit.lab) or a dict of the rig's constants.", "form")
     known = {f.name for f in fields(LabParams)}
     unknown = sorted(str(k) for k in data["values"] if k not in known)
     if unknown:
-        return wrong(f"{name} names {quoted(', '.join(unknown), 80)}: not constants of the rig (the fields of "
-                      "LabParams).", "form")
+        return None, wrong(f"{name} names {quoted(', '.join(unknown), 80)}: not constants of the rig (the fields "
+                           "of LabParams).", "form")
     try:  # what the answer does not name stays where a fit starts: nominal values and guesses
         values = {k: int(v) if k == "encoder_counts" else float(v) for k, v in data["values"].items()}
-        lab = replace(starting_point(), **values)
+        return replace(starting_point(), **values), values
     except (TypeError, ValueError) as exc:
-        return wrong(f"{name} is not a valid set of constants ({exc}).", "form")
+        return None, wrong(f"{name} is not a valid set of constants ({exc}).", "form")
+
+
+def _students_data(name, others, data_names):
+    """(sweep, recordings) the answer was fitted to, or (None, the verdict that says what is missing)."""
+    from ...recording import Recording
+
     sweep_name, recording_names = data_names
     sweep = decode_sweep(others.get(sweep_name))
     recordings = []
@@ -76,25 +120,59 @@ def judge_fitted(name, data, others, context, data_names):
             recordings.append(Recording(columns["t"], columns["r"], columns["u"], columns["z"], columns["y"],
                                         dict(metadata)))
     if sweep is None or len(recordings) != len(recording_names):
-        return wrong(f"{name} is judged on the measurements it was fitted to: {sweep_name} and "
-                      f"{' and '.join(recording_names)} must be defined.", "no data")
+        return None, wrong(f"{name} is judged on the measurements it was fitted to: {sweep_name} and "
+                           f"{' and '.join(recording_names)} must be defined.", "no data")
     samples = sum(len(r.t) for r in recordings)
     if samples > FIT_SAMPLES:
-        return wrong(f"{name} could not be verified: {' and '.join(recording_names)} hold {samples} samples, more "
-                      f"than the grader fits ({FIT_SAMPLES}; record the profiles with their default hold).",
-                      "not verified")
-    pack = fit_rig(sweep, recordings)
-    theirs, ours = prediction_errors(lab, sweep, recordings), prediction_errors(pack.lab, sweep, recordings)
-    nominal = prediction_errors(context.params, sweep, recordings)
+        return None, wrong(f"{name} could not be verified: {' and '.join(recording_names)} hold {samples} samples, "
+                           f"more than the grader fits ({FIT_SAMPLES}; record the profiles with their default "
+                           "hold).", "not verified")
+    return (sweep, recordings), None
+
+
+def judge_fitted(name, data, others, context, data_names):
+    """Fitted rig constants, judged by how well they predict fresh measurements of the rig the notebook ran on.
+
+    The rig is measured anew (:func:`fresh_measurements`: data no fit has seen); the answer's prediction
+    errors there are compared with those of the pack's own fit of the student's (verified) measurements: within
+    :data:`.policy.FIT_FACTOR` of them on every measurement, and the stiction where a ramp finds the breakaway,
+    full points; three times closer than the nominal model, half. The constants that ship with the pack earn
+    nothing: the grader's rig is another (:meth:`flexlab.LabParams.variant`).
+    """
+    from dataclasses import replace
+
+    from ...identification import fit_rig, prediction_errors
+
+    lab, values = _read_constants(name, data)
+    if lab is None:
+        return values
+    if _is_shipped(values):
+        return wrong(f"{name} holds the constants that ship with the pack (data/lab_params.toml, the rig's column of "
+                     "the notebook's table), not what your measurements say: the grader runs this notebook on a rig "
+                     "of its own, whose constants differ. Hand in what your fit found (fit.lab).", "shipped constants")
+    measured, problem = _students_data(name, others, data_names)
+    if problem is not None:
+        return problem
+    context.charge()
+    pack = fit_rig(*measured)
+    context.charge()
+    sweep, recordings, ramp = fresh_measurements(context.rig)
+
+    def errors(candidate):
+        return prediction_errors(candidate, sweep, recordings)
+
+    theirs, ours, nominal = errors(lab), errors(pack.lab), errors(context.params)
     shown = ", ".join(f"{k} {theirs[k]:.3g} (the pack's fit {ours[k]:.3g})" for k in theirs)
     worse = [k for k in theirs if not theirs[k] <= FIT_FACTOR * ours[k]]
+    if not worse and _breaks_away_where_the_rig_does(lab, ramp):
+        return right(f"{name} predicts fresh measurements of the rig (a new sweep, both step profiles and a "
+                     f"breakaway ramp, which no fit has seen) as well as the pack's own fit of your data (RMS errors: "
+                     f"{shown}; at most {FIT_FACTOR:g}x).")
     if not worse:
-        return right(f"{name} predicts your measurements as well as the pack's own fit of the same data (RMS errors: "
-                      f"{shown}; at most {FIT_FACTOR:g}x).")
-
-    def badness(candidate):  # how many times the pack's errors, summed over the measurements it misses
-        errors = prediction_errors(candidate, sweep, recordings)
-        return sum(errors[k] / ours[k] for k in worse)
+        return Verdict(False, f"{name} predicts fresh measurements of the rig as well as the pack's own fit of your "
+                              "data, but its stiction Ms does not put the breakaway where the rig breaks loose from "
+                              "rest: fit Ms with a slow ramp from rest (fit_rig(..., ramp=...)). Half the points.",
+                       0.5, "stiction")
 
     def with_the_packs(key):
         changed = {key: pack.values[key]}
@@ -107,15 +185,18 @@ def judge_fitted(name, data, others, context, data_names):
     # the mistake is, of the constants that really differ from what the data say (beyond three of the fit's
     # standard errors), the one whose value from the data would mend the most: once mended, it is not named again
     def differs(key):
-        return abs(getattr(lab, key) - pack.values[key]) > 3 * max(pack.errors.get(key, 0.0), 1e-6 * abs(pack.values[key]))
+        return abs(getattr(lab, key) - pack.values[key]) > 3 * max(pack.errors.get(key, 0.0),
+                                                                    1e-6 * abs(pack.values[key]))
+
+    def badness(candidate):  # how many times the pack's errors, summed over the measurements it misses
+        return sum(errors(candidate)[k] / ours[k] for k in worse)
 
     suspects = [k for k in pack.names if differs(k)] or list(pack.names)
     culprit = min(suspects, key=lambda k: badness(with_the_packs(k)))
     high = getattr(lab, culprit) > pack.values[culprit]
-    misses = ", ".join(worse)
-    said = (f"{name} predicts your measurements ({misses}) less well than the pack's own fit of the same data (at most "
-            f"{FIT_FACTOR:g} times its errors). What mends it most is {culprit}: yours is "
-            f"{'above' if high else 'below'} what the data say")
+    said = (f"{name} predicts fresh measurements of the rig ({', '.join(worse)}) less well than the pack's own fit of "
+            f"your data (at most {FIT_FACTOR:g} times its errors). What mends it most is {culprit}: yours is "
+            f"{'above' if high else 'below'} what your data say")
     if all(theirs[k] * 3 <= nominal[k] for k in theirs):
         return Verdict(False, said + " (still three times closer than the nominal model: half the points).", 0.5,
                        "fit")

@@ -68,10 +68,10 @@ def _recognise_profile(columns, Ts):
     return None, None
 
 
-def _replay(kind, columns, metadata, context, params=None):
+def _replay(kind, columns, metadata, context, params=None, rig=None):
     """The speeds the named plant gives for the recorded inputs (open loop), or None.
 
-    ``params``: the simulator's constants, if not the context's.
+    ``params``: the simulator's constants, ``rig`` the virtual rig's, if not the context's.
     """
     from ...experiment import run_open_loop
     from ...plant import LinearPlant, VirtualLab
@@ -83,11 +83,26 @@ def _replay(kind, columns, metadata, context, params=None):
         seed = metadata.get("seed", 0)
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
             return None
-        plant = VirtualLab(seed=seed)
+        plant = VirtualLab(context.rig if rig is None else rig, seed=seed)
     try:
         return run_open_loop(plant, columns["u"], columns["z"]).y
     except ValueError:
         return None
+
+
+def shipped_rig_message(name, context, made_on):
+    """The verdict on a measurement made on the rig as it ships where another was graded on, else None.
+
+    ``made_on(rig)`` says whether the measurement is that rig's.
+    """
+    from ...params import LabParams
+
+    shipped = LabParams()
+    if context.rig == shipped or not made_on(shipped):
+        return None
+    return wrong(f"{name} was measured on the virtual rig as it ships, not on the rig this notebook was graded on: "
+                 "the grader runs every notebook on a rig of its own (a few per cent from the shipped constants), "
+                 "so measure in the notebook itself rather than load a saved measurement.", "not this rig")
 
 
 def _same(a, b):
@@ -207,8 +222,10 @@ def judge_recording(name, data, context, profile, plant, closed):
                           "rig.", "relabelled")
         if claimed == "virtual rig":  # the label exactly: "virtual rig " is another plant's
             if not _same(_replay("virtual rig", columns, metadata, context), y):
-                return wrong(f"{name} is not the virtual rig's response to its own inputs (replayed with seed "
-                              f"{metadata.get('seed', 0)}, the speeds differ).", "not genuine")
+                shipped = shipped_rig_message(name, context, lambda rig: _same(
+                    _replay("virtual rig", columns, metadata, context, rig=rig), y))
+                return shipped or wrong(f"{name} is not the virtual rig's response to its own inputs (replayed "
+                                        f"with seed {metadata.get('seed', 0)}, the speeds differ).", "not genuine")
         elif claimed == "simulator":
             return wrong(f"{name} says it was made on the simulator; the task asks for the rig.", "plant")
         else:

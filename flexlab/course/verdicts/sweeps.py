@@ -11,6 +11,7 @@ import numpy as np
 from ..text import quoted
 from .encoding import describe, error, jsonable_metadata
 from .policy import REPLAY_BOUNDS
+from .recordings import shipped_rig_message
 from .verdict import BudgetedPlant, right, unreadable, wrong
 
 __all__ = ["encode_frequency_response", "sweep_arrays", "decode_sweep", "judge_frequency_response"]
@@ -33,12 +34,12 @@ def encode_frequency_response(value):
 
 # ---------------------------------------------------------------------------- judge
 
-@lru_cache(maxsize=8)
-def _rig_features():
+@lru_cache(maxsize=64)
+def _rig_features(lab):
     from ...model import antiresonance_frequency, resonance_frequency
     from ...plant import VirtualLab
 
-    rig = VirtualLab().linear_model()[0, 0]
+    rig = VirtualLab(lab).linear_model()[0, 0]
     return antiresonance_frequency(rig), resonance_frequency(rig)
 
 
@@ -114,11 +115,15 @@ def judge_frequency_response(name, data, context):
                       "(measure with the default settings).", "not verified")
     seed = metadata.get("seed", 0)
     if metadata.get("plant") == "virtual rig" and isinstance(seed, int) and not isinstance(seed, bool) and seed >= 0:
-        again = measure_frequency_response(BudgetedPlant(VirtualLab(seed=seed), context), requested, progress=False,
-                                           **settings)
-        if not (np.array_equal(again.omega, omega) and np.allclose(again.response, response, rtol=1e-9, atol=0)):
-            return wrong(f"{name} is not what the virtual rig gives at these frequencies (measured again, it differs).",
-                          "not genuine")
+        def made_on(rig):
+            again = measure_frequency_response(BudgetedPlant(VirtualLab(rig, seed=seed), context), requested,
+                                               progress=False, **settings)
+            return np.array_equal(again.omega, omega) and np.allclose(again.response, response, rtol=1e-9, atol=0)
+
+        if not made_on(context.rig):
+            return shipped_rig_message(name, context, made_on) or wrong(
+                f"{name} is not what the virtual rig gives at these frequencies (measured again, it differs).",
+                "not genuine")
     else:
         again = measure_frequency_response(BudgetedPlant(LinearPlant(context.params), context), requested,
                                            progress=False, **settings)
@@ -132,7 +137,7 @@ def judge_frequency_response(name, data, context):
         w_ar, w_r = measured.antiresonance(), measured.resonance()
     except (ValueError, np.linalg.LinAlgError):
         w_ar = w_r = math.nan
-    ar, r = _rig_features()
+    ar, r = _rig_features(context.rig)
     near = np.count_nonzero((requested >= 4) & (requested <= 8))
     near_in_hz = np.count_nonzero((2 * np.pi * requested >= 4) & (2 * np.pi * requested <= 8))
     if not (abs(w_ar / ar - 1) < 0.03 and abs(w_r / r - 1) < 0.03) and near_in_hz >= max(5, 3 * near):

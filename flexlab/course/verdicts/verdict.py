@@ -32,6 +32,9 @@ class Context:
     allow_real_rig : bool
         Whether recordings of a real rig (any plant label but the simulator's and the virtual rig's)
         may earn points, when plausible (``flexlab grade --allow-real-rig``; off by default).
+    rig : LabParams
+        The virtual rig's constants the notebook ran on: the grader's variant for this student, or (default)
+        the rig of this process (:func:`flexlab.params.default_rig`: in a notebook, the shipped one).
     """
 
     def started(self):
@@ -53,10 +56,15 @@ class Context:
     deadline: float = None
     design: tuple = None
     allow_real_rig: bool = False
+    rig: object = None
 
     def __post_init__(self):
-        from ...params import ShaftParams
+        from ...params import LabParams, ShaftParams, default_rig
         from ...pi import DesignSpec
+
+        object.__setattr__(self, "rig", default_rig() if self.rig is None else self.rig)
+        if not isinstance(self.rig, LabParams):
+            raise TypeError(f"rig must be a LabParams, got {type(self.rig).__name__}")
 
         object.__setattr__(self, "params", ShaftParams() if self.params is None else self.params)
         object.__setattr__(self, "spec", DesignSpec() if self.spec is None else self.spec)

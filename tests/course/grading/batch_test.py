@@ -634,3 +634,53 @@ def test_a_download_with_no_notebooks_is_refused(tmp_path, capsys):
     with pytest.raises(SystemExit) as exit_info:
         main(["grade", str(tmp_path / "subs"), "--out", str(tmp_path / "out")])
     assert exit_info.value.code == 2 and "unpack the download first" in capsys.readouterr().err
+
+
+# ---------------------------------------------------------------------------- the grader's rig (issue 31.6)
+
+RIG_CELLS = ["from flexlab import LabParams, VirtualLab, record_profile",
+             "rig = VirtualLab(LabParams()) if SHIPPED else VirtualLab()\n"
+             "measured = record_profile('input_steps', rig, hold=4.0)\n"
+             "measured_load = record_profile('disturbance_steps', rig, hold=4.0)",
+             "import os\nprint('variant', os.environ.get('FLEXLAB_RIG_VARIANT'), rig.variant)"]
+
+
+def test_each_student_is_graded_on_a_rig_of_their_own_kept_by_resume(tmp_path):
+    subs = tmp_path / "subs"
+    for student, shipped in (("ann", False), ("ben", False), ("cat", True)):
+        write(subs / student / "09_rig_step_responses.ipynb", [f"SHIPPED = {shipped}"] + RIG_CELLS, 9)
+    out = tmp_path / "out"
+    assert main(["grade", str(subs), "--out", str(out), "--no-progress", "--timeout", "120"]) == 0
+    secret = out / "rig-secret"
+    assert secret.stat().st_mode & 0o777 == 0o600 and len(secret.read_text().strip()) == 64
+    rows = read_rows(out)
+    assert float(rows[("ann", "09_rig_step_responses.ipynb")]["score"]) == 4  # measured in the notebook: right
+    assert float(rows[("ben", "09_rig_step_responses.ipynb")]["score"]) == 4
+    assert float(rows[("cat", "09_rig_step_responses.ipynb")]["score"]) == 0  # the shipped rig's recordings
+    page = (out / rows[("cat", "09_rig_step_responses.ipynb")]["feedback"]).read_text(encoding="utf-8")
+    assert "measured on the virtual rig as it ships, not on the rig this notebook was graded on" in page
+    from flexlab.course.records.grades import read_journal
+
+    journal = read_journal(out)
+    before = {key: grade.sha256 for key, grade in journal.items()}
+    assert main(["grade", str(subs), "--out", str(out), "--no-progress", "--timeout", "120", "--resume"]) == 0
+    assert {key: grade.sha256 for key, grade in read_journal(out).items()} == before  # the same rigs again
+    # another secret is other rigs: nothing is kept, and on the shipped rig the saved recordings count
+    other = tmp_path / "other-secret"
+    other.write_text("0123456789abcdef0123456789abcdef\n")
+    assert main(["grade", str(subs), "--out", str(out), "--no-progress", "--resume", "--rig-secret", str(other)]) == 0
+    assert all(read_journal(out)[key].sha256 != sha for key, sha in before.items())
+    assert main(["grade", str(subs), "--out", str(tmp_path / "shipped"), "--no-progress", "--rig", "shipped"]) == 0
+    assert all(float(r["score"]) == 4 for r in read_rows(tmp_path / "shipped").values())
+
+
+def test_a_rig_secret_that_is_missing_or_too_short_is_named(tmp_path, capsys):
+    sub = write(tmp_path / "s" / "ann" / "09_rig_step_responses.ipynb", ["x = 1"], 9)
+    short = tmp_path / "short"
+    short.write_text("abc\n")
+    for argv, said in ((["--rig-secret", str(tmp_path / "none")], "does not exist"),
+                       (["--rig-secret", str(short)], "holds 3 characters: a secret needs at least 16"),
+                       (["--rig", "shipped", "--rig-secret", str(short)], "--rig-secret is for --rig variant")):
+        with pytest.raises(SystemExit):
+            main(["grade", str(sub), "--out", str(tmp_path / "out"), "--no-progress", *argv])
+        assert said in capsys.readouterr().err

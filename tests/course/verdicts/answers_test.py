@@ -1,5 +1,8 @@
 """Tests of flexlab.course.verdicts.answers: the self-check equal to the grader over the whole corpus, the task table."""
 
+import json
+import os
+
 import pytest
 
 from flexlab import (J_INCREASED, PI, ShaftParams, VirtualLab, check, poles, reference_steps, run_closed_loop,
@@ -95,3 +98,36 @@ def test_every_verdict_of_the_corpus_is_the_golden_one():
         found[f"{k:03d}-task{task:02d}"] = [[r.answer.name, round(r.score, 9), r.criterion, r.message,
                                              sorted(r.notes)] for r in evaluate(task, forms_of(task, values))]
     golden("corpus_verdicts", found)
+
+
+# ---------------------------------------------------------------------------- the grader's rig variants (31.6)
+
+VARIANT_CORPUS = """
+import json, sys
+import answer_corpus
+from flexlab.course.verdicts.answers import evaluate
+shares = [{r.answer.name: round(r.score / r.answer.points, 9) if r.answer.points else 0.0
+           for r in evaluate(task, answer_corpus.forms_of(task, values))} for task, values, _ in answer_corpus.CORPUS]
+json.dump(shares, sys.stdout)
+"""
+
+#: The variants every run tries; FLEXLAB_FULL_VARIANTS=1 (the CI's full run) tries 20.
+VARIANTS = list(range(20)) if os.environ.get("FLEXLAB_FULL_VARIANTS") else [3, 11]
+
+
+@pytest.mark.parametrize("seed", VARIANTS)
+def test_right_work_keeps_its_verdict_on_every_rig_variant(seed):
+    """The corpus made on a variant of the rig (as a graded notebook measures it) and judged there: the same
+    verdicts as on the shipped rig, wrong answers included (the constants that ship with the pack earn nothing)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    tests = Path(__file__).resolve().parents[2]
+    done = subprocess.run([sys.executable, "-c", VARIANT_CORPUS], capture_output=True, text=True, timeout=900,
+                          env={**os.environ, "FLEXLAB_RIG_VARIANT": str(seed), "PYTHONPATH": str(tests)})
+    assert done.returncode == 0, done.stderr[-3000:]
+    found = json.loads(done.stdout)
+    differ = [(k, task, name, share, found[k][name]) for k, (task, _, expected) in enumerate(CORPUS)
+              for name, share in expected.items() if found[k][name] != pytest.approx(share)]
+    assert not differ, differ

@@ -60,7 +60,16 @@ def test_the_design_share_the_budget_and_the_replay_bounds_are_stated_as_the_con
 def test_the_real_rig_and_fit_margins_are_stated_as_the_constants_are():
     readme = _readme()
     assert f"within {_percent(REAL_RIG_TOLERANCE)} RMS of the model's prediction" in readme
-    assert f"(within {FIT_FACTOR:g}x: full points;" in readme
+    assert f"(within {FIT_FACTOR:g}x, the stiction" in readme
+
+
+def test_the_rig_variants_spread_is_stated_as_the_constant_is():
+    from flexlab.params import VARIANT_SPREAD
+
+    least, most = (100 * share for share in VARIANT_SPREAD)
+    assert f"moved up or down by {least:g} to {most:g} %" in _readme()
+    for name in ("08_frequency_response", "09_rig_step_responses", "10_pi_verification", "12_model_identification"):
+        assert f"lie up to {most:g} % off the ones you measure here" in _notebook_text(f"{name}.ipynb"), name
 
 
 @pytest.mark.parametrize("got, want, same", [
