@@ -23,6 +23,13 @@ rig without friction and ripple this model and a sweep agree to 0.05 % and 0.05�
 Torques and inertias scale together (a response from u alone cannot tell the inertias in kg m² without a
 torque in N m), so the motor's constants (R, L, Kt, Ku: its data sheet) are taken as given.
 
+A fit never fails silently: it starts from the spring and inertias the measured antiresonance and resonance
+give (:func:`start_from_response`), and refuses with a :class:`FitError` that names the reason when the data
+cannot be fitted (a bad point, too few distinct frequencies, a sample time that does not match, a recording
+that does not start at rest) or the result cannot be trusted (a constant at the edge of its range, constants
+the data cannot tell apart, found by the singular values of the Jacobian, or a residual far above the points'
+uncertainty: data that are not a sweep of this rig from u).
+
 The intervals are honest about what the data can say. A sweep's points count with their measured
 spread and the sweep's settling tolerance (the transient it may leave), and the intervals widen when
 the residual is larger than that. A step recording's samples are not independent (the ripple is
@@ -38,14 +45,25 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-__all__ = ["FREQUENCY_FIT", "STEP_FIT", "measured_response", "simulated_speed", "breakaway_ramp",
-           "breakaway_voltage", "Fit", "starting_point", "fit_frequency_response", "fit_step_responses", "fit_rig",
-           "prediction_errors"]
+__all__ = ["FREQUENCY_FIT", "STEP_FIT", "FitError", "measured_response", "simulated_speed", "breakaway_ramp",
+           "breakaway_voltage", "Fit", "starting_point", "start_from_response", "fit_frequency_response",
+           "fit_step_responses", "fit_rig", "prediction_errors"]
 
 #: The constants fitted to a frequency response by default.
 FREQUENCY_FIT = ("J1", "J2", "f", "d", "Kv1", "Kv2", "T1")
 #: The constants fitted to step recordings by default.
 STEP_FIT = ("Mc",)
+#: A weighted residual this many times its expected size (1 when the model explains the data) is a model that
+#: does not fit: the wrong data, or a wrong minimum.
+MISFIT = 3.0
+#: Singular values of the scaled Jacobian below this share of the largest: directions the data cannot tell.
+RANK_TOLERANCE = 1e-6
+
+
+class FitError(ValueError):
+    """A fit refused, with the reason: data that cannot be fitted, or a fit that cannot be trusted."""
+
+
 #: Encoder counts per revolution of the simulations a fit compares with: fine enough that the
 #: quantisation (a step function of the constants) does not disturb the fit's derivatives.
 FINE_ENCODER = 10**9
@@ -229,12 +247,48 @@ def _check_names(names):
     return names
 
 
-def _solve(residual, names, start):
-    """least_squares on the constants scaled by their starting values (so every unknown is about 1)."""
+_BOUNDS = (1e-3, 1e3)  # each constant between a thousandth and a thousand times its start
+
+
+def _solve(residual, names, start, smooth=False):
+    """least_squares on the constants scaled by their starting values (so every unknown is about 1).
+
+    ``smooth``: the residual is a smooth function of the constants, so its Jacobian for the rank check is taken
+    by central differences (a forward difference's own error would hide a direction the data cannot see).
+
+    Raises
+    ------
+    FitError
+        If a constant ends at its bound (a wrong minimum, or a constant the data push out of reach), or the
+        data cannot tell some constants apart (a rank-deficient Jacobian, found by its singular values).
+    """
     from scipy.optimize import least_squares
 
-    solution = least_squares(residual, np.ones(len(names)), x_scale="jac", bounds=(1e-3, 1e3), diff_step=1e-3)
+    solution = least_squares(residual, np.ones(len(names)), x_scale="jac", bounds=_BOUNDS, diff_step=1e-3)
+    pinned = [n for n, x in zip(names, solution.x) if not _BOUNDS[0] * 1.001 < x < _BOUNDS[1] / 1.001]
+    if pinned:
+        raise FitError(f"the fit ended with {', '.join(pinned)} at the edge of its range (a thousandth or a "
+                       "thousand times its start): a wrong minimum, or data that do not hold it; start nearer "
+                       "(lab=...) or check the data")
+    if smooth:  # a smooth residual (no friction events): central differences, exact enough to see a null direction
+        h = 1e-5
+        steps = h * np.eye(len(names))
+        jac = np.column_stack([(residual(solution.x + s) - residual(solution.x - s)) / (2 * h) for s in steps])
+    else:
+        jac = solution.jac
+    _check_rank(jac, names)
     return solution, solution.x * start
+
+
+def _check_rank(jac, names):
+    """FitError naming the constants the data cannot tell apart, if the Jacobian is rank deficient."""
+    _, singular, directions = np.linalg.svd(jac, full_matrices=False)
+    weak = singular < RANK_TOLERANCE * singular[0] if singular.size and singular[0] > 0 else np.ones(len(names), bool)
+    if np.any(weak):
+        direction = directions[int(np.flatnonzero(weak)[0])]
+        involved = [n for n, share in zip(names, direction) if abs(share) > 0.1]
+        raise FitError(f"the data cannot tell {' and '.join(involved)} apart (they change the measurements only "
+                       "together): fit fewer constants, or keep one of them at its known value")
 
 
 def fit_frequency_response(response, lab=None, names=FREQUENCY_FIT, tolerance=None):
@@ -267,9 +321,9 @@ def fit_frequency_response(response, lab=None, names=FREQUENCY_FIT, tolerance=No
     names = _check_names(names)
     omega = np.asarray(response.omega, dtype=float)
     measured = np.asarray(response.response, dtype=complex)
-    if 2 * omega.size <= len(names):
-        raise ValueError(f"response has {omega.size} frequencies: too few for {len(names)} constants")
-    lab = starting_point() if lab is None else lab
+    _check_sweep(omega, measured, len(names))
+    lab = start_from_response(response) if lab is None else lab
+    _check_sample_time(response, lab)
     if tolerance is None:
         tolerance = float((getattr(response, "metadata", None) or {}).get("settle_tolerance", 1e-3))
     start = np.array([float(getattr(lab, n)) for n in names])
@@ -282,14 +336,61 @@ def fit_frequency_response(response, lab=None, names=FREQUENCY_FIT, tolerance=No
         error = (measured_response(candidate, omega) - measured) / sigma
         return np.concatenate([error.real, error.imag])
 
-    solution, values = _solve(residual, names, start)
+    solution, values = _solve(residual, names, start, smooth=True)
     dof = max(1, solution.fun.size - len(names))
     rms = math.sqrt(2 * solution.cost / dof)
+    if rms > MISFIT:
+        raise FitError(f"the model does not fit the response: its weighted residual is {rms:.3g} times the points' "
+                       "uncertainty (about 1 or less when it fits). Is it a sweep of this rig from u, its frequencies "
+                       "in rad/s and in their order? Else the fit found a wrong minimum: start nearer (lab=...)")
     # the points' uncertainty sets the intervals; a residual larger than it widens them (the model misses)
-    covariance = np.linalg.pinv(solution.jac.T @ solution.jac) * max(1.0, rms**2) * np.outer(start, start)
+    covariance = np.linalg.inv(solution.jac.T @ solution.jac) * max(1.0, rms**2) * np.outer(start, start)
     errors = np.sqrt(np.abs(np.diag(covariance)))
     return Fit(replace(lab, **dict(zip(names, values))), names, dict(zip(names, values)), dict(zip(names, errors)),
                {"frequency": rms}, covariance)
+
+
+def _check_sweep(omega, measured, count):
+    """FitError naming what makes a sweep unfit for ``count`` constants: a bad point, too few distinct frequencies."""
+    for k, (w, h) in enumerate(zip(omega, measured)):
+        if not (math.isfinite(w) and w > 0 and np.isfinite(h) and h != 0):
+            raise FitError(f"response point {k + 1} (omega = {w:g} rad/s) is {h}: every point must be a finite, "
+                           "non-zero response at a positive frequency (measure it again, or leave it out)")
+    distinct = np.unique(np.round(omega, 9)).size
+    if 2 * distinct <= count:
+        raise FitError(f"response has {distinct} distinct frequencies ({omega.size} points): too few for {count} "
+                       "constants (each frequency tells two numbers, a magnitude and a phase)")
+
+
+def _check_sample_time(response, lab):
+    """FitError if the sweep says it was sampled otherwise than the constants it is fitted with."""
+    Ts = (getattr(response, "metadata", None) or {}).get("Ts")
+    if isinstance(Ts, (int, float)) and not isinstance(Ts, bool) and not math.isclose(Ts, lab.Ts, rel_tol=1e-9):
+        raise FitError(f"response was measured at Ts = {Ts * 1e3:g} ms (its metadata), the constants it is fitted "
+                       f"with have Ts = {lab.Ts * 1e3:g} ms: fit it with lab=replace(starting_point(), Ts={Ts:g})")
+
+
+def start_from_response(response):
+    """Where a fit of ``response`` starts: :func:`starting_point`, its spring and inertias read off the response.
+
+    The antiresonance and the resonance of the measured magnitude give ``f / J2 = w_ar²`` and
+    ``f (1/J1 + 1/J2) = w_r²``; with the total inertia of the nominal model that fixes J1, J2 and f, so that a
+    rig far from the nominal one (a stiffer shaft, heavier flywheels) does not start the fit in another valley.
+    Where the response shows no notch and peak, the starting point as it is.
+    """
+    start = starting_point()
+    try:
+        w_ar, w_r = response.antiresonance(), response.resonance()
+    except (AttributeError, ValueError, np.linalg.LinAlgError):
+        return start
+    if not (0 < w_ar < w_r and math.isfinite(w_r)):
+        return start
+    total = start.J1 + start.J2
+    # f/J2 = w_ar², f/J1 = w_r² - w_ar²: J1/J2 = w_ar² / (w_r² - w_ar²)
+    ratio = w_ar**2 / (w_r**2 - w_ar**2)
+    J2 = total / (1 + ratio)
+    J1 = total - J2
+    return replace(start, J1=J1, J2=J2, f=J2 * w_ar**2)
 
 
 def _newey_west(jac, residual, lags):
@@ -299,7 +400,7 @@ def _newey_west(jac, residual, lags):
     for lag in range(1, min(lags, residual.size - 1) + 1):
         shifted = scores[lag:].T @ scores[:-lag]
         middle += (1 - lag / (lags + 1)) * (shifted + shifted.T)
-    bread = np.linalg.pinv(jac.T @ jac)
+    bread = np.linalg.inv(jac.T @ jac)
     return bread @ middle @ bread
 
 
@@ -332,6 +433,8 @@ def fit_step_responses(recordings, lab, names=STEP_FIT, every=20, correlation_ti
     recordings = list(recordings)
     if not recordings:
         raise ValueError("recordings must hold at least one recording")
+    for k, recording in enumerate(recordings):
+        _check_recording(k, recording, lab)
     every = int(every)
     start = np.array([float(getattr(lab, n)) for n in names])
 
@@ -358,12 +461,28 @@ def fit_step_responses(recordings, lab, names=STEP_FIT, every=20, correlation_ti
             moved = candidate({name: getattr(fitted, name) + step, **dict(zip(names, values))}, fitted)
             columns.append((speeds_error(moved) - solution.fun) / step)
         if columns:
-            sensitivity = np.linalg.pinv(jac.T @ jac) @ jac.T @ np.column_stack(columns)
+            sensitivity = np.linalg.solve(jac.T @ jac, jac.T @ np.column_stack(columns))
             index = [given.names.index(n) for n in held]
             covariance = covariance + sensitivity @ given.covariance[np.ix_(index, index)] @ sensitivity.T
     errors = np.sqrt(np.abs(np.diag(covariance)))
     rms = math.sqrt(2 * solution.cost / solution.fun.size)
     return Fit(fitted, names, dict(zip(names, values)), dict(zip(names, errors)), {"steps": rms}, covariance)
+
+
+def _check_recording(k, recording, lab):
+    """FitError naming what makes a recording unfit for an output-error fit from rest."""
+    y, u, z = (np.asarray(getattr(recording, c), dtype=float) for c in ("y", "u", "z"))
+    where = f"recording {k + 1} ({recording.metadata.get('profile', 'no profile')})"
+    for column, values in (("u", u), ("z", z), ("y", y)):
+        bad = np.flatnonzero(~np.isfinite(values))
+        if bad.size:
+            raise FitError(f"{where}: {column} is {values[bad[0]]} at sample {bad[0]} (t = {bad[0] * lab.Ts:g} s)")
+    if not math.isclose(recording.Ts, lab.Ts, rel_tol=1e-9):
+        raise FitError(f"{where} was sampled at Ts = {recording.Ts * 1e3:g} ms, the constants have Ts = "
+                       f"{lab.Ts * 1e3:g} ms")
+    if y.size and y[0] != 0.0:
+        raise FitError(f"{where} does not start at rest (its first speed is {y[0]:.3g} rad/s): the fit simulates "
+                       "from rest, as record_profile and run_open_loop record")
 
 
 def fit_rig(response, recordings, ramp=None, lab=None):

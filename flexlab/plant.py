@@ -407,8 +407,9 @@ class VirtualLab(Plant):
         return self._run(u, z)
 
     def metadata(self):
-        return {"plant": self.name, "Ts": self.Ts, "seed": self.seed, "variant": self.variant,
-                "clipped_u": self.clipped["u"], "clipped_z": self.clipped["z"]}
+        variant = {} if self.variant is None else {"variant": self.variant}  # said only of a variant
+        return {"plant": self.name, "Ts": self.Ts, "seed": self.seed, **variant, "clipped_u": self.clipped["u"],
+                "clipped_z": self.clipped["z"]}
 
     def stepper(self, count):
         return _RigStepper(self, count)

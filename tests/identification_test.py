@@ -191,3 +191,80 @@ def test_on_a_heavier_rig_the_fitted_design_meets_the_specification_with_more_ma
     for fitted, nominal in zip(criteria["fitted"][1:], criteria["nominal"][1:]):  # the clamp's share is 0 for both
         if "clamp" not in fitted.name:
             assert fitted.value < nominal.value, fitted.name
+
+
+# ---------------------------------------------------------------------------- fits that cannot fail silently (31.2)
+
+@pytest.fixture(scope="module")
+def sweep16():
+    return measure_frequency_response(VirtualLab(TRUE, seed=4), OMEGAS, progress=False)
+
+
+def test_a_bad_point_is_named(sweep16):
+    from flexlab.identification import FitError
+
+    broken = sweep16.response.copy()
+    broken[5] = np.nan
+    with pytest.raises(FitError, match=r"response point 6 \(omega = [0-9.]+ rad/s\) is \(?nan"):
+        fit_frequency_response(replace(sweep16, response=broken))
+
+
+def test_one_frequency_repeated_is_too_few_distinct_frequencies():
+    from flexlab.identification import FitError
+
+    once = measure_frequency_response(VirtualLab(TRUE), [6.0], progress=False)
+    repeated = replace(once, omega=np.repeat(once.omega, 6), response=np.repeat(once.response, 6),
+                       requested=np.repeat(once.requested, 6), spread=np.repeat(once.spread, 6))
+    with pytest.raises(FitError, match="1 distinct frequencies \\(6 points\\): too few for 7 constants"):
+        fit_frequency_response(repeated)
+
+
+def test_data_that_are_not_a_sweep_of_this_rig_from_u_are_refused_as_a_misfit(sweep16):
+    from flexlab import measure_disturbance_response
+    from flexlab.identification import FitError
+
+    reversed_frequencies = replace(sweep16, omega=sweep16.omega[::-1].copy())
+    disturbance = measure_disturbance_response(VirtualLab(TRUE), OMEGAS, progress=False)
+    relabelled = replace(disturbance, input="u")
+    for data in (reversed_frequencies, relabelled):
+        with pytest.raises(FitError, match="the model does not fit the response|at the edge of its range"):
+            fit_frequency_response(data)
+
+
+def test_a_sample_time_that_does_not_match_is_named():
+    from flexlab.identification import FitError, starting_point
+
+    slow = replace(TRUE, Ts=2e-3)
+    swept = measure_frequency_response(VirtualLab(slow), sweep_frequencies(12), progress=False)
+    with pytest.raises(FitError, match="measured at Ts = 2 ms \\(its metadata\\), the constants it is fitted with "
+                                       "have Ts = 1 ms"):
+        fit_frequency_response(swept)
+    fit = fit_frequency_response(swept, lab=replace(starting_point(), Ts=2e-3))  # as the message says
+    assert fit.values["J1"] == pytest.approx(TRUE.J1, rel=0.01)
+
+
+def test_a_recording_that_does_not_start_at_rest_is_named():
+    from flexlab import Recording
+    from flexlab.identification import FitError
+
+    steps = record_profile("input_steps", VirtualLab(TRUE), hold=4.0)
+    late = Recording(steps.t[:-6000], steps.r[6000:], steps.u[6000:], steps.z[6000:], steps.y[6000:],
+                     dict(steps.metadata))  # from 6 s: the shaft turns since the first step, at 4 s
+    with pytest.raises(FitError, match="does not start at rest"):
+        fit_step_responses([late], TRUE)
+
+
+def test_constants_the_data_cannot_tell_apart_are_named(sweep16):
+    from flexlab.identification import FitError
+
+    with pytest.raises(FitError, match="the data cannot tell .*Kt.* apart"):
+        fit_frequency_response(sweep16, names=FREQUENCY_FIT + ("Kt",))  # torques and inertias scale together
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_a_stiffer_shaft_is_fitted_from_a_start_read_off_its_response(seed):
+    stiff = replace(TRUE, f=1.6 * TRUE.f)  # the resonance at 9 rad/s, well off the nominal model's
+    swept = measure_frequency_response(VirtualLab(stiff, seed=seed), OMEGAS, progress=False)
+    fit = fit_frequency_response(swept)
+    for name in ("J1", "J2", "f", "T1"):
+        assert fit.values[name] == pytest.approx(getattr(stiff, name), rel=0.01), name

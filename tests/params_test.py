@@ -104,7 +104,7 @@ def test_the_environment_names_the_rig_a_notebook_measures(monkeypatch):
     from flexlab import LabParams, VirtualLab
     from flexlab.params import RIG_VARIANT_ENV, default_rig
 
-    assert VirtualLab().lab == LabParams() and VirtualLab().metadata()["variant"] is None
+    assert VirtualLab().lab == LabParams() and "variant" not in VirtualLab().metadata()
     monkeypatch.setenv(RIG_VARIANT_ENV, "17")
     rig = VirtualLab(seed=3)
     assert rig.lab == LabParams().variant(17) == default_rig() and rig.metadata()["variant"] == 17

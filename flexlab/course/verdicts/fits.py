@@ -141,7 +141,7 @@ def judge_fitted(name, data, others, context, data_names):
     """
     from dataclasses import replace
 
-    from ...identification import fit_rig, prediction_errors
+    from ...identification import FitError, fit_rig, prediction_errors
 
     lab, values = _read_constants(name, data)
     if lab is None:
@@ -154,7 +154,11 @@ def judge_fitted(name, data, others, context, data_names):
     if problem is not None:
         return problem
     context.charge()
-    pack = fit_rig(*measured)
+    try:
+        pack = fit_rig(*measured)
+    except FitError as exc:  # genuine data (verified above) the pack cannot fit: say why, never guess
+        return wrong(f"{name} cannot be judged: the pack's own fit of your measurements refuses them ({exc}). "
+                     "Measure with the defaults.", "data not fittable")
     context.charge()
     sweep, recordings, ramp = fresh_measurements(context.rig)
 
