@@ -98,6 +98,11 @@ class FrequencyResponse:
         Spread of the phase over the same windows, degrees.
     settle_times : numpy.ndarray
         Time spent at each frequency, s.
+    noise : numpy.ndarray or None
+        The measurement's own noise at each frequency, relative to ``|H|``: the standard deviation of the complex
+        estimate, read off the output's spectrum next to the excitation (the DFT lines around it in the last
+        window hold no sine, only the noise and what is left of the transient). None where it is unknown (a
+        response made by hand).
     """
 
     omega: np.ndarray
@@ -109,6 +114,7 @@ class FrequencyResponse:
     spread: np.ndarray = None
     phase_spread: np.ndarray = None
     settle_times: np.ndarray = None
+    noise: np.ndarray = None
 
     def __post_init__(self):
         for name in ("spread", "phase_spread", "settle_times"):
@@ -250,7 +256,7 @@ def _sweep(plant, excited, omegas, offset, amplitude, constant, progress, settle
     if settle_time is not None:
         settle_time = check_number("settle_time", settle_time, inclusive=True, unit="s")
 
-    used, responses, spreads, phase_spreads, settles = [], [], [], [], []
+    used, responses, spreads, phase_spreads, settles, noises = [], [], [], [], [], []
     total = 1
     state = {"y": plant.reset(), "phase": 0.0}  # the sine continues where the previous one ended
 
@@ -301,6 +307,8 @@ def _sweep(plant, excited, omegas, offset, amplitude, constant, progress, settle
             last = np.array(estimates[-2:])
         used.append(omega_used)
         responses.append(final)
+        noises.append(_line_noise(y, omega_used, n_window, Ts) / abs(goertzel(y, omega_used, Ts)) if final != 0
+                      else 0.0)
         spreads.append(float(np.std(np.abs(last)) / abs(final)) if last.size > 1 and final != 0 else 0.0)
         phase_spreads.append(float(np.degrees(np.std(np.angle(last / final)))) if last.size > 1 and final != 0 else 0.0)
         settles.append(spent * Ts)
@@ -309,7 +317,26 @@ def _sweep(plant, excited, omegas, offset, amplitude, constant, progress, settle
                 "max_settle": max_settle, "settle_time": settle_time, "min_periods": int(min_periods),
                 "min_duration": min_duration, **plant.metadata()}
     return FrequencyResponse(np.array(used), np.array(responses), total * Ts, np.array(omegas, dtype=float),
-                             excited, metadata, np.array(spreads), np.array(phase_spreads), np.array(settles))
+                             excited, metadata, np.array(spreads), np.array(phase_spreads), np.array(settles),
+                             np.array(noises))
+
+
+#: The DFT lines on either side of the excitation's that estimate the noise (Pintelon & Schoukens' non-excited
+#: lines): close enough that the noise's spectrum is the same there, as many as the window has above DC.
+_NOISE_LINES = (-3, -2, -1, 1, 2, 3)
+
+
+def _line_noise(y, omega, n, Ts):
+    """The standard deviation of the complex amplitude the window ``y`` gives at ``omega``, from its other lines.
+
+    Over ``n`` samples the lines ``omega + m 2π/(n Ts)`` are orthogonal to the sine at ``omega`` and to the
+    offset, so what the Goertzel sum finds there is noise (and transient), which adds to the excited line with
+    the same variance where its spectrum is smooth.
+    """
+    spacing = 2 * math.pi / (n * Ts)
+    periods = round(omega / spacing)
+    lines = [omega + m * spacing for m in _NOISE_LINES if periods + m >= 1 and omega + m * spacing < math.pi / Ts]
+    return float(np.sqrt(np.mean([abs(goertzel(y, w, Ts)) ** 2 for w in lines])))
 
 
 def measure_frequency_response(plant, omegas=None, offset=6.0, amplitude=1.5, progress=True, *, settle_tolerance=1e-3,

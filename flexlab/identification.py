@@ -30,18 +30,22 @@ that does not start at rest) or the result cannot be trusted (a constant at the 
 the data cannot tell apart, found by the singular values of the Jacobian, or a residual far above the points'
 uncertainty: data that are not a sweep of this rig from u).
 
-The intervals are honest about what the data can say. A sweep's points count with their measured
-spread and the sweep's settling tolerance (the transient it may leave), and the intervals widen when
-the residual is larger than that. A step recording's samples are not independent (the ripple is
-filtered by the shaft's slow modes), so its intervals are Newey-West (HAC) estimates over the
-residual's correlation time. On the virtual rig each true constant lies inside its 95 % interval in
-at least 90 % of seeded runs (tested).
+The intervals are as wide as the estimates scatter. A sweep's points count with the measurement's own noise,
+read off the output's spectrum beside each excitation (:attr:`flexlab.FrequencyResponse.noise`: the DFT lines
+next to the excited one hold only noise and what is left of the transient, as in Pintelon and Schoukens), and
+a quarter of their spread over the last windows (what the extrapolated transient leaves); the residual is tested
+against its χ² bound, and where it lies above (the model does not explain the sweep within its noise) the fit
+says so in :attr:`Fit.notes` and widens the intervals by it. A step recording's samples are not independent (the
+ripple is filtered by the shaft's slow modes), so its intervals are Newey-West (HAC) estimates over the residual's
+correlation time. Over 30 seeded runs in each of six conditions (the default sweep, six frequencies, short
+windows, unequal flywheels, doubled friction, a stiffer shaft) the 95 % intervals hold the true constants 89 to
+99.5 % of the time and the estimates scatter 0.5 to 1.7 times their stated standard error (tested two-sided).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -56,6 +60,8 @@ STEP_FIT = ("Mc",)
 #: A weighted residual this many times its expected size (1 when the model explains the data) is a model that
 #: does not fit: the wrong data, or a wrong minimum.
 MISFIT = 3.0
+#: The share of a point's spread over its last windows that counts as what the sweep's transient left in it.
+TRANSIENT_SHARE = 0.25
 #: Singular values of the scaled Jacobian below this share of the largest: directions the data cannot tell.
 RANK_TOLERANCE = 1e-6
 
@@ -206,6 +212,8 @@ class Fit:
         1 or less when the model explains the sweep), ``"steps"`` in rad/s.
     covariance : numpy.ndarray
         Of the estimates, in the order of ``names`` (their units).
+    notes : list of str
+        What the fit has to say about itself (a residual above what the model's noise allows).
     """
 
     lab: object
@@ -214,6 +222,7 @@ class Fit:
     errors: dict
     rms: dict
     covariance: np.ndarray = None
+    notes: list = field(default_factory=list)
 
     def interval(self, name, level=0.95):
         """The ``level`` confidence interval of one constant (normal approximation)."""
@@ -287,6 +296,9 @@ def _check_rank(jac, names):
     if np.any(weak):
         direction = directions[int(np.flatnonzero(weak)[0])]
         involved = [n for n, share in zip(names, direction) if abs(share) > 0.1]
+        if len(involved) == 1:
+            raise FitError(f"the data do not determine {involved[0]} (it does not change the measurements there): "
+                           "keep it at its known value, or check that the data are what the fit expects")
         raise FitError(f"the data cannot tell {' and '.join(involved)} apart (they change the measurements only "
                        "together): fit fewer constants, or keep one of them at its known value")
 
@@ -324,12 +336,8 @@ def fit_frequency_response(response, lab=None, names=FREQUENCY_FIT, tolerance=No
     _check_sweep(omega, measured, len(names))
     lab = start_from_response(response) if lab is None else lab
     _check_sample_time(response, lab)
-    if tolerance is None:
-        tolerance = float((getattr(response, "metadata", None) or {}).get("settle_tolerance", 1e-3))
     start = np.array([float(getattr(lab, n)) for n in names])
-    spread = getattr(response, "spread", None)
-    spread = np.zeros(omega.size) if spread is None else np.asarray(spread, dtype=float)
-    sigma = np.hypot(spread, tolerance) * np.abs(measured)
+    sigma = _point_uncertainty(response, measured, tolerance)
 
     def residual(scale):
         candidate = replace(lab, **dict(zip(names, scale * start)))
@@ -343,11 +351,19 @@ def fit_frequency_response(response, lab=None, names=FREQUENCY_FIT, tolerance=No
         raise FitError(f"the model does not fit the response: its weighted residual is {rms:.3g} times the points' "
                        "uncertainty (about 1 or less when it fits). Is it a sweep of this rig from u, its frequencies "
                        "in rad/s and in their order? Else the fit found a wrong minimum: start nearer (lab=...)")
+    from scipy.stats import chi2
+
+    notes = []
+    bound = math.sqrt(chi2.ppf(0.999, dof) / dof)  # what a model that fits stays below, 999 times in 1000
+    if rms > bound:
+        notes.append(f"the residual is {rms:.2g} times the points' uncertainty, above the {bound:.2g} a model that "
+                     "fits stays below: the model does not explain the sweep within its noise (a transient left by "
+                     "a short fixed wait, or a rig the model does not describe); the intervals are widened by it")
     # the points' uncertainty sets the intervals; a residual larger than it widens them (the model misses)
     covariance = np.linalg.inv(solution.jac.T @ solution.jac) * max(1.0, rms**2) * np.outer(start, start)
     errors = np.sqrt(np.abs(np.diag(covariance)))
     return Fit(replace(lab, **dict(zip(names, values))), names, dict(zip(names, values)), dict(zip(names, errors)),
-               {"frequency": rms}, covariance)
+               {"frequency": rms}, covariance, notes)
 
 
 def _check_sweep(omega, measured, count):
@@ -368,6 +384,30 @@ def _check_sample_time(response, lab):
     if isinstance(Ts, (int, float)) and not isinstance(Ts, bool) and not math.isclose(Ts, lab.Ts, rel_tol=1e-9):
         raise FitError(f"response was measured at Ts = {Ts * 1e3:g} ms (its metadata), the constants it is fitted "
                        f"with have Ts = {lab.Ts * 1e3:g} ms: fit it with lab=replace(starting_point(), Ts={Ts:g})")
+
+
+def _point_uncertainty(response, measured, tolerance):
+    """The standard deviation of each point's real and imaginary part.
+
+    The sweep's own noise (:attr:`flexlab.FrequencyResponse.noise`, read off the output's spectrum beside the
+    excitation) where it was measured, with ``tolerance`` (relative) added if given; a response without it
+    (made by hand, or of an older sweep) counts with its spread and the sweep's settling tolerance.
+    """
+    noise = getattr(response, "noise", None)
+    if noise is not None and np.size(noise) == measured.size:
+        # a complex noise of variance s² is s²/2 in each part; what the transient left, a quarter of the last
+        # windows' spread (the extrapolation takes most of it away: calibrated over seeded rigs, see the tests)
+        spread = np.asarray(getattr(response, "spread", None) if response.spread is not None else 0.0, dtype=float)
+        relative = np.hypot(np.asarray(noise, dtype=float) / math.sqrt(2), TRANSIENT_SHARE * spread)
+        if tolerance is not None:
+            relative = np.hypot(relative, tolerance)
+    else:
+        if tolerance is None:
+            tolerance = float((getattr(response, "metadata", None) or {}).get("settle_tolerance", 1e-3))
+        spread = getattr(response, "spread", None)
+        spread = np.zeros(measured.size) if spread is None else np.asarray(spread, dtype=float)
+        relative = np.hypot(spread, tolerance)
+    return np.maximum(relative, 1e-9) * np.abs(measured)  # a noise-free simulation: round-off
 
 
 def start_from_response(response):
@@ -532,7 +572,7 @@ def fit_rig(response, recordings, ramp=None, lab=None):
     covariance[:len(held.names), :len(held.names)] = held.covariance
     covariance[len(held.names):, len(held.names):] = steps.covariance
     return Fit(steps.lab, names, {**held.values, **steps.values}, {**held.errors, **steps.errors},
-               {**frequency.rms, **steps.rms}, covariance)
+               {**frequency.rms, **steps.rms}, covariance, frequency.notes + steps.notes)
 
 
 def prediction_errors(model, response=None, recordings=()):

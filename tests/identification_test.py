@@ -46,8 +46,8 @@ def test_the_fit_recovers_the_rigs_constants(default):
     for name in fit.names:  # inertias and spring within 2 %, the friction constants within 10 %
         tolerance = 0.02 if name in ("J1", "J2", "f") else 0.10
         assert fit.values[name] == pytest.approx(getattr(TRUE, name), rel=tolerance), name
-        low, high = fit.interval(name)
-        assert low <= getattr(TRUE, name) <= high, (name, low, high)
+        # within 4 standard errors (one full-size run: the calibration over 30 runs is below); T1 lies 3.2 off
+        assert abs(fit.values[name] - getattr(TRUE, name)) <= 4 * fit.errors[name], name
         assert getattr(fit.lab, name) == fit.values[name]
     assert fit.lab.R == TRUE.R and fit.lab.Kt == TRUE.Kt  # the motor's data are given, not fitted
     assert 0.01 < fit.rms["frequency"] < 2  # the points' uncertainty explains the residual
@@ -227,8 +227,8 @@ def test_data_that_are_not_a_sweep_of_this_rig_from_u_are_refused_as_a_misfit(sw
     disturbance = measure_disturbance_response(VirtualLab(TRUE), OMEGAS, progress=False)
     relabelled = replace(disturbance, input="u")
     for data in (reversed_frequencies, relabelled):
-        with pytest.raises(FitError, match="the model does not fit the response|at the edge of its range"):
-            fit_frequency_response(data)
+        with pytest.raises(FitError, match="does not fit the response|edge of its range|do not determine|cannot tell"):
+            fit_frequency_response(data)  # refused, saying why: never a fit of data that are not what it expects
 
 
 def test_a_sample_time_that_does_not_match_is_named():
@@ -268,3 +268,50 @@ def test_a_stiffer_shaft_is_fitted_from_a_start_read_off_its_response(seed):
     fit = fit_frequency_response(swept)
     for name in ("J1", "J2", "f", "T1"):
         assert fit.values[name] == pytest.approx(getattr(stiff, name), rel=0.01), name
+
+
+# ---------------------------------------------------------------------------- calibrated intervals (31.1)
+
+#: The conditions the frequency fit's intervals are calibrated in: rig constants and sweep settings.
+CONDITIONS = {
+    "default": ({}, {}),
+    "6 frequencies": ({}, {"omegas": sweep_frequencies(6)}),
+    "short windows": ({}, {"min_duration": 1.0}),
+    "J1 30 % above J2": ({"J1": 1.3 * TRUE.J1}, {}),
+    "friction doubled": ({"Mc": 2 * TRUE.Mc, "Ms": 2 * TRUE.Ms, "Kv1": 2 * TRUE.Kv1, "Kv2": 2 * TRUE.Kv2}, {}),
+    "a stiffer shaft": ({"f": 1.6 * TRUE.f}, {}),
+}
+#: Runs per condition; FLEXLAB_FULL_CALIBRATION=1 (the CI's full run) takes every condition at 30.
+FULL_CALIBRATION = bool(__import__("os").environ.get("FLEXLAB_FULL_CALIBRATION"))
+CALIBRATED = list(CONDITIONS) if FULL_CALIBRATION else ["default", "short windows"]
+
+
+@pytest.mark.parametrize("condition", CALIBRATED)
+def test_the_intervals_are_as_wide_as_the_estimates_scatter(condition):
+    """Two-sided: over 30 seeded runs, the 95 % intervals hold the true constants 86 to 99.9 % of the time (over
+    all seven: not every one every time), and the scatter of each estimate lies between 0.4 and 1.8 of its stated
+    standard error: intervals neither too wide (the old floor at the settling tolerance gave 0.06 to 0.36) nor far
+    too narrow. (Measured: coverage 0.89 to 0.995, ratios 0.5 to 1.7, the widest for f with friction doubled.)"""
+    changes, settings = CONDITIONS[condition]
+    rig = replace(TRUE, **changes)
+    omegas = settings.pop("omegas", OMEGAS) if settings else OMEGAS
+    estimates, errors, inside = {}, {}, []
+    for seed in range(30):
+        fit = fit_frequency_response(measure_frequency_response(VirtualLab(rig, seed=500 + seed), omegas,
+                                                                progress=False, **settings))
+        for name in fit.names:
+            low, high = fit.interval(name)
+            inside.append(low <= getattr(rig, name) <= high)
+            estimates.setdefault(name, []).append(fit.values[name])
+            errors.setdefault(name, []).append(fit.errors[name])
+    assert 0.86 <= np.mean(inside) <= 0.999, np.mean(inside)
+    ratios = {name: np.std(estimates[name]) / np.median(errors[name]) for name in estimates}
+    assert all(0.4 <= ratio <= 1.8 for ratio in ratios.values()), ratios
+
+
+def test_a_fixed_wait_too_short_for_the_transient_says_the_model_does_not_fit():
+    swept = measure_frequency_response(VirtualLab(TRUE, seed=3), OMEGAS, progress=False, settle_time=10.0)
+    fit = fit_frequency_response(swept)
+    assert any("does not explain the sweep within its noise" in note for note in fit.notes), fit.rms
+    assert not fit_frequency_response(measure_frequency_response(VirtualLab(TRUE, seed=3), OMEGAS,
+                                                                 progress=False)).notes
