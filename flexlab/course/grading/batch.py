@@ -26,8 +26,9 @@ folder that holds the file (``submissions/<student>/NN_name.ipynb``). ``grades.c
 rewritten atomically as submissions finish, from a journal that ``--resume`` continues
 (both in :mod:`flexlab.course.records.grades`); one HTML feedback page per submission gathers the
 verdicts and the written answers with their questions, and ``written.csv`` lists the written
-answers for marking by hand (:mod:`flexlab.course.records.gradebook`). ``--shard K/N`` grades a
-deterministic share, ``--merge`` joins shards. One grader at a time writes into an output
+answers for marking by hand (:mod:`flexlab.course.records.gradebook`). What is graded, and whose, is found by
+:mod:`.submissions`; ``--shard K/N`` grades a deterministic share, ``--merge`` joins shards (:mod:`.shards`).
+Each student's notebooks run on a rig variant of their own (``--rig``). One grader at a time writes into an output
 folder, and graders side by side never share a sandbox uid (:mod:`flexlab.course.grading.locks`).
 """
 
@@ -47,13 +48,13 @@ from functools import partial
 from pathlib import Path
 
 from ...params import RIG_VARIANT_ENV
-from ...tasks import LAST_TASK
 from ..records.feedback import feedback_page
 from ..files import MAX_NOTEBOOK_BYTES, MAX_RESULTS_BYTES, RESULTS_FILE, FileRefused, kind_of, read_regular
 from .. import SOURCE_ROOT
-from ..authoring.release import UPDATE_SUFFIX
-from ..text import printable, quoted, visible
+from ..text import printable, quoted
 from ..records.grades import CSV_COLUMNS, Grade, append_journal, read_grades, read_journal, write_csv, write_journal
+from .shards import BATCH, merge_grades, parse_shard, select_shard
+from .submissions import Submission, collect_submissions, row_order
 
 __all__ = ["Submission", "Grade", "collect_submissions", "grade_submissions", "GradingInterrupted", "select_shard",
            "merge_grades", "parse_shard", "read_grades", "CSV_COLUMNS", "MAX_NOTEBOOK_BYTES",
@@ -64,8 +65,6 @@ __all__ = ["Submission", "Grade", "collect_submissions", "grade_submissions", "G
 MAX_ANSWER_BYTES = 10_000_000
 #: Seconds a whole notebook may run by default (notebook 08, the longest, takes well under a minute).
 NOTEBOOK_TIMEOUT = 1200.0
-BATCH = "batch.json"
-_TASK_NAME = re.compile(r"^(\d\d)_[^/\\]*\.ipynb$")
 
 
 class GradingInterrupted(KeyboardInterrupt):
@@ -79,26 +78,6 @@ class GradingInterrupted(KeyboardInterrupt):
 
 #: The signals that stop a batch cleanly: Ctrl-C, and what a scheduler (Slurm, a CI runner) sends at its time limit.
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
-
-
-@dataclass(frozen=True)
-class Submission:
-    """One file to grade: where it is, whose it is, which task it is graded as.
-
-    ``problem`` says why it is not run (invalid); ``counted`` is False for a second notebook of
-    a task by the same student.
-    """
-
-    path: str
-    student: str
-    task: int | None
-    problem: str = ""
-    counted: bool = True
-    notes: tuple = ()
-
-    @property
-    def key(self):
-        return self.path
 
 
 def _seconds(value, option, default):
@@ -126,222 +105,7 @@ def validate_timeout(value, option="--timeout"):
     return _seconds(value, option, None)
 
 
-def _released_names():
-    """Task number -> the released notebook's file name (from the pack's sources; {} without them)."""
-    from ..authoring.notebooks import find_notebooks
-
-    try:
-        return {int(p.name[:2]): p.name for p in find_notebooks()}
-    except (FileNotFoundError, ValueError):
-        return {}
-
-
-def _student_of(path):
-    return path.parent.name if path.parent != Path(".") else ""
-
-
-class _Collector:
-    """The submissions found under the paths given, each file once (see :func:`collect_submissions`)."""
-
-    def __init__(self, task):
-        self.task, self.found, self.seen = task, [], set()
-
-    def add(self, path, problem="", student=None):
-        key = os.path.abspath(path)
-        if key in self.seen:
-            return  # the same file named twice (or through a folder and by name) is graded once
-        self.seen.add(key)
-        student, number = (_student_of(path) if student is None else student), self.task
-        if number is None:  # a refused file keeps the task its name gives, so it is flagged under that task
-            match = _TASK_NAME.match(path.name)
-            if match and 1 <= int(match.group(1)) <= LAST_TASK:
-                number = int(match.group(1))
-            elif not problem:
-                problem = (f"the file name {printable(path.name)!r} does not start with a task number (NN_name.ipynb, "
-                           "as released); give --task N to grade it as task N")
-        update_copy = path.name.endswith(UPDATE_SUFFIX) and not problem
-        if update_copy:
-            problem = (f"not counted: {quoted(printable(path.name))} is an update copy (a newer release of the notebook, "
-                       "written beside the student's own by make lab); the notebook with the released name is graded")
-        self.found.append(Submission(str(path), student, number, problem, counted=not update_copy))
-
-    def refuse(self, path, kind, student=None):
-        if kind == "symbolic link":
-            self.add(path, "symbolic link: not followed, not read (hand in the file itself)", student)
-        else:
-            self.add(path, "not a regular file: not read", student)
-
-    def collect(self, given):
-        """Add what one path the instructor gave holds."""
-        kind = kind_of(given)
-        if kind == "symbolic link":  # a path the instructor typed is theirs to trust; links inside it are not
-            given = Path(os.path.realpath(given))
-            kind = kind_of(given)
-        if kind == "missing":
-            raise FileNotFoundError(f"submission {given} does not exist")
-        if kind == "special file":
-            self.refuse(given, kind)
-        elif kind == "file":
-            self.add(given)
-        else:
-            self.walk(given)
-
-    def walk(self, given):
-        for folder, folders, files in os.walk(given, onerror=None, followlinks=False):
-            here = Path(folder)
-            # the student is the folder directly under the one given, however deep inside it a notebook lies
-            # (a student who zipped their work/ folder); a notebook directly in it is its folder's
-            below = here.relative_to(given).parts
-            student = below[0] if below else None
-            for name in sorted(folders):
-                if name == ".ipynb_checkpoints":
-                    folders.remove(name)
-                elif kind_of(here / name) == "symbolic link":  # listed by os.walk, never entered
-                    folders.remove(name)
-                    self.add(here / name, "symbolic link: a linked folder is not followed, not read",
-                             student=student or name)
-            folders.sort()
-            for name in sorted(files):
-                if name.endswith(".ipynb"):
-                    path = here / name
-                    kind = kind_of(path)
-                    if kind == "file":
-                        self.add(path, student=student)
-                    else:
-                        self.refuse(path, kind, student)
-
-
-def collect_submissions(paths, task=None, roster=None, allow_unknown=False, download=None, lms=None):
-    """The submissions named by ``paths`` (files, or folders searched for ``*.ipynb``), each once.
-
-    No link is followed: a symbolic link among them (to a notebook, or to a folder) and anything
-    that is not a regular file are submissions with a ``problem`` ("symbolic link: ..."), graded as
-    invalid without reading a byte of them. Of two or more notebooks of one task by one student,
-    the one with the released name (else the first by name) counts; the others are marked
-    ``counted=False`` and are not run.
-
-    Parameters
-    ----------
-    paths : sequence of str or Path
-    task : int, optional
-        Grade every file as this task (``--task``); by default the file name's ``NN_`` prefix.
-    roster : Roster, optional
-        The class: each student folder is matched to a rostered student by id, else by email, and
-        the submission carries the student's id.
-    allow_unknown : bool
-        Grade folders that are on no roster too (under their folder's name); by default they are refused.
-    download : Download, optional
-        An LMS download unpacked by :func:`flexlab.course.records.lms.download.stage_download` (``paths`` is then
-        its folder): its refused notebooks are that student's invalid submissions, what the LMS says of a
-        student (late) goes into their grades' notes, and the names it gives match the roster when the
-        LMS's key does not.
-    lms : LMS, optional
-        The download's LMS (how it spells names).
-
-    Returns
-    -------
-    list of Submission
-        Sorted by student, then file.
-
-    Raises
-    ------
-    FileNotFoundError
-        For a path that does not exist.
-    RosterError
-        For student folders that match no one on the roster (naming them), unless ``allow_unknown``.
-    """
-    collector = _Collector(task)
-    for given in map(Path, paths):
-        collector.collect(given)
-    found = collector.found
-    names = {}
-    if download is not None:
-        from dataclasses import replace
-
-        for path, student, reason in download.refused:
-            collector.add(Path(path), reason, student)
-        found = [replace(s, notes=tuple(download.notes.get(s.student, ()))) for s in found]
-        names = download.names
-    if roster is not None:
-        found = _assign_students(found, roster, allow_unknown, names, lms.name_key if lms is not None else None)
-    return _mark_not_counted(sorted(found, key=lambda s: _order(s.student, s.path)))
-
-
-def _assign_students(submissions, roster, allow_unknown, names=None, name_key=None):
-    """The submissions with each folder's rostered student id (matched by id, email, or the download's name)."""
-    from dataclasses import replace
-
-    from ..records.roster import RosterError
-
-    names = names or {}
-    assigned, unknown = [], []
-    for s in submissions:
-        match = roster.match(s.student, names.get(s.student), name_key) if s.student else None
-        if match is not None:
-            assigned.append(replace(s, student=match.id))
-        else:
-            unknown.append(s)
-            assigned.append(s)
-    if unknown and not allow_unknown:
-        folders = sorted({visible(s.student or Path(s.path).name) + (f" ({visible(names[s.student])})"
-                                                                      if s.student in names else "")
-                          for s in unknown})
-        raise RosterError(f"{len(folders)} submission folder{'s match' if len(folders) != 1 else ' matches'} no one on the "
-                          f"roster (by id or email): {', '.join(folders[:20])}"
-                          + (f" and {len(folders) - 20} more" if len(folders) > 20 else "")
-                          + "; correct the roster or the folders, or pass --allow-unknown to grade them too")
-    return assigned
-
-
-def _mark_not_counted(submissions):
-    """Of several notebooks of one task by one student, keep the released name's (else the first); mark the rest."""
-    from dataclasses import replace
-
-    released = _released_names()
-    groups = {}
-    for s in submissions:
-        if s.student and s.task is not None and not s.problem:
-            groups.setdefault((s.student, s.task), []).append(s)
-    dropped = {}
-    for (student, number), group in groups.items():
-        if len(group) < 2:
-            continue
-        keep = next((s for s in group if Path(s.path).name == released.get(number)), group[0])
-        for s in group:
-            if s is not keep:
-                dropped[s.path] = (f"not counted: {quoted(printable(Path(keep.path).name))} is this student's "
-                                   f"notebook for task {number} (the released name counts, else the first by name)")
-    return [replace(s, problem=dropped[s.path], counted=False) if s.path in dropped else s for s in submissions]
-
-
-def parse_shard(text):
-    """``"K/N"`` -> (K, N) with 1 <= K <= N.
-
-    Raises
-    ------
-    ValueError
-        For anything else.
-    """
-    try:
-        k, n = (int(part) for part in text.split("/"))
-    except (ValueError, AttributeError):
-        raise ValueError(f"--shard must be K/N with whole numbers, e.g. 1/4, got {text!r}") from None
-    if not 1 <= k <= n:
-        raise ValueError(f"--shard K/N needs 1 <= K <= N, got {text!r}")
-    return k, n
-
-
-def select_shard(submissions, k, n):
-    """The deterministic share K of N: the submissions whose sorted position is K-1 modulo N."""
-    ordered = sorted(submissions, key=lambda s: s.key if isinstance(s, Submission) else str(s))
-    return [s for i, s in enumerate(ordered) if i % n == k - 1]
-
-
 # ---------------------------------------------------------------------------- one submission
-
-def _order(student, path):
-    """The order of grades.csv: by student, then file name."""
-    return student, Path(path).name, str(path)
 
 
 def _pack_digest():
@@ -473,7 +237,7 @@ class _Batch:
 
     # -------------------------------------------------------------- output files
     def write_csv(self):
-        rows = [g.row() for g in sorted(self.grades.values(), key=lambda g: _order(g.student, g.file))]
+        rows = [g.row() for g in sorted(self.grades.values(), key=lambda g: row_order(g.student, g.file))]
         write_csv(rows, self.out_dir / "grades.csv")
 
     def dated(self, grade):
@@ -861,7 +625,7 @@ def grade_submissions(submissions, out_dir, timeout=300.0, jobs=None, output_lim
                        bool(allow_real_rig), late, times, _rig_secret(rig, rig_secret, out_dir))
         done = _open_batch(batch, submissions, resume, shard)
         _run_batch(batch, submissions, done, settings.scratch)
-    return sorted(batch.grades.values(), key=lambda g: _order(g.student, g.file))
+    return sorted(batch.grades.values(), key=lambda g: row_order(g.student, g.file))
 
 
 #: The secret the rig variants are drawn from, in the output folder unless ``--rig-secret`` names another file.
@@ -991,66 +755,4 @@ def _run_batch(batch, submissions, done, scratch):
             page.unlink()
 
 
-# ---------------------------------------------------------------------------- shards
 
-def merge_grades(shard_dirs, out_dir):
-    """Join the ``grades.csv`` and feedback pages of shard folders into ``out_dir``; return the rows.
-
-    Raises
-    ------
-    FileNotFoundError
-        A folder that does not exist or has no grades.csv.
-    ValueError
-        A submission graded in more than one folder, or an incomplete set of shards (some K of N
-        missing, or shards of different N).
-    """
-    out_dir = Path(out_dir)
-    if out_dir.exists() and not out_dir.is_dir():
-        raise NotADirectoryError(f"--out {out_dir} is a file; it must be a folder")
-    from .locks import OutputLock
-
-    folders = [Path(f) for f in shard_dirs]
-    for folder in folders:  # a shard still being graded is not complete: refused, naming its grader
-        if folder.is_dir() and (folder / OutputLock.NAME).exists():
-            with OutputLock(folder):
-                pass
-    shards = {}
-    rows, seen = [], {}
-    for folder in folders:
-        for row in read_grades(folder):
-            if row["file"] in seen:
-                raise ValueError(f"{row['file']} is graded in both {seen[row['file']]} and {folder}")
-            seen[row["file"]] = folder
-            rows.append(row)
-        try:
-            shard = json.loads((folder / BATCH).read_text(encoding="utf-8")).get("shard")
-        except (OSError, ValueError, AttributeError):
-            shard = None
-        if shard:
-            shards[folder] = tuple(shard)
-    if shards:
-        totals = {n for _, n in shards.values()}
-        if len(totals) > 1:
-            raise ValueError(f"the folders hold shards of different splits ({', '.join(f'{k}/{n}' for k, n in shards.values())})")
-        total = totals.pop()
-        present = sorted(k for k, _ in shards.values())
-        missing = sorted(set(range(1, total + 1)) - set(present))
-        if missing or len(present) != len(set(present)) or len(shards) != len(folders):
-            raise ValueError(f"an incomplete or mixed set of shards: have {', '.join(f'{k}/{total}' for k in present)}"
-                             + (f"; missing {', '.join(f'{k}/{total}' for k in missing)}" if missing else ""))
-    from ..records.gradebook import write_sheet
-
-    with OutputLock(out_dir):
-        (out_dir / "feedback").mkdir(parents=True, exist_ok=True)
-        for folder in folders:
-            for page in (folder / "feedback").glob("*.html"):
-                if page.is_file() and not page.is_symlink():
-                    shutil.copy(page, out_dir / "feedback" / page.name)
-        grades = {}  # the gradebook reads the details from the journal
-        for folder in folders:
-            grades.update(read_journal(folder))
-        write_journal(out_dir, grades.values())
-        rows.sort(key=lambda r: _order(r["student"], r["file"]))
-        write_csv(rows, out_dir / "grades.csv")
-        write_sheet(grades.values(), out_dir / "written.csv")
-    return rows

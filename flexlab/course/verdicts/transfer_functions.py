@@ -342,11 +342,13 @@ def same_response(a, b):
     >>> same_response(control.tf([2], [1, 1]), control.ss(-1, 1, 2.004, 0)), same_response(control.tf([2], [1, 1]), control.tf([2.1], [1, 1]))
     (True, False)
     """
-    from .kinds import encode
-
     responses = []
     for value in (a, b):
-        response, bad = lti_response("the system", encode("tf", value))
+        try:  # as kinds.encode would (this module is below it): an odd value is a form that says so
+            form = encode_lti(value)
+        except Exception as exc:
+            form = error(f"could not be read ({type(exc).__name__}: {exc})")
+        response, bad = lti_response("the system", form)
         if bad:
             raise ValueError(bad.message)
         responses.append(response)

@@ -21,7 +21,7 @@ import nbformat
 import pytest
 
 from flexlab.cli import main
-from flexlab.course.grading.batch import collect_submissions, grade_submissions, parse_shard, select_shard
+from flexlab.course.grading.batch import collect_submissions, grade_submissions
 from flexlab.course.authoring.release import release_notebook
 from flexlab.course.grading.sandbox import GiB, Limits
 from submissions import answer_cell, needs_sandbox, read_rows, write
@@ -482,67 +482,6 @@ def test_help_lists_statuses_limits_exit_codes_and_sandbox(capsys):
         assert word in text
 
 
-def test_folders_are_expanded_each_file_once(tmp_path):
-    a = write(tmp_path / "subs" / "ann" / "03_bode_analysis.ipynb", ["relative_degree_G = 2"], 3)
-    write(tmp_path / "subs" / "ben" / "03_bode_analysis.ipynb", ["relative_degree_G = 3"], 3)
-    (tmp_path / "subs" / "ben" / ".ipynb_checkpoints").mkdir()
-    write(tmp_path / "subs" / "ben" / ".ipynb_checkpoints" / "03_bode_analysis-checkpoint.ipynb", ["x = 1"], 3)
-    found = collect_submissions([tmp_path / "subs", a, a])
-    assert [(s.student, Path(s.path).name, s.task) for s in found] == [
-        ("ann", "03_bode_analysis.ipynb", 3), ("ben", "03_bode_analysis.ipynb", 3)]
-    assert [s.task for s in collect_submissions([a], task=7)] == [7]
-
-
-def test_an_update_copy_is_never_counted_even_alone(tmp_path):
-    write(tmp_path / "subs" / "ann" / "03_bode_analysis.ipynb", ["relative_degree_G = 2"], 3)
-    write(tmp_path / "subs" / "ann" / "03_bode_analysis.update.ipynb", ["relative_degree_G = 2"], 3)
-    write(tmp_path / "subs" / "ben" / "03_bode_analysis.update.ipynb", ["relative_degree_G = 2"], 3)
-    found = {(s.student, Path(s.path).name): s for s in collect_submissions([tmp_path / "subs"])}
-    assert found[("ann", "03_bode_analysis.ipynb")].counted
-    for key in (("ann", "03_bode_analysis.update.ipynb"), ("ben", "03_bode_analysis.update.ipynb")):
-        assert not found[key].counted and "is an update copy" in found[key].problem and found[key].task == 3
-
-
-def test_shards_merged_equal_one_run_and_incomplete_sets_are_refused(tmp_path, capsys):
-    subs = tmp_path / "subs"
-    for k in range(5):
-        write(subs / f"s{k}" / "03_bode_analysis.ipynb",
-              [f"relative_degree_G = {2 if k % 2 else 3}\nrelative_degree_Gz = 4"], 3)
-    whole = tmp_path / "whole"
-    assert main(["grade", str(subs), "--out", str(whole), "--jobs", "2", "--no-progress"]) == 0
-    for k in (1, 2):
-        assert main(["grade", str(subs), "--out", str(tmp_path / f"shard{k}"), "--shard", f"{k}/2",
-                     "--no-progress"]) == 0
-    with pytest.raises(SystemExit) as exit_info:  # one shard of two
-        main(["grade", "--merge", str(tmp_path / "shard1"), "--out", str(tmp_path / "merged")])
-    assert exit_info.value.code == 2 and "missing 2/2" in capsys.readouterr().err
-    with pytest.raises(SystemExit):
-        main(["grade", "--merge", str(tmp_path / "shard1"), str(tmp_path / "nowhere"), "--out", str(tmp_path / "m")])
-    assert "nowhere is not a folder of grades" in capsys.readouterr().err
-    with pytest.raises(SystemExit):
-        main(["grade", "--merge", str(tmp_path / "shard1"), str(tmp_path / "shard1"), "--out", str(tmp_path / "m")])
-    assert "graded in both" in capsys.readouterr().err
-    assert main(["grade", "--merge", str(tmp_path / "shard1"), str(tmp_path / "shard2"), "--out",
-                 str(tmp_path / "merged")]) == 0
-    assert (whole / "grades.csv").read_text() == (tmp_path / "merged" / "grades.csv").read_text()
-    assert sorted(p.name for p in (whole / "feedback").iterdir()) == sorted(
-        p.name for p in (tmp_path / "merged" / "feedback").iterdir())
-    # a reused --out keeps no page of an earlier run
-    (whole / "feedback" / "stale-00000000.html").write_text("old")
-    assert main(["grade", str(subs / "s0"), "--out", str(whole), "--no-progress"]) == 0
-    assert len(list((whole / "feedback").iterdir())) == 1
-
-
-def test_shards_are_deterministic_and_disjoint():
-    names = [f"s{k}.ipynb" for k in range(10)]
-    shards = [select_shard(names[::-1], k, 3) for k in (1, 2, 3)]
-    assert sorted(sum(shards, [])) == sorted(names)
-    assert shards == [select_shard(names, k, 3) for k in (1, 2, 3)]
-    for bad in ("0/2", "3/2", "a/b", "2"):
-        with pytest.raises(ValueError, match="--shard"):
-            parse_shard(bad)
-
-
 def test_ctrl_c_stops_quickly_keeps_finished_rows_and_resume_finishes(tmp_path):
     subs = tmp_path / "subs"
     write(subs / "quick" / "03_bode_analysis.ipynb", ["relative_degree_G = 2"], 3)
@@ -611,21 +550,6 @@ def test_what_a_killed_grader_leaves_is_removed(tmp_path):
     assert left() == ([], [], [])
     assert subprocess.run(["pgrep", "-f", str(tmp_path / "s")], capture_output=True).stdout == b""
     scratch.rmdir()
-
-
-def test_the_student_is_the_folder_under_the_download_however_deep_the_notebook(tmp_path):
-    """Two students who zipped their work/ folders stay two students; a link keeps the task its name gives."""
-    subs = tmp_path / "subs"
-    write(subs / "s001" / "work" / "03_bode_analysis.ipynb", ["relative_degree_G = 2"], 3)
-    write(subs / "s002" / "work" / "03_bode_analysis.ipynb", ["relative_degree_G = 2"], 3)
-    write(subs / "s003" / "03_bode_analysis.ipynb", ["relative_degree_G = 2"], 3)
-    (subs / "s003" / "deep").mkdir()
-    (subs / "s003" / "deep" / "01_transfer_functions.ipynb").symlink_to("/etc/passwd")
-    found = collect_submissions([subs])
-    assert [(s.student, s.task, s.counted, bool(s.problem)) for s in found] == [
-        ("s001", 3, True, False), ("s002", 3, True, False), ("s003", 1, True, True), ("s003", 3, True, False)]
-    # a student's own folder given: its notebooks are its own
-    assert [s.student for s in collect_submissions([subs / "s003"]) if not s.problem] == ["s003"]
 
 
 def test_a_download_with_no_notebooks_is_refused(tmp_path, capsys):
