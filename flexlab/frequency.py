@@ -285,7 +285,8 @@ def _sweep(plant, excited, omegas, offset, amplitude, constant, progress, settle
         while True:
             x, y = run(omega_used, n_window)  # the same sample instants for input and output
             spent += n_window
-            estimates.append(goertzel(y, omega_used, Ts) / goertzel(x, omega_used, Ts))
+            output = goertzel(y, omega_used, Ts)  # the last window's is also the noise's reference
+            estimates.append(output / goertzel(x, omega_used, Ts))
             if settle_time is not None:
                 break
             if len(estimates) >= 2:
@@ -307,8 +308,7 @@ def _sweep(plant, excited, omegas, offset, amplitude, constant, progress, settle
             last = np.array(estimates[-2:])
         used.append(omega_used)
         responses.append(final)
-        noises.append(_line_noise(y, omega_used, n_window, Ts) / abs(goertzel(y, omega_used, Ts)) if final != 0
-                      else 0.0)
+        noises.append(_line_noise(y, omega_used, n_window, Ts) / abs(output) if final != 0 else 0.0)
         spreads.append(float(np.std(np.abs(last)) / abs(final)) if last.size > 1 and final != 0 else 0.0)
         phase_spreads.append(float(np.degrees(np.std(np.angle(last / final)))) if last.size > 1 and final != 0 else 0.0)
         settles.append(spent * Ts)

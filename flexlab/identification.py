@@ -393,19 +393,17 @@ def _point_uncertainty(response, measured, tolerance):
     excitation) where it was measured, with ``tolerance`` (relative) added if given; a response without it
     (made by hand, or of an older sweep) counts with its spread and the sweep's settling tolerance.
     """
-    noise = getattr(response, "noise", None)
+    noise, spread = getattr(response, "noise", None), getattr(response, "spread", None)
+    spread = np.zeros(measured.size) if spread is None else np.asarray(spread, dtype=float)
     if noise is not None and np.size(noise) == measured.size:
         # a complex noise of variance s² is s²/2 in each part; what the transient left, a quarter of the last
         # windows' spread (the extrapolation takes most of it away: calibrated over seeded rigs, see the tests)
-        spread = np.asarray(getattr(response, "spread", None) if response.spread is not None else 0.0, dtype=float)
         relative = np.hypot(np.asarray(noise, dtype=float) / math.sqrt(2), TRANSIENT_SHARE * spread)
         if tolerance is not None:
             relative = np.hypot(relative, tolerance)
     else:
         if tolerance is None:
             tolerance = float((getattr(response, "metadata", None) or {}).get("settle_tolerance", 1e-3))
-        spread = getattr(response, "spread", None)
-        spread = np.zeros(measured.size) if spread is None else np.asarray(spread, dtype=float)
         relative = np.hypot(spread, tolerance)
     return np.maximum(relative, 1e-9) * np.abs(measured)  # a noise-free simulation: round-off
 

@@ -14,7 +14,7 @@ import numbers
 from dataclasses import dataclass, fields, replace
 
 __all__ = ["ShaftParams", "LabParams", "J_NOMINAL", "J_INCREASED", "check_number", "VARIED", "VARIANT_SPREAD",
-           "RIG_VARIANT_ENV", "rig_variant_seed", "default_rig"]
+           "RIG_VARIANT_ENV", "rig_variant_seed", "rig_constants", "default_rig"]
 
 #: Inertia of each flywheel with its half shaft, kg m² (the manual's value).
 J_NOMINAL = 402e-6
@@ -332,10 +332,14 @@ class LabParams:
                            Kv=(self.Kv1 + self.Kv2) / 2, f=self.f, T1=self.T1)
 
 
+def rig_constants(variant):
+    """The constants of the kit's rig ``variant`` (:meth:`LabParams.variant`); None: the shipped ones."""
+    return LabParams() if variant is None else LabParams().variant(variant)
+
+
 def default_rig():
     """The constants of the rig this process measures, :class:`flexlab.VirtualLab`'s by default.
 
     The shipped ones (``data/lab_params.toml``), or the variant :data:`RIG_VARIANT_ENV` names (in a graded run).
     """
-    seed = rig_variant_seed()
-    return LabParams() if seed is None else LabParams().variant(seed)
+    return rig_constants(rig_variant_seed())

@@ -296,11 +296,11 @@ class VirtualLab(Plant):
     CHUNK = 4096  # samples simulated ahead per pass; an event discards at most this much
 
     def __init__(self, lab=None, seed=0):
-        from .params import default_rig, rig_variant_seed
+        from .params import rig_constants, rig_variant_seed
 
         #: The variant of the kit this rig is (:meth:`LabParams.variant`), or None: the constants given, or shipped.
         self.variant = rig_variant_seed() if lab is None else None
-        self.lab = default_rig() if lab is None else lab
+        self.lab = rig_constants(self.variant) if lab is None else lab
         if not isinstance(self.lab, LabParams):
             raise TypeError(f"lab must be a LabParams or None, got {type(self.lab).__name__}")
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:

@@ -296,10 +296,9 @@ class _Batch:
 
     def rig_of(self, student):
         """The constants of the rig ``student``'s notebooks run on."""
-        from ...params import LabParams
+        from ...params import rig_constants
 
-        seed = self.rig_variant(student)
-        return LabParams() if seed is None else LabParams().variant(seed)
+        return rig_constants(self.rig_variant(student))
 
     @property
     def settings(self):

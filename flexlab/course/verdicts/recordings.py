@@ -15,7 +15,7 @@ import numpy as np
 from ..text import quoted
 from .encoding import describe, error, jsonable_metadata, pack_array, unpack_array
 from .policy import REAL_RIG_TOLERANCE, RECORDING_SAMPLES, same_figures
-from .references import inertia_text
+from .references import inertia_text, shipped_rig_message
 from .verdict import Verdict, right, unreadable, wrong
 
 __all__ = ["encode_recording", "decode_recording", "judge_recording", "longest_profile"]
@@ -88,21 +88,6 @@ def _replay(kind, columns, metadata, context, params=None, rig=None):
         return run_open_loop(plant, columns["u"], columns["z"]).y
     except ValueError:
         return None
-
-
-def shipped_rig_message(name, context, made_on):
-    """The verdict on a measurement made on the rig as it ships where another was graded on, else None.
-
-    ``made_on(rig)`` says whether the measurement is that rig's.
-    """
-    from ...params import LabParams
-
-    shipped = LabParams()
-    if context.rig == shipped or not made_on(shipped):
-        return None
-    return wrong(f"{name} was measured on the virtual rig as it ships, not on the rig this notebook was graded on: "
-                 "the grader runs every notebook on a rig of its own (a few per cent from the shipped constants), "
-                 "so measure in the notebook itself rather than load a saved measurement.", "not this rig")
 
 
 def _same(a, b):

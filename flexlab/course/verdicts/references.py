@@ -1,4 +1,5 @@
-"""What answers are compared with, computed from the model (no answer is written into the pack's files).
+"""What answers are compared with: computed from the model (no answer is written into the pack's files), and the
+rig as it ships, which a graded measurement must not be of.
 """
 
 from __future__ import annotations
@@ -7,7 +8,9 @@ import math
 from dataclasses import replace
 from functools import lru_cache
 
-__all__ = ["model_transfer_functions", "other_inertia", "inertia_text"]
+from .verdict import wrong
+
+__all__ = ["model_transfer_functions", "other_inertia", "inertia_text", "shipped_rig_message"]
 
 
 @lru_cache(maxsize=64)
@@ -26,3 +29,18 @@ def other_inertia(params):
 
 def inertia_text(J):
     return f"J = {J * 1e6:.0f}e-6 kg m²"
+
+
+def shipped_rig_message(name, context, made_on):
+    """The verdict on a measurement made on the rig as it ships where another was graded on, else None.
+
+    ``made_on(rig)`` says whether the measurement is that rig's.
+    """
+    from ...params import LabParams
+
+    shipped = LabParams()
+    if context.rig == shipped or not made_on(shipped):
+        return None
+    return wrong(f"{name} was measured on the virtual rig as it ships, not on the rig this notebook was graded on: "
+                 "the grader runs every notebook on a rig of its own (a few per cent from the shipped constants), "
+                 "so measure in the notebook itself rather than load a saved measurement.", "not this rig")

@@ -11,7 +11,7 @@ import numpy as np
 from ..text import quoted
 from .encoding import describe, error, jsonable_metadata
 from .policy import REPLAY_BOUNDS
-from .recordings import shipped_rig_message
+from .references import shipped_rig_message
 from .verdict import BudgetedPlant, right, unreadable, wrong
 
 __all__ = ["encode_frequency_response", "sweep_arrays", "decode_sweep", "judge_frequency_response"]
