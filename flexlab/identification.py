@@ -21,7 +21,12 @@ and the speed passes the first-order section ``y[k] = α y[k-1] + (1 - α) speed
 rig without friction and ripple this model and a sweep agree to 0.05 % and 0.05°.
 
 Torques and inertias scale together (a response from u alone cannot tell the inertias in kg m² without a
-torque in N m), so the motor's constants (R, L, Kt, Ku: its data sheet) are taken as given.
+torque in N m), so the motor's constants (R, L, Kt, Ku: its data sheet) are taken as given, and their
+tolerances (:data:`flexlab.params.DATASHEET_TOLERANCE`) are carried into the intervals: each estimate's
+sensitivity to them, by linearisation at the fit, adds to its covariance (:attr:`Fit.errors`; the
+measurement's part alone is :attr:`Fit.noise_errors`). What the measurements fix whatever the data sheet says,
+ratios such as ``J1 / J2`` and ``f / J2`` and the damping per unit of motor gain, is
+:meth:`Fit.identifiable` (:data:`IDENTIFIABLE`): known to the measurement's precision.
 
 A fit never fails silently: it starts from the spring and inertias the measured antiresonance and resonance
 give (:func:`start_from_response`), and refuses with a :class:`FitError` that names the reason when the data
@@ -38,20 +43,24 @@ against its χ² bound, and where it lies above (the model does not explain the 
 says so in :attr:`Fit.notes` and widens the intervals by it. A step recording's samples are not independent (the
 ripple is filtered by the shaft's slow modes), so its intervals are Newey-West (HAC) estimates over the residual's
 correlation time. Over 30 seeded runs in each of six conditions (the default sweep, six frequencies, short
-windows, unequal flywheels, doubled friction, a stiffer shaft) the 95 % intervals hold the true constants 89 to
-99.5 % of the time and the estimates scatter 0.5 to 1.7 times their stated standard error (tested two-sided).
+windows, unequal flywheels, doubled friction, a stiffer shaft) the 95 % intervals of the noise hold the true
+constants 89 to 99.5 % of the time and the estimates scatter 0.5 to 1.7 times their stated standard error
+(tested two-sided, on a virtual rig whose data sheet is exact).
 """
 
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
+from typing import NamedTuple
 
 import numpy as np
 
-__all__ = ["FREQUENCY_FIT", "STEP_FIT", "FitError", "measured_response", "simulated_speed", "breakaway_ramp",
-           "breakaway_voltage", "Fit", "starting_point", "start_from_response", "fit_frequency_response",
-           "fit_step_responses", "fit_rig", "prediction_errors"]
+from .params import DATASHEET_TOLERANCE
+
+__all__ = ["FREQUENCY_FIT", "STEP_FIT", "IDENTIFIABLE", "FitError", "measured_response", "simulated_speed",
+           "breakaway_ramp", "breakaway_voltage", "Fit", "Estimate", "starting_point", "start_from_response",
+           "point_uncertainty", "fit_frequency_response", "fit_step_responses", "fit_rig", "prediction_errors"]
 
 #: The constants fitted to a frequency response by default.
 FREQUENCY_FIT = ("J1", "J2", "f", "d", "Kv1", "Kv2", "T1")
@@ -64,6 +73,17 @@ MISFIT = 3.0
 TRANSIENT_SHARE = 0.25
 #: Singular values of the scaled Jacobian below this share of the largest: directions the data cannot tell.
 RANK_TOLERANCE = 1e-6
+#: Combinations of the constants that the measurements from u to y fix whatever the motor's data sheet says
+#: (a torque and an inertia scale together with the motor's gain Kt / R): the flywheels' ratio, the squares of the
+#: undamped antiresonance and resonance, and flywheel 1's inertia and total damping (bearing and back-emf) in
+#: volts of drive per unit of its acceleration and speed. Label with unit -> the combination of a LabParams.
+IDENTIFIABLE = {
+    "J1 / J2": lambda lab: lab.J1 / lab.J2,
+    "f / J2 [1/s²]": lambda lab: lab.f / lab.J2,
+    "f (1/J1 + 1/J2) [1/s²]": lambda lab: lab.f * (1 / lab.J1 + 1 / lab.J2),
+    "J1 R / Kt [V s²/rad]": lambda lab: lab.J1 * lab.R / lab.Kt,
+    "Kv1 R / Kt + Ku [V s/rad]": lambda lab: lab.Kv1 * lab.R / lab.Kt + lab.Ku,
+}
 
 
 class FitError(ValueError):
@@ -195,6 +215,14 @@ def breakaway_voltage(recording):
     return float(u[moved[0]]), float(0.1 * rate)
 
 
+class Estimate(NamedTuple):
+    """A quantity a fit gives: its value, its standard error, and the part of it the measurement's noise makes."""
+
+    value: float
+    error: float
+    noise_error: float
+
+
 @dataclass
 class Fit:
     """A fit of the rig's constants: the estimates, their standard errors and the residuals.
@@ -206,14 +234,24 @@ class Fit:
     names : tuple of str
         The fitted constants.
     values, errors : dict
-        Name -> estimate, and -> its standard error.
+        Name -> estimate, and -> its standard error, the data sheet's tolerances included.
     rms : dict
         Data set -> RMS of its residual: ``"frequency"`` weighted by the points' uncertainty (about
         1 or less when the model explains the sweep), ``"steps"`` in rad/s.
     covariance : numpy.ndarray
-        Of the estimates, in the order of ``names`` (their units).
+        Of the estimates, in the order of ``names`` (their units), the data sheet's tolerances included.
     notes : list of str
         What the fit has to say about itself (a residual above what the model's noise allows).
+    noise_errors : dict
+        Name -> the standard error from the measurement's noise alone: how much the estimate scatters over
+        repeated measurements of one rig (the data sheet's error is the same in every one).
+    noise_covariance : numpy.ndarray
+        The covariance of that part.
+    datasheet : dict
+        The data-sheet constants taken as given -> their relative standard uncertainty (see
+        :data:`flexlab.params.DATASHEET_TOLERANCE`); empty if they were taken as exact.
+    sensitivity : numpy.ndarray
+        ``d estimate / d ln constant``: rows in the order of ``names``, columns in that of ``datasheet``.
     """
 
     lab: object
@@ -223,13 +261,104 @@ class Fit:
     rms: dict
     covariance: np.ndarray = None
     notes: list = field(default_factory=list)
+    noise_errors: dict = None
+    noise_covariance: np.ndarray = None
+    datasheet: dict = field(default_factory=dict)
+    sensitivity: np.ndarray = None
 
-    def interval(self, name, level=0.95):
-        """The ``level`` confidence interval of one constant (normal approximation)."""
+    def __post_init__(self):
+        if self.noise_errors is None:
+            self.noise_errors = dict(self.errors)
+        if self.noise_covariance is None:
+            self.noise_covariance = self.covariance
+        if self.sensitivity is None:
+            self.sensitivity = np.zeros((len(self.names), len(self.datasheet)))
+
+    def interval(self, name, level=0.95, datasheet=True):
+        """The ``level`` confidence interval of one constant (normal approximation).
+
+        With ``datasheet=False`` the measurement's noise alone: where repeated measurements of this one rig put
+        the estimate (the data sheet's error is the same in all of them).
+        """
         from scipy.stats import norm
 
-        half = norm.ppf(0.5 + level / 2) * self.errors[name]
+        half = norm.ppf(0.5 + level / 2) * (self.errors if datasheet else self.noise_errors)[name]
         return self.values[name] - half, self.values[name] + half
+
+    def combined(self, quantity):
+        """A function of the constants, with its standard error (first order: the delta method).
+
+        Parameters
+        ----------
+        quantity : callable
+            LabParams -> float.
+
+        Returns
+        -------
+        Estimate
+            Its value at the fit, its standard error with the data sheet's tolerances, and without them.
+
+        Examples
+        --------
+        >>> from flexlab import LabParams
+        >>> fit = Fit(LabParams(J1=4e-4), ("J1",), {"J1": 4e-4}, {"J1": 4e-6}, {}, np.array([[1.6e-11]]))
+        >>> estimate = fit.combined(lambda lab: lab.J1 / lab.J2)
+        >>> round(estimate.error / estimate.value, 6)
+        0.01
+        """
+        value = float(quantity(self.lab))
+        moved = [(name, self.values[name]) for name in self.names]
+        moved += [(name, getattr(self.lab, name)) for name in self.datasheet]
+        gradient = []
+        for name, at in moved:
+            h = 1e-6 * (abs(at) or 1.0)
+            if name in self.datasheet:  # per relative change, as the sensitivities are
+                up, down = _with_datasheet(self.lab, name, 1 + 1e-6), _with_datasheet(self.lab, name, 1 - 1e-6)
+                h = 1e-6
+            else:
+                up, down = replace(self.lab, **{name: at + h}), replace(self.lab, **{name: at - h})
+            gradient.append((quantity(up) - quantity(down)) / (2 * h))
+        by_constant, by_sheet = np.array(gradient[:len(self.names)]), np.array(gradient[len(self.names):])
+        noise = float(by_constant @ self.noise_covariance @ by_constant) if self.noise_covariance is not None else 0.0
+        sheet = by_constant @ self.sensitivity + by_sheet
+        tolerance = np.array(list(self.datasheet.values()))
+        return Estimate(value, math.sqrt(abs(noise) + float(np.sum((sheet * tolerance) ** 2))), math.sqrt(abs(noise)))
+
+    def identifiable(self):
+        """What the measurements fix whatever the data sheet says (:data:`IDENTIFIABLE`): label -> Estimate."""
+        return {label: self.combined(quantity) for label, quantity in IDENTIFIABLE.items()}
+
+
+def _check_datasheet(datasheet, names):
+    """The data-sheet tolerances as a dict, without the constants that are fitted; ValueError for unknown ones."""
+    if not datasheet:
+        return {}
+    if not isinstance(datasheet, dict):
+        raise ValueError(f"datasheet must be a dict of constant -> relative standard uncertainty (keys from "
+                         f"{sorted(DATASHEET_TOLERANCE)}), or None to take the data sheet as exact; got "
+                         f"{type(datasheet).__name__}")
+    unknown = sorted(set(datasheet) - set(DATASHEET_TOLERANCE))
+    if unknown:
+        raise ValueError(f"datasheet may hold {', '.join(sorted(DATASHEET_TOLERANCE))} (Kt moves Ku with it), "
+                         f"got {', '.join(map(str, unknown))}")
+    for key, share in datasheet.items():
+        if isinstance(share, bool) or not isinstance(share, (int, float)) or not 0 <= share < 1:
+            raise ValueError(f"datasheet[{key!r}] must be a relative uncertainty between 0 and 1, got {share!r}")
+    return {key: float(share) for key, share in datasheet.items() if key not in names and share > 0}
+
+
+def _with_datasheet(lab, name, factor):
+    """``lab`` with one data-sheet constant times ``factor`` (Kt with Ku: one constant of the motor in SI units)."""
+    changed = {name: getattr(lab, name) * factor}
+    if name == "Kt":
+        changed["Ku"] = lab.Ku * factor
+    return replace(lab, **changed)
+
+
+def _with_sheet_covariance(noise, sensitivity, datasheet):
+    """The covariance of estimates with the data sheet's tolerances added to the noise's ``noise``."""
+    tolerance = np.array(list(datasheet.values()))
+    return noise + (sensitivity * tolerance**2) @ sensitivity.T if tolerance.size else noise
 
 
 def starting_point():
@@ -262,6 +391,8 @@ _BOUNDS = (1e-3, 1e3)  # each constant between a thousandth and a thousand times
 def _solve(residual, names, start, smooth=False):
     """least_squares on the constants scaled by their starting values (so every unknown is about 1).
 
+    Returns the solution, the constants and the residual's Jacobian at them (in the scaled unknowns).
+
     ``smooth``: the residual is a smooth function of the constants, so its Jacobian for the rank check is taken
     by central differences (a forward difference's own error would hide a direction the data cannot see).
 
@@ -286,7 +417,7 @@ def _solve(residual, names, start, smooth=False):
     else:
         jac = solution.jac
     _check_rank(jac, names)
-    return solution, solution.x * start
+    return solution, solution.x * start, jac
 
 
 def _check_rank(jac, names):
@@ -303,7 +434,7 @@ def _check_rank(jac, names):
                        "together): fit fewer constants, or keep one of them at its known value")
 
 
-def fit_frequency_response(response, lab=None, names=FREQUENCY_FIT, tolerance=None):
+def fit_frequency_response(response, lab=None, names=FREQUENCY_FIT, tolerance=None, datasheet=DATASHEET_TOLERANCE):
     """Fit the rig's constants to a measured frequency response (weighted least squares on the complex response).
 
     Parameters
@@ -318,6 +449,9 @@ def fit_frequency_response(response, lab=None, names=FREQUENCY_FIT, tolerance=No
         Relative uncertainty of every point besides its measured spread; default the sweep's
         settling tolerance (``response.metadata["settle_tolerance"]``, else 1e-3): what an
         adaptive sweep may leave of the transient.
+    datasheet : dict or None
+        The data-sheet constants' relative standard uncertainties (keys of
+        :data:`flexlab.params.DATASHEET_TOLERANCE`), carried into the intervals; None: taken as exact.
 
     Returns
     -------
@@ -326,25 +460,28 @@ def fit_frequency_response(response, lab=None, names=FREQUENCY_FIT, tolerance=No
     Raises
     ------
     ValueError
-        For a response from z, fewer points than constants, or an unknown constant's name.
+        For a response from z, fewer points than constants, an unknown constant's name, or bad tolerances.
+    FitError
+        For data that cannot be fitted, or a fit that cannot be trusted (the reason named).
     """
     if getattr(response, "input", "u") != "u":
         raise ValueError("response must be measured from the voltage u (measure_frequency_response)")
     names = _check_names(names)
+    sheet = _check_datasheet(datasheet, names)
     omega = np.asarray(response.omega, dtype=float)
     measured = np.asarray(response.response, dtype=complex)
     _check_sweep(omega, measured, len(names))
     lab = start_from_response(response) if lab is None else lab
     _check_sample_time(response, lab)
     start = np.array([float(getattr(lab, n)) for n in names])
-    sigma = _point_uncertainty(response, measured, tolerance)
+    sigma = point_uncertainty(response, tolerance)
 
-    def residual(scale):
-        candidate = replace(lab, **dict(zip(names, scale * start)))
+    def residual(scale, base=lab):
+        candidate = replace(base, **dict(zip(names, scale * start)))
         error = (measured_response(candidate, omega) - measured) / sigma
         return np.concatenate([error.real, error.imag])
 
-    solution, values = _solve(residual, names, start, smooth=True)
+    solution, values, jac = _solve(residual, names, start, smooth=True)
     dof = max(1, solution.fun.size - len(names))
     rms = math.sqrt(2 * solution.cost / dof)
     if rms > MISFIT:
@@ -360,10 +497,23 @@ def fit_frequency_response(response, lab=None, names=FREQUENCY_FIT, tolerance=No
                      "fits stays below: the model does not explain the sweep within its noise (a transient left by "
                      "a short fixed wait, or a rig the model does not describe); the intervals are widened by it")
     # the points' uncertainty sets the intervals; a residual larger than it widens them (the model misses)
-    covariance = np.linalg.inv(solution.jac.T @ solution.jac) * max(1.0, rms**2) * np.outer(start, start)
-    errors = np.sqrt(np.abs(np.diag(covariance)))
-    return Fit(replace(lab, **dict(zip(names, values))), names, dict(zip(names, values)), dict(zip(names, errors)),
-               {"frequency": rms}, covariance, notes)
+    noise = np.linalg.inv(jac.T @ jac) * max(1.0, rms**2) * np.outer(start, start)
+    # d estimates / d ln(sheet constant) = -(J'J)^-1 J' dr/d ln(constant), the latter by central differences
+    h = 1e-4
+    moved = [(residual(solution.x, _with_datasheet(lab, n, 1 + h)) - residual(solution.x, _with_datasheet(lab, n, 1 - h)))
+             / (2 * h) for n in sheet]
+    sensitivity = (-np.linalg.solve(jac.T @ jac, jac.T @ np.column_stack(moved)) * start[:, None] if moved
+                   else np.zeros((len(names), 0)))
+    return _fit(replace(lab, **dict(zip(names, values))), names, values, {"frequency": rms}, noise, notes, sheet,
+                sensitivity)
+
+
+def _fit(lab, names, values, rms, noise, notes, sheet, sensitivity):
+    """A Fit from its noise covariance and its sensitivity to the data sheet."""
+    covariance = _with_sheet_covariance(noise, sensitivity, sheet)
+    return Fit(lab, tuple(names), dict(zip(names, values)), dict(zip(names, np.sqrt(np.abs(np.diag(covariance))))),
+               rms, covariance, list(notes), dict(zip(names, np.sqrt(np.abs(np.diag(noise))))), noise, dict(sheet),
+               sensitivity)
 
 
 def _check_sweep(omega, measured, count):
@@ -386,13 +536,14 @@ def _check_sample_time(response, lab):
                        f"with have Ts = {lab.Ts * 1e3:g} ms: fit it with lab=replace(starting_point(), Ts={Ts:g})")
 
 
-def _point_uncertainty(response, measured, tolerance):
-    """The standard deviation of each point's real and imaginary part.
+def point_uncertainty(response, tolerance=None):
+    """The standard deviation of each point's real and imaginary part, the weights of a fit (rad/s per V).
 
     The sweep's own noise (:attr:`flexlab.FrequencyResponse.noise`, read off the output's spectrum beside the
     excitation) where it was measured, with ``tolerance`` (relative) added if given; a response without it
     (made by hand, or of an older sweep) counts with its spread and the sweep's settling tolerance.
     """
+    measured = np.asarray(response.response, dtype=complex)
     noise, spread = getattr(response, "noise", None), getattr(response, "spread", None)
     spread = np.zeros(measured.size) if spread is None else np.asarray(spread, dtype=float)
     if noise is not None and np.size(noise) == measured.size:
@@ -442,7 +593,8 @@ def _newey_west(jac, residual, lags):
     return bread @ middle @ bread
 
 
-def fit_step_responses(recordings, lab, names=STEP_FIT, every=20, correlation_time=4.0, given=None):
+def fit_step_responses(recordings, lab, names=STEP_FIT, every=20, correlation_time=4.0, given=None,
+                       datasheet=DATASHEET_TOLERANCE):
     """Fit constants to open-loop recordings by output error: the rig's equations simulated on their inputs.
 
     Parameters
@@ -461,6 +613,8 @@ def fit_step_responses(recordings, lab, names=STEP_FIT, every=20, correlation_ti
     given : Fit, optional
         An earlier fit whose constants are held here: their uncertainty is carried into these
         intervals (through the recordings' sensitivity to them), as a fit in turn must.
+    datasheet : dict or None
+        As in :func:`fit_frequency_response` (``given``'s own, if given).
 
     Returns
     -------
@@ -468,6 +622,7 @@ def fit_step_responses(recordings, lab, names=STEP_FIT, every=20, correlation_ti
         With ``rms["steps"]`` the RMS speed error, rad/s.
     """
     names = _check_names(names)
+    sheet = _check_datasheet(given.datasheet if given is not None else datasheet, names)
     recordings = list(recordings)
     if not recordings:
         raise ValueError("recordings must hold at least one recording")
@@ -485,26 +640,29 @@ def fit_step_responses(recordings, lab, names=STEP_FIT, every=20, correlation_ti
     def speeds_error(fitted):
         return np.concatenate([(simulated_speed(fitted, r) - r.y)[::every] for r in recordings])
 
-    solution, values = _solve(lambda scale: speeds_error(candidate(zip(names, scale * start))), names, start)
+    solution, values, jac = _solve(lambda scale: speeds_error(candidate(zip(names, scale * start))), names, start)
     fitted = candidate(zip(names, values))
-    jac = solution.jac / start  # per unit of each constant
+    jac = jac / start  # per unit of each constant
     lags = int(math.ceil(correlation_time / (every * lab.Ts)))
-    covariance = _newey_west(jac, solution.fun, lags)
-    if given is not None and given.covariance is not None:
-        # d(estimates)/d(held constants) = -(J'J)^-1 J' J_held, from the residual's sensitivity to them
+    noise = _newey_west(jac, solution.fun, lags)
+
+    def response_to(moved):  # d(estimates)/d(what moved) = -(J'J)^-1 J' dr/d(it), forward differences
+        columns = [(speeds_error(lab_moved) - solution.fun) / step for lab_moved, step in moved]
+        return -np.linalg.solve(jac.T @ jac, jac.T @ np.column_stack(columns)) if columns else np.zeros((len(names), 0))
+
+    fitted_values = dict(zip(names, values))
+    sensitivity = response_to([(candidate(fitted_values, _with_datasheet(fitted, n, 1 + 1e-4)), 1e-4) for n in sheet])
+    if given is not None and given.noise_covariance is not None:
         held = [n for n in given.names if n not in names]
-        columns = []
-        for name in held:
-            step = 1e-4 * getattr(fitted, name)
-            moved = candidate({name: getattr(fitted, name) + step, **dict(zip(names, values))}, fitted)
-            columns.append((speeds_error(moved) - solution.fun) / step)
-        if columns:
-            sensitivity = np.linalg.solve(jac.T @ jac, jac.T @ np.column_stack(columns))
-            index = [given.names.index(n) for n in held]
-            covariance = covariance + sensitivity @ given.covariance[np.ix_(index, index)] @ sensitivity.T
-    errors = np.sqrt(np.abs(np.diag(covariance)))
+        steps = [1e-4 * getattr(fitted, n) for n in held]
+        to_held = response_to([(candidate({n: getattr(fitted, n) + step, **fitted_values}, fitted), step)
+                               for n, step in zip(held, steps)])
+        index = [given.names.index(n) for n in held]
+        noise = noise + to_held @ given.noise_covariance[np.ix_(index, index)] @ to_held.T
+        if sheet:  # the held constants moved with the data sheet too
+            sensitivity = sensitivity + to_held @ given.sensitivity[index]
     rms = math.sqrt(2 * solution.cost / solution.fun.size)
-    return Fit(fitted, names, dict(zip(names, values)), dict(zip(names, errors)), {"steps": rms}, covariance)
+    return _fit(fitted, names, values, {"steps": rms}, noise, (), sheet, sensitivity)
 
 
 def _check_recording(k, recording, lab):
@@ -523,7 +681,7 @@ def _check_recording(k, recording, lab):
                        "from rest, as record_profile and run_open_loop record")
 
 
-def fit_rig(response, recordings, ramp=None, lab=None):
+def fit_rig(response, recordings, ramp=None, lab=None, datasheet=DATASHEET_TOLERANCE):
     """Fit the rig in turn: the frequency response, the breakaway (if a ramp is given), the step recordings.
 
     Parameters
@@ -537,6 +695,8 @@ def fit_rig(response, recordings, ramp=None, lab=None):
         lifted to Mc if below it).
     lab : LabParams, optional
         The starting point; default :func:`starting_point`.
+    datasheet : dict or None
+        The data sheet's tolerances carried into the intervals (:func:`fit_frequency_response`).
 
     Returns
     -------
@@ -553,24 +713,27 @@ def fit_rig(response, recordings, ramp=None, lab=None):
     >>> round(float(fit.values["f"] / rig.lab.f), 2), round(float(fit.values["Mc"] / rig.lab.Mc), 2)
     (1.0, 1.0)
     """
-    frequency = fit_frequency_response(response, lab)
+    frequency = fit_frequency_response(response, lab, datasheet=datasheet)
     held = frequency
     if ramp is not None:
         voltage, resolution = breakaway_voltage(ramp)
         fitted = frequency.lab
         Ms, Ms_error = fitted.Kt * voltage / fitted.R, fitted.Kt * resolution / fitted.R
-        covariance = np.zeros((len(frequency.names) + 1,) * 2)
-        covariance[:-1, :-1] = frequency.covariance
-        covariance[-1, -1] = Ms_error**2
-        held = Fit(replace(fitted, Ms=Ms, Mc=min(fitted.Mc, Ms)), frequency.names + ("Ms",),
-                   {**frequency.values, "Ms": Ms}, {**frequency.errors, "Ms": Ms_error}, frequency.rms, covariance)
+        noise = np.zeros((len(frequency.names) + 1,) * 2)
+        noise[:-1, :-1] = frequency.noise_covariance
+        noise[-1, -1] = Ms_error**2
+        # Ms = Kt u_b / R: up with Kt, down with R, whatever the inductance
+        by_sheet = [{"Kt": Ms, "R": -Ms}.get(n, 0.0) for n in frequency.datasheet]
+        held = _fit(replace(fitted, Ms=Ms, Mc=min(fitted.Mc, Ms)), frequency.names + ("Ms",),
+                    [*frequency.values.values(), Ms], frequency.rms, noise, frequency.notes, frequency.datasheet,
+                    np.vstack([frequency.sensitivity, by_sheet]))
     steps = fit_step_responses(recordings, held.lab, given=held)
     names = held.names + steps.names
-    covariance = np.zeros((len(names),) * 2)  # the step fit's own block holds what it took from the first
-    covariance[:len(held.names), :len(held.names)] = held.covariance
-    covariance[len(held.names):, len(held.names):] = steps.covariance
-    return Fit(steps.lab, names, {**held.values, **steps.values}, {**held.errors, **steps.errors},
-               {**frequency.rms, **steps.rms}, covariance, frequency.notes + steps.notes)
+    noise = np.zeros((len(names),) * 2)  # the step fit's own block holds what it took from the first
+    noise[:len(held.names), :len(held.names)] = held.noise_covariance
+    noise[len(held.names):, len(held.names):] = steps.noise_covariance
+    return _fit(steps.lab, names, [*held.values.values(), *steps.values.values()], {**frequency.rms, **steps.rms},
+                noise, frequency.notes + steps.notes, held.datasheet, np.vstack([held.sensitivity, steps.sensitivity]))
 
 
 def prediction_errors(model, response=None, recordings=()):

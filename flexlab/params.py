@@ -14,7 +14,7 @@ import numbers
 from dataclasses import dataclass, fields, replace
 
 __all__ = ["ShaftParams", "LabParams", "J_NOMINAL", "J_INCREASED", "check_number", "VARIED", "VARIANT_SPREAD",
-           "RIG_VARIANT_ENV", "rig_variant_seed", "rig_constants", "default_rig"]
+           "RIG_VARIANT_ENV", "rig_variant_seed", "rig_constants", "default_rig", "DATASHEET_TOLERANCE"]
 
 #: Inertia of each flywheel with its half shaft, kg m² (the manual's value).
 J_NOMINAL = 402e-6
@@ -30,6 +30,11 @@ VARIED = ("J1", "J2", "f", "d", "Kv1", "Kv2", "Mc", "Ms")
 #: the rigs apart. At most 1.5 %: a design right on the shipped rig (the fastest the specification allows
 #: included) stays right on every variant (tests/params_test.py tries 30).
 VARIANT_SPREAD = (0.005, 0.015)
+#: The motor's data-sheet constants, which a fit from u to y takes as given (it cannot tell a torque in N m from
+#: an inertia in kg m², only their ratio), and their relative standard uncertainty. The manual gives none; these
+#: are what a small DC motor's catalogue values hold to (its winding's resistance also drifts 0.4 %/K with the
+#: temperature). "Kt" moves Ku with it: in SI units the torque and back-emf constants are one constant of the motor.
+DATASHEET_TOLERANCE = {"R": 0.05, "L": 0.2, "Kt": 0.05}
 #: The environment variable that makes :class:`flexlab.VirtualLab` a variant: its seed (``flexlab grade`` sets
 #: it in each submission's kernel, from a secret of the grading run and the student).
 RIG_VARIANT_ENV = "FLEXLAB_RIG_VARIANT"

@@ -1,5 +1,6 @@
 """Tests of flexlab.identification: the models of the measurements, the fits' recovery of the rig, their intervals."""
 
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -7,9 +8,10 @@ import pytest
 
 from flexlab import (LabParams, ShaftParams, VirtualLab, measure_frequency_response, record_profile, run_open_loop,
                      sweep_frequencies, transfer_functions)
-from flexlab.identification import (FREQUENCY_FIT, STEP_FIT, breakaway_ramp, breakaway_voltage, fit_frequency_response,
-                                    fit_rig, fit_step_responses, measured_response, prediction_errors,
-                                    simulated_speed)
+from flexlab.identification import (FREQUENCY_FIT, IDENTIFIABLE, STEP_FIT, _with_datasheet, breakaway_ramp,
+                                    breakaway_voltage, fit_frequency_response, fit_rig, fit_step_responses,
+                                    measured_response, prediction_errors, simulated_speed, start_from_response)
+from flexlab.params import DATASHEET_TOLERANCE
 
 TRUE = LabParams()
 OMEGAS = sweep_frequencies(16)
@@ -46,8 +48,9 @@ def test_the_fit_recovers_the_rigs_constants(default):
     for name in fit.names:  # inertias and spring within 2 %, the friction constants within 10 %
         tolerance = 0.02 if name in ("J1", "J2", "f") else 0.10
         assert fit.values[name] == pytest.approx(getattr(TRUE, name), rel=tolerance), name
-        # within 4 standard errors (one full-size run: the calibration over 30 runs is below); T1 lies 3.2 off
-        assert abs(fit.values[name] - getattr(TRUE, name)) <= 4 * fit.errors[name], name
+        # within 4 standard errors of the noise (one full-size run: the calibration over 30 runs is below; the
+        # rig's data sheet is exact here); T1 lies 3.2 off
+        assert abs(fit.values[name] - getattr(TRUE, name)) <= 4 * fit.noise_errors[name], name
         assert getattr(fit.lab, name) == fit.values[name]
     assert fit.lab.R == TRUE.R and fit.lab.Kt == TRUE.Kt  # the motor's data are given, not fitted
     assert 0.01 < fit.rms["frequency"] < 2  # the points' uncertainty explains the residual
@@ -78,10 +81,10 @@ def test_the_intervals_hold_the_true_values_and_agree_with_repeated_measurements
         fit = fit_rig(*measurements(seed, sweep_frequencies(12), hold=4.0)[:2],
                       ramp=measurements(seed, sweep_frequencies(2), hold=1.0)[2])
         for name in fit.names:
-            low, high = fit.interval(name)
+            low, high = fit.interval(name, datasheet=False)
             inside.setdefault(name, []).append(low <= getattr(TRUE, name) <= high)
             estimates.setdefault(name, []).append(fit.values[name])
-            errors.setdefault(name, []).append(fit.errors[name])
+            errors.setdefault(name, []).append(fit.noise_errors[name])
     for name in inside:
         assert np.mean(inside[name]) >= 0.9, (name, np.mean(inside[name]))
         assert np.std(estimates[name]) <= 1.5 * np.median(errors[name]), name
@@ -300,10 +303,10 @@ def test_the_intervals_are_as_wide_as_the_estimates_scatter(condition):
         fit = fit_frequency_response(measure_frequency_response(VirtualLab(rig, seed=500 + seed), omegas,
                                                                 progress=False, **settings))
         for name in fit.names:
-            low, high = fit.interval(name)
+            low, high = fit.interval(name, datasheet=False)  # the data sheet is exact on the virtual rig
             inside.append(low <= getattr(rig, name) <= high)
             estimates.setdefault(name, []).append(fit.values[name])
-            errors.setdefault(name, []).append(fit.errors[name])
+            errors.setdefault(name, []).append(fit.noise_errors[name])
     assert 0.86 <= np.mean(inside) <= 0.999, np.mean(inside)
     ratios = {name: np.std(estimates[name]) / np.median(errors[name]) for name in estimates}
     assert all(0.4 <= ratio <= 1.8 for ratio in ratios.values()), ratios
@@ -315,3 +318,85 @@ def test_a_fixed_wait_too_short_for_the_transient_says_the_model_does_not_fit():
     assert any("does not explain the sweep within its noise" in note for note in fit.notes), fit.rms
     assert not fit_frequency_response(measure_frequency_response(VirtualLab(TRUE, seed=3), OMEGAS,
                                                                  progress=False)).notes
+
+
+# --- the data sheet (issue 31.3): what the measurements cannot tell, carried into the intervals -------------------
+
+def test_the_data_sheets_tolerances_widen_the_intervals_as_the_torque_scale_says(sweep16):
+    """A response from u cannot tell a torque from an inertia, only their ratio to the motor's gain Kt / R: the
+    inertias and the spring scale with it (an independent derivation of the sensitivity, by the equations' own
+    symmetry), so their relative error with the data sheet is the gain's, hypot(5 %, 5 %), and Ms = Kt u_b / R
+    the same; the measurement's part alone is what the calibration below tests."""
+    fit = fit_frequency_response(sweep16)
+    assert fit.datasheet == DATASHEET_TOLERANCE
+    gain = np.hypot(DATASHEET_TOLERANCE["R"], DATASHEET_TOLERANCE["Kt"])
+    for name in ("J1", "J2", "f"):
+        assert fit.errors[name] / fit.values[name] == pytest.approx(gain, rel=0.03), name
+        assert fit.noise_errors[name] < fit.errors[name] / 100  # the measurement's precision is far better
+        column = dict(zip(fit.datasheet, fit.sensitivity[fit.names.index(name)] / fit.values[name]))
+        assert column["R"] == pytest.approx(-1, rel=0.03) and column["Kt"] == pytest.approx(1, rel=0.03)
+    low, high = fit.interval("J1")
+    assert high - low == pytest.approx(2 * 1.959964 * fit.errors["J1"])
+    # Kv1 is a small share of flywheel 1's damping beside the back-emf's Kt Ku / R: the data sheet swamps it
+    assert fit.errors["Kv1"] > 0.5 * fit.values["Kv1"]
+    exact = fit_frequency_response(sweep16, datasheet=None)
+    assert exact.datasheet == {} and exact.errors == exact.noise_errors
+    assert exact.values == pytest.approx(fit.values) and exact.noise_errors == pytest.approx(fit.noise_errors)
+
+
+def test_the_sensitivities_predict_a_refit_with_another_data_sheet(sweep16):
+    """The linearisation checked by doing it: fitted again with R, Kt (and Ku) or L moved, each estimate moves as
+    its sensitivity says (within 10 % of the move, or a tenth of its noise error)."""
+    fit = fit_frequency_response(sweep16)
+    for name, factor in (("R", 1.05), ("Kt", 0.95), ("L", 1.2)):
+        moved = _with_datasheet(start_from_response(sweep16), name, factor)
+        again = fit_frequency_response(sweep16, lab=moved)
+        assert again.lab.R == moved.R and again.lab.Ku == moved.Ku
+        for k, constant in enumerate(fit.names):
+            if constant == "Kv1" and name == "Kt":
+                continue  # Kv1 = (its damping) - Kt Ku / R: a difference, not linear over 5 % (its error says so)
+            shift = again.values[constant] - fit.values[constant]
+            predicted = fit.sensitivity[k, list(fit.datasheet).index(name)] * math.log(factor)
+            assert abs(shift - predicted) <= max(0.1 * abs(shift), 0.1 * fit.noise_errors[constant]), (name, constant)
+
+
+def test_what_the_measurements_fix_is_known_to_their_precision(sweep16):
+    """The combinations of IDENTIFIABLE do not move with the data sheet: their intervals hold the truth, are
+    narrower than any constant's with the data sheet by two orders of magnitude, and a refit with R 5 % off
+    leaves them within a few of their errors (J1 and f move by 5 %)."""
+    fit = fit_frequency_response(sweep16)
+    combined = fit.identifiable()
+    assert set(combined) == set(IDENTIFIABLE)
+    again = fit_frequency_response(sweep16, lab=replace(start_from_response(sweep16), R=1.05 * TRUE.R)).identifiable()
+    for label, estimate in combined.items():
+        truth = IDENTIFIABLE[label](TRUE)
+        assert abs(estimate.value - truth) <= 4 * estimate.error, label
+        assert estimate.error / estimate.value < 0.05 * fit.errors["J1"] / fit.values["J1"], label
+        assert estimate.noise_error <= estimate.error
+        assert abs(again[label].value - estimate.value) <= 3 * estimate.error, label
+    # the delta method against a sample: constants drawn from the fit's noise covariance, the ratio's scatter
+    rng = np.random.default_rng(4)
+    draws = rng.multivariate_normal([fit.values[n] for n in fit.names], fit.noise_covariance, 4000)
+    ratio = draws[:, 0] / draws[:, 1]
+    assert np.std(ratio) == pytest.approx(combined["J1 / J2"].noise_error, rel=0.05)
+
+
+def test_the_stiction_and_friction_carry_the_data_sheet_through_the_stages():
+    sweep, steps, ramp = measurements(6, sweep_frequencies(12), hold=4.0)
+    fit = fit_rig(sweep, steps[:1], ramp=ramp)
+    Ms = dict(zip(fit.datasheet, fit.sensitivity[fit.names.index("Ms")]))
+    assert Ms["Kt"] == pytest.approx(fit.values["Ms"]) and Ms["R"] == pytest.approx(-fit.values["Ms"])
+    assert fit.errors["Ms"] ** 2 == pytest.approx(fit.noise_errors["Ms"] ** 2 + (0.05**2 + 0.05**2) * fit.values["Ms"] ** 2)
+    # Mc is a torque: it moves with the motor's gain as the inertias do, nearly one for one
+    Mc = dict(zip(fit.datasheet, fit.sensitivity[fit.names.index("Mc")] / fit.values["Mc"]))
+    assert Mc["R"] == pytest.approx(-1, abs=0.2) and fit.errors["Mc"] > 3 * fit.noise_errors["Mc"]
+    assert np.allclose(fit.covariance, fit.covariance.T) and np.all(np.linalg.eigvalsh(fit.covariance) > -1e-30)
+
+
+@pytest.mark.parametrize("datasheet, said", [
+    ({"R": 0.05, "J1": 0.01}, "datasheet may hold Kt, L, R"), ({"R": 1.5}, r"datasheet\['R'\] must be"),
+    ({"R": float("nan")}, r"datasheet\['R'\]"), ([0.05], "datasheet must be a dict"),
+])
+def test_bad_data_sheet_tolerances_are_named(sweep16, datasheet, said):
+    with pytest.raises(ValueError, match=said):
+        fit_frequency_response(sweep16, datasheet=datasheet)

@@ -187,9 +187,10 @@ def judge_fitted(name, data, others, context, data_names):
         return replace(lab, **changed)
 
     # the mistake is, of the constants that really differ from what the data say (beyond three of the fit's
-    # standard errors), the one whose value from the data would mend the most: once mended, it is not named again
+    # standard errors from the noise: both fits take the same data sheet), the one whose value from the data
+    # would mend the most: once mended, it is not named again
     def differs(key):
-        return abs(getattr(lab, key) - pack.values[key]) > 3 * max(pack.errors.get(key, 0.0),
+        return abs(getattr(lab, key) - pack.values[key]) > 3 * max(pack.noise_errors.get(key, 0.0),
                                                                     1e-6 * abs(pack.values[key]))
 
     def badness(candidate):  # how many times the pack's errors, summed over the measurements it misses
