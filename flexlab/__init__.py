@@ -8,7 +8,8 @@ name below :mod:`flexlab.plots` loads matplotlib. The modules, by layer:
 * ``params``, ``recording``, ``profiles``, ``goertzel``, ``formatting``;
 * ``model`` (state space, transfer functions, features), ``results``;
 * ``plant`` (the simulator and the virtual rig), ``experiment`` (runners);
-* ``frequency`` (the sweep), ``pi`` (the controller and its design check);
+* ``frequency`` (the sweep), ``multisine`` (every frequency at once), ``pi`` (the controller and its design check);
+* ``identification`` (fits of the rig's constants), ``validation`` (tests of a fit on fresh data);
 * ``plots``, ``widgets``; the course half in :mod:`flexlab.course`.
 """
 

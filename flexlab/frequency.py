@@ -103,6 +103,9 @@ class FrequencyResponse:
         estimate, read off the output's spectrum next to the excitation (the DFT lines around it in the last
         window hold no sine, only the noise and what is left of the transient). None where it is unknown (a
         response made by hand).
+    coherence : numpy.ndarray or None
+        The share of the output's power at each frequency that the input explains, where the experiment tells
+        it (:func:`flexlab.multisine.measure_multisine_response`, over its periods); None for a sweep.
     """
 
     omega: np.ndarray
@@ -115,6 +118,7 @@ class FrequencyResponse:
     phase_spread: np.ndarray = None
     settle_times: np.ndarray = None
     noise: np.ndarray = None
+    coherence: np.ndarray = None
 
     def __post_init__(self):
         for name in ("spread", "phase_spread", "settle_times"):

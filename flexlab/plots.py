@@ -18,7 +18,7 @@ import matplotlib.pyplot as plt
 from .model import antiresonance_frequency, resonance_frequency
 
 __all__ = ["DEFAULT_OMEGA", "bode_diagram", "mark_resonances", "mark_margins", "loop_diagram", "pole_zero_map",
-           "plot_recordings", "plot_frequency_responses"]
+           "plot_recordings", "plot_frequency_responses", "plot_correlation_test", "plot_frequency_residuals"]
 
 #: Resolution of the figures made here: modest, so that notebooks committed with their outputs stay small.
 FIGURE_DPI = 72
@@ -351,3 +351,55 @@ def plot_frequency_responses(measurements, models=None, omega=None, mark=None, a
     if mark is not False:
         mark_resonances(list(np.ravel(cplt.axes)), mark)
     return cplt
+
+
+def plot_correlation_test(test, ax=None, title=None):
+    """A residual test of :mod:`flexlab.validation`: each lag's correlation, and the band a residual that passes
+    lies within (shaded).
+
+    Parameters
+    ----------
+    test : flexlab.validation.CorrelationTest
+    ax : matplotlib.axes.Axes, optional
+    title : str, optional
+        Default: what is tested, and whether it passed.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    if ax is None:
+        _, ax = plt.subplots(figsize=(5, 2.6), layout="constrained", dpi=FIGURE_DPI)
+    lag = test.lags * test.Ts
+    ax.fill_between(lag, -test.band, test.band, color="0.88", step="mid", label=f"{test.level:.0%} band")
+    ax.vlines(lag, 0, test.correlation, linewidth=1.0)
+    ax.plot(lag, test.correlation, "o", markersize=3)
+    ax.axhline(0, color="k", linewidth=0.5)
+    ax.set_xlabel("lag [s]")
+    ax.set_ylabel("correlation")
+    ax.set_title(title or f"{test.what}: {'passes' if test.passed else 'fails'}", fontsize=9)
+    ax.grid(True, linewidth=0.4)
+    return ax
+
+
+def plot_frequency_residuals(omega, residuals, ax=None, title=None):
+    """A fit's residuals in units of each point's uncertainty (:func:`flexlab.validation.frequency_residuals`),
+    real and imaginary parts over the frequency, with the ±2 band where about 95 % of them lie if the model is right.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    residuals = np.asarray(residuals, dtype=complex)
+    if ax is None:
+        _, ax = plt.subplots(figsize=(5, 2.6), layout="constrained", dpi=FIGURE_DPI)
+    ax.axhspan(-2, 2, color="0.88", label="±2σ")
+    ax.semilogx(omega, residuals.real, "o", markersize=3, label="real part")
+    ax.semilogx(omega, residuals.imag, "s", markersize=3, markerfacecolor="none", label="imaginary part")
+    ax.axhline(0, color="k", linewidth=0.5)
+    ax.set_xlabel("frequency ω [rad/s]")
+    ax.set_ylabel("residual / σ")
+    ax.set_title(title or "residuals in units of their uncertainty", fontsize=9)
+    ax.legend(fontsize=7, loc="best")
+    ax.grid(True, which="both", linewidth=0.4)
+    return ax

@@ -93,3 +93,22 @@ def test_plot_recordings_overlays_and_checks_columns():
     np.testing.assert_array_equal(axes[0].get_lines()[0].get_ydata(), rig.y)
     with pytest.raises(ValueError, match="columns must be among"):
         plot_recordings({"rig": rig}, columns=("speed",))
+
+
+def test_a_correlation_test_and_frequency_residuals_are_drawn_with_their_bands():
+    import matplotlib.pyplot as plt
+
+    from flexlab.plots import plot_correlation_test, plot_frequency_residuals
+    from flexlab.validation import whiteness_test
+
+    test = whiteness_test(np.random.default_rng(0).standard_normal(400), lags=10, Ts=0.02)
+    ax = plot_correlation_test(test)
+    assert ax.get_title().endswith("passes") and ax.get_xlabel() == "lag [s]"
+    band = ax.collections[0].get_paths()[0].vertices
+    assert band[:, 1].max() == pytest.approx(test.band[0]) and band[:, 0].max() == pytest.approx(0.2, abs=0.011)
+    stems = ax.collections[1].get_segments()
+    assert [s[1][1] for s in stems] == pytest.approx(test.correlation)
+    ax = plot_frequency_residuals([1.0, 2.0, 4.0], [0.5 + 1j, -3 + 0j, 1 - 1j])
+    real, imag = (line.get_ydata() for line in ax.get_lines()[:2])
+    assert list(real) == [0.5, -3, 1] and list(imag) == [1, 0, -1]
+    plt.close("all")

@@ -102,6 +102,9 @@ def judge_frequency_response(name, data, context):
         return wrong(f"{name} is a response to the load current z; G (from the voltage u) is asked.", "inputs swapped")
     metadata = data.get("metadata") if isinstance(data.get("metadata"), dict) else {}
     settings = replay_settings(metadata)
+    if settings is None and metadata.get("experiment") == "multisine":
+        return wrong(f"{name} was measured with a multisine: the task asks for the lab's sweep, one frequency after "
+                     "another (measure_frequency_response), which the grader replays.", "multisine")
     if settings is None:
         return wrong(f"{name} does not say how it was measured: use measure_frequency_response.", "form")
     if abs(settings["offset"]) <= abs(settings["amplitude"]):

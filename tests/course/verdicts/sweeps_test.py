@@ -41,3 +41,13 @@ def test_a_sweep_through_standstill_is_refused_with_the_reason():
 def test_each_mistake_gets_its_own_hint(task, values, name, phrase, criterion, capsys):
     """Sweeps: the mistake named, the same in the self-check and the grader, never a distance."""
     assert_own_hint(task, values, name, phrase, criterion)
+
+
+def test_a_multisine_measurement_is_named_for_what_it_is():
+    """Task 8 asks for the lab's sweep, which the grader replays: a multisine (a right measurement of the same
+    response, notebook 12) is told so rather than that it says nothing of how it was measured."""
+    from flexlab.multisine import measure_multisine_response
+
+    multisine = measure_multisine_response(VirtualLab(), sweep_frequencies(8), periods=1)
+    [result] = evaluate(8, forms_of(8, {"measured": multisine}))
+    assert result.score == 0 and result.criterion == "multisine" and "measure_frequency_response" in result.message
