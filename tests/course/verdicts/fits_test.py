@@ -15,3 +15,40 @@ from answer_corpus import (DATA12, FITTED12, assert_own_hint)
 def test_each_mistake_gets_its_own_hint(task, values, name, phrase, criterion, capsys):
     """Fitted constants: the mistake named, the same in the self-check and the grader, never a distance."""
     assert_own_hint(task, values, name, phrase, criterion)
+
+
+#: Students measuring independently: 3 in make test, 30 with FLEXLAB_FULL_CALIBRATION=1 (the CI's full run).
+REPEATS = 30 if __import__("os").environ.get("FLEXLAB_FULL_CALIBRATION") else 3
+
+
+def test_the_margin_is_the_packs_own_estimators_scatter():
+    """FIT_FACTOR held against the scatter it must allow: students who measure as the notebook does (each with
+    another seed of the ripple: independent measurements) and fit as it does (fit_rig with a ramp) earn full
+    points, the grader's pack fit of the same data (weighted otherwise: the handed-in sweep carries no noise)
+    as the reference; and the margin is no looser than that scatter needs: the worst ratio of a student's
+    prediction error to the reference's, on any measurement, uses more than half of FIT_FACTOR (measured 1.24
+    over 12 students)."""
+    from flexlab import VirtualLab, measure_frequency_response, record_profile, run_open_loop, sweep_frequencies
+    from flexlab.course.verdicts.answers import evaluate
+    from flexlab.course.verdicts.fits import fresh_measurements
+    from flexlab.course.verdicts.policy import FIT_FACTOR
+    from flexlab.course.verdicts.sweeps import decode_sweep
+    from flexlab.identification import breakaway_ramp, fit_rig, prediction_errors
+
+    from answer_corpus import forms_of
+
+    sweep, recordings, _ = fresh_measurements(None)
+    worst = 0.0
+    for seed in range(REPEATS):
+        rig = VirtualLab(seed=2000 + seed)
+        data = {"sweep": measure_frequency_response(rig, sweep_frequencies(16), progress=False),
+                "steps": record_profile("input_steps", rig, hold=4.0),
+                "load_steps": record_profile("disturbance_steps", rig, hold=4.0)}
+        fit = fit_rig(data["sweep"], [data["steps"], data["load_steps"]], ramp=run_open_loop(rig, *breakaway_ramp()))
+        forms = forms_of(12, {"fitted": fit.lab, **data})
+        [graded] = [r for r in evaluate(12, forms) if r.answer.name == "fitted"]
+        assert graded.score == 3, (seed, graded.message)
+        reference = fit_rig(decode_sweep(forms["sweep"]), [data["steps"], data["load_steps"]]).lab  # the judge's
+        theirs, ours = (prediction_errors(lab, sweep, recordings) for lab in (fit.lab, reference))
+        worst = max(worst, *(theirs[k] / ours[k] for k in theirs))
+    assert FIT_FACTOR / 2 < worst <= FIT_FACTOR, worst
