@@ -20,8 +20,9 @@ def make_recordings(folder=FOLDER, seed=SEED):
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     written = []
+    rig = VirtualLab(seed=seed)  # one rig, the profiles one after another: as notebook 09 measures them
     for name in ("input_steps", "disturbance_steps"):
-        rec = record_profile(name, VirtualLab(seed=seed))
+        rec = record_profile(name, rig)
         written.append(rec.to_csv(folder / f"{name}.csv.gz"))
     return written
 

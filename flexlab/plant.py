@@ -50,7 +50,11 @@ class Plant(abc.ABC):
 
     @abc.abstractmethod
     def reset(self):
-        """Restore the initial state; return the first measurement y[0]."""
+        """Restore the initial state (at rest) for a new measurement; return its first sample y[0].
+
+        A rig's noise goes on: a new measurement is not a replay of the last (:class:`VirtualLab` draws each its
+        own ripple, as hardware would).
+        """
 
     @abc.abstractmethod
     def step(self, u, z):
@@ -280,7 +284,12 @@ class VirtualLab(Plant):
         Rig constants; by default those of ``data/lab_params.toml``, or, where the environment names a variant
         (:data:`flexlab.params.RIG_VARIANT_ENV`: the grader sets it in each submission's kernel), that variant.
     seed : int, optional
-        Seed of the torque ripple; the same seed gives the same recording.
+        Seed of the torque ripple; the same seed gives the same recordings.
+    measurement : int, optional
+        Which of the rig's measurements comes first. Each reset after the rig has run begins the next one, with
+        a ripple of its own (independent of the others, as on hardware): a sweep, the steps and a ramp measured
+        one after another are independent measurements. The metadata name it (``"measurement"``, where it is not
+        the first), and ``VirtualLab(seed=seed, measurement=k)`` measures it again.
 
     Examples
     --------
@@ -295,7 +304,7 @@ class VirtualLab(Plant):
     name = "virtual rig"
     CHUNK = 4096  # samples simulated ahead per pass; an event discards at most this much
 
-    def __init__(self, lab=None, seed=0):
+    def __init__(self, lab=None, seed=0, measurement=0):
         from .params import rig_constants, rig_variant_seed
 
         #: The variant of the kit this rig is (:meth:`LabParams.variant`), or None: the constants given, or shipped.
@@ -303,9 +312,13 @@ class VirtualLab(Plant):
         self.lab = rig_constants(self.variant) if lab is None else lab
         if not isinstance(self.lab, LabParams):
             raise TypeError(f"lab must be a LabParams or None, got {type(self.lab).__name__}")
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-            raise ValueError(f"seed must be a whole number >= 0, got {seed!r}")
+        for name, value in (("seed", seed), ("measurement", measurement)):
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+                raise ValueError(f"{name} must be a whole number >= 0, got {value!r}")
         self.seed = int(seed)
+        #: The measurement under way (its ripple's stream): the next reset after the rig ran begins another.
+        self.measurement = int(measurement)
+        self._ran = False
         self.Ts = self.lab.Ts
         self.u_max = self.lab.u_max
         self.z_max = self.lab.z_max
@@ -383,7 +396,11 @@ class VirtualLab(Plant):
 
     # ------------------------------------------------------------------ interface
     def reset(self):
-        self._rng = np.random.default_rng(self.seed)
+        if self._ran:  # a new measurement, with a ripple of its own
+            self.measurement += 1
+        self._ran = False
+        # the first measurement's stream is the seed's own, as before measurements were told apart
+        self._rng = np.random.default_rng(self.seed if self.measurement == 0 else [self.seed, self.measurement])
         self._state = np.zeros(4)  # physical state at the current sample
         self._set_regime((0, 0), self._state)
         self._theta = 0.0  # angle of flywheel 1, rad
@@ -408,8 +425,9 @@ class VirtualLab(Plant):
 
     def metadata(self):
         variant = {} if self.variant is None else {"variant": self.variant}  # said only of a variant
-        return {"plant": self.name, "Ts": self.Ts, "seed": self.seed, **variant, "clipped_u": self.clipped["u"],
-                "clipped_z": self.clipped["z"]}
+        measurement = {"measurement": self.measurement} if self.measurement else {}  # the first: the seed alone
+        return {"plant": self.name, "Ts": self.Ts, "seed": self.seed, **measurement, **variant,
+                "clipped_u": self.clipped["u"], "clipped_z": self.clipped["z"]}
 
     def stepper(self, count):
         return _RigStepper(self, count)
@@ -418,6 +436,7 @@ class VirtualLab(Plant):
     def _run(self, u, z, noise=None):
         p = self.lab
         n = u.size
+        self._ran = self._ran or n > 0
         self.clipped["u"] += int(np.count_nonzero(np.abs(u) > p.u_max))
         self.clipped["z"] += int(np.count_nonzero(np.abs(z) > p.z_max))
         w_all = np.vstack([
@@ -663,6 +682,7 @@ class _RigStepper:
 
     def __init__(self, rig, count):
         p = rig.lab
+        rig._ran = rig._ran or count > 0
         noise = rig._rng.standard_normal(max(int(count), 0)).tolist()
         u_max, z_max, torque_noise, Ms = p.u_max, p.z_max, p.torque_noise, p.Ms
         f, d, Kt, Kv1, Kv2 = p.f, p.d, p.Kt, p.Kv1, p.Kv2

@@ -29,6 +29,8 @@ def test_open_loop_timing_convention(plant):
     u = np.repeat([0.0, 6.0], [1, 999])
     rec = run_open_loop(plant, u, np.zeros(1000))
     assert rec.y[0] == 0.0 and len(rec) == 1000
+    if isinstance(plant, VirtualLab):  # the same measurement again (a reset would begin another, with its own ripple)
+        plant = VirtualLab(plant.lab, seed=plant.seed, measurement=plant.measurement)
     plant.reset()
     np.testing.assert_array_equal(rec.y[1:], plant.simulate(u[:-1], np.zeros(999)))
     assert np.all(np.isnan(rec.r)) and rec.metadata["mode"] == "open loop"

@@ -17,6 +17,15 @@ def plants():
     return [LinearPlant(), VirtualLab(seed=3)]
 
 
+def again(plant):
+    """The plant ready to measure once more what it measured last: the simulator reset; the rig made anew at that
+    measurement (a reset of the rig begins another measurement, with a ripple of its own)."""
+    if isinstance(plant, VirtualLab):
+        return VirtualLab(plant.lab, seed=plant.seed, measurement=plant.measurement)
+    plant.reset()
+    return plant
+
+
 # ---------------------------------------------------------------- the interface, for every plant
 
 @pytest.mark.parametrize("plant", plants(), ids=["simulator", "virtual rig"])
@@ -36,9 +45,9 @@ def test_stepping_and_batch_give_the_same_samples(plant):
     z = np.repeat(RNG.uniform(-0.4, 0.4, n // 500), 500)
     plant.reset()
     stepped = np.array([plant.step(a, b) for a, b in zip(u, z)])
-    plant.reset()
+    plant = again(plant)
     batch = plant.simulate(u, z)
-    plant.reset()
+    plant = again(plant)
     pieces = np.concatenate([plant.simulate(u[k:k + 613], z[k:k + 613]) for k in range(0, n, 613)])
     assert np.array_equal(stepped, batch)
     assert np.array_equal(pieces, batch)
@@ -50,7 +59,38 @@ def test_reset_restores_the_initial_state(plant):
     plant.reset()
     first = plant.simulate(u, z)
     plant.reset()
-    assert np.array_equal(plant.simulate(u, z), first)
+    second = plant.simulate(u, z)
+    if isinstance(plant, VirtualLab):  # from rest again, with another ripple: only the ripple differs
+        assert not np.array_equal(second, first) and np.abs(second - first).max() < 0.02 * np.abs(first).max()
+        assert np.array_equal(again(plant).simulate(u, z), second)
+    else:
+        assert np.array_equal(second, first)
+
+
+def test_each_measurement_on_the_rig_has_a_ripple_of_its_own():
+    """As on hardware: a sweep, the steps and a ramp measured one after another are independent measurements. The
+    first is the seed's own (measured on a fresh rig, as before); each reset after the rig ran begins the next,
+    which the metadata name and VirtualLab(seed, measurement=k) measures again; a reset before the rig ran
+    begins nothing."""
+    from flexlab import record_profile
+
+    rig = VirtualLab(seed=3)
+    rig.reset()
+    rig.reset()  # nothing ran: still the first measurement
+    first, second, third = (record_profile("input_steps", rig, hold=2.0) for _ in range(3))
+    assert "measurement" not in first.metadata and second.metadata["measurement"] == 1
+    assert third.metadata["measurement"] == 2 and rig.measurement == 2
+    assert np.array_equal(record_profile("input_steps", VirtualLab(seed=3), hold=2.0).y, first.y)
+    for k, recording in ((1, second), (2, third)):
+        assert np.array_equal(record_profile("input_steps", VirtualLab(seed=3, measurement=k), hold=2.0).y,
+                              recording.y)
+    # independent ripples: two measurements differ as much as two rigs of other seeds do
+    other = record_profile("input_steps", VirtualLab(seed=4), hold=2.0)
+    between_seeds = np.sqrt(np.mean((other.y - first.y) ** 2))
+    for a, b in ((first, second), (first, third), (second, third)):
+        assert 0.7 <= np.sqrt(np.mean((a.y - b.y) ** 2)) / between_seeds <= 1.4
+    with pytest.raises(ValueError, match="measurement must be a whole number >= 0"):
+        VirtualLab(measurement=-1)
 
 
 @pytest.mark.parametrize("plant", plants(), ids=["simulator", "virtual rig"])

@@ -15,7 +15,7 @@ import numpy as np
 from ..text import quoted
 from .encoding import describe, error, jsonable_metadata, pack_array, unpack_array
 from .policy import REAL_RIG_TOLERANCE, RECORDING_SAMPLES, same_figures
-from .references import inertia_text, shipped_rig_message
+from .references import inertia_text, ripple_of, shipped_rig_message
 from .verdict import Verdict, right, unreadable, wrong
 
 __all__ = ["encode_recording", "decode_recording", "judge_recording", "longest_profile"]
@@ -80,10 +80,10 @@ def _replay(kind, columns, metadata, context, params=None, rig=None):
     if kind == "simulator":
         plant = LinearPlant(context.params if params is None else params)
     else:
-        seed = metadata.get("seed", 0)
-        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        ripple = ripple_of(metadata)
+        if ripple is None:
             return None
-        plant = VirtualLab(context.rig if rig is None else rig, seed=seed)
+        plant = VirtualLab(context.rig if rig is None else rig, **ripple)
     try:
         return run_open_loop(plant, columns["u"], columns["z"]).y
     except ValueError:
@@ -209,8 +209,10 @@ def judge_recording(name, data, context, profile, plant, closed):
             if not _same(_replay("virtual rig", columns, metadata, context), y):
                 shipped = shipped_rig_message(name, context, lambda rig: _same(
                     _replay("virtual rig", columns, metadata, context, rig=rig), y))
+                which = f"seed {metadata.get('seed', 0)}" + (f", measurement {metadata['measurement']}"
+                                                            if metadata.get("measurement") else "")
                 return shipped or wrong(f"{name} is not the virtual rig's response to its own inputs (replayed "
-                                        f"with seed {metadata.get('seed', 0)}, the speeds differ).", "not genuine")
+                                        f"with {which}, the speeds differ).", "not genuine")
         elif claimed == "simulator":
             return wrong(f"{name} says it was made on the simulator; the task asks for the rig.", "plant")
         else:

@@ -10,7 +10,7 @@ from functools import lru_cache
 
 from .verdict import wrong
 
-__all__ = ["model_transfer_functions", "other_inertia", "inertia_text", "shipped_rig_message"]
+__all__ = ["model_transfer_functions", "other_inertia", "inertia_text", "shipped_rig_message", "ripple_of"]
 
 
 @lru_cache(maxsize=64)
@@ -44,3 +44,14 @@ def shipped_rig_message(name, context, made_on):
     return wrong(f"{name} was measured on the virtual rig as it ships, not on the rig this notebook was graded on: "
                  "the grader runs every notebook on a rig of its own (a few per cent from the shipped constants), "
                  "so measure in the notebook itself rather than load a saved measurement.", "not this rig")
+
+
+def ripple_of(metadata):
+    """Which ripple a virtual-rig measurement's metadata name: ``{"seed": s, "measurement": k}``, or None if unreadable.
+
+    What :class:`flexlab.VirtualLab` takes to measure it again.
+    """
+    ripple = {"seed": metadata.get("seed", 0), "measurement": metadata.get("measurement", 0)}
+    if any(isinstance(v, bool) or not isinstance(v, int) or v < 0 for v in ripple.values()):
+        return None
+    return ripple

@@ -11,7 +11,7 @@ import numpy as np
 from ..text import quoted
 from .encoding import describe, error, jsonable_metadata
 from .policy import REPLAY_BOUNDS
-from .references import shipped_rig_message
+from .references import ripple_of, shipped_rig_message
 from .verdict import BudgetedPlant, right, unreadable, wrong
 
 __all__ = ["encode_frequency_response", "sweep_arrays", "decode_sweep", "judge_frequency_response"]
@@ -116,10 +116,10 @@ def judge_frequency_response(name, data, context):
     if beyond:
         return wrong(f"{name} could not be verified: {beyond}, more than the grader re-measures "
                       "(measure with the default settings).", "not verified")
-    seed = metadata.get("seed", 0)
-    if metadata.get("plant") == "virtual rig" and isinstance(seed, int) and not isinstance(seed, bool) and seed >= 0:
+    ripple = ripple_of(metadata)
+    if metadata.get("plant") == "virtual rig" and ripple is not None:
         def made_on(rig):
-            again = measure_frequency_response(BudgetedPlant(VirtualLab(rig, seed=seed), context), requested,
+            again = measure_frequency_response(BudgetedPlant(VirtualLab(rig, **ripple), context), requested,
                                                progress=False, **settings)
             return np.array_equal(again.omega, omega) and np.allclose(again.response, response, rtol=1e-9, atol=0)
 
