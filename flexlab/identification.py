@@ -51,6 +51,7 @@ constants 89 to 99.5 % of the time and the estimates scatter 0.5 to 1.7 times th
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field, replace
 from typing import NamedTuple
 
@@ -277,8 +278,20 @@ class Fit:
     def interval(self, name, level=0.95, datasheet=True):
         """The ``level`` confidence interval of one constant (normal approximation).
 
-        With ``datasheet=False`` the measurement's noise alone: where repeated measurements of this one rig put
-        the estimate (the data sheet's error is the same in all of them).
+        Parameters
+        ----------
+        name : str
+            One of :attr:`names`.
+        level : float
+            The confidence level.
+        datasheet : bool
+            With the data sheet's tolerances (default); False: the measurement's noise alone, where repeated
+            measurements of this one rig put the estimate (the data sheet's error is the same in all of them).
+
+        Returns
+        -------
+        tuple of float
+            (low, high).
         """
         from scipy.stats import norm
 
@@ -296,7 +309,9 @@ class Fit:
         Returns
         -------
         Estimate
-            Its value at the fit, its standard error with the data sheet's tolerances, and without them.
+            Its value at the fit, its standard error with the data sheet's tolerances, and without them. The
+            noise of :func:`fit_rig`'s stages counts as independent (its covariance holds no terms between the
+            sweep's constants and the steps'): exact for what the sweep alone fixes, as :data:`IDENTIFIABLE`.
 
         Examples
         --------
@@ -325,13 +340,19 @@ class Fit:
         return Estimate(value, math.sqrt(abs(noise) + float(np.sum((sheet * tolerance) ** 2))), math.sqrt(abs(noise)))
 
     def identifiable(self):
-        """What the measurements fix whatever the data sheet says (:data:`IDENTIFIABLE`): label -> Estimate."""
+        """What the measurements fix whatever the data sheet says.
+
+        Returns
+        -------
+        dict
+            Each label of :data:`IDENTIFIABLE` -> its :class:`Estimate`.
+        """
         return {label: self.combined(quantity) for label, quantity in IDENTIFIABLE.items()}
 
 
 def _check_datasheet(datasheet, names):
     """The data-sheet tolerances as a dict, without the constants that are fitted; ValueError for unknown ones."""
-    if not datasheet:
+    if datasheet is None or (isinstance(datasheet, dict) and not datasheet):
         return {}
     if not isinstance(datasheet, dict):
         raise ValueError(f"datasheet must be a dict of constant -> relative standard uncertainty (keys from "
@@ -342,7 +363,7 @@ def _check_datasheet(datasheet, names):
         raise ValueError(f"datasheet may hold {', '.join(sorted(DATASHEET_TOLERANCE))} (Kt moves Ku with it), "
                          f"got {', '.join(map(str, unknown))}")
     for key, share in datasheet.items():
-        if isinstance(share, bool) or not isinstance(share, (int, float)) or not 0 <= share < 1:
+        if isinstance(share, bool) or not isinstance(share, numbers.Real) or not 0 <= share < 1:
             raise ValueError(f"datasheet[{key!r}] must be a relative uncertainty between 0 and 1, got {share!r}")
     return {key: float(share) for key, share in datasheet.items() if key not in names and share > 0}
 
@@ -537,19 +558,34 @@ def _check_sample_time(response, lab):
 
 
 def point_uncertainty(response, tolerance=None):
-    """The standard deviation of each point's real and imaginary part, the weights of a fit (rad/s per V).
+    """The standard deviation of each point's real and imaginary part, the weights of a fit.
 
-    The sweep's own noise (:attr:`flexlab.FrequencyResponse.noise`, read off the output's spectrum beside the
-    excitation) where it was measured, with ``tolerance`` (relative) added if given; a response without it
-    (made by hand, or of an older sweep) counts with its spread and the sweep's settling tolerance.
+    The measurement's own noise (:attr:`flexlab.FrequencyResponse.noise`, read off the output's spectrum beside
+    the excitation) where it was measured, and for a sweep a share of its windows' spread (what its transient
+    left), with ``tolerance`` (relative) added if given; a response without it (made by hand, or of an older
+    sweep) counts with its spread and the sweep's settling tolerance.
+
+    Parameters
+    ----------
+    response : FrequencyResponse
+    tolerance : float, optional
+        Relative uncertainty added to every point.
+
+    Returns
+    -------
+    numpy.ndarray
+        rad/s per V, one per point.
     """
     measured = np.asarray(response.response, dtype=complex)
     noise, spread = getattr(response, "noise", None), getattr(response, "spread", None)
     spread = np.zeros(measured.size) if spread is None else np.asarray(spread, dtype=float)
     if noise is not None and np.size(noise) == measured.size:
         # a complex noise of variance s² is s²/2 in each part; what the transient left, a quarter of the last
-        # windows' spread (the extrapolation takes most of it away: calibrated over seeded rigs, see the tests)
-        relative = np.hypot(np.asarray(noise, dtype=float) / math.sqrt(2), TRANSIENT_SHARE * spread)
+        # windows' spread (the extrapolation takes most of it away: calibrated over seeded rigs, see the tests).
+        # A multisine leaves no transient in its measured periods: their spread is the noise, counted already
+        metadata = getattr(response, "metadata", None) or {}
+        transient = 0.0 if metadata.get("experiment") == "multisine" else TRANSIENT_SHARE
+        relative = np.hypot(np.asarray(noise, dtype=float) / math.sqrt(2), transient * spread)
         if tolerance is not None:
             relative = np.hypot(relative, tolerance)
     else:
@@ -659,8 +695,9 @@ def fit_step_responses(recordings, lab, names=STEP_FIT, every=20, correlation_ti
                                for n, step in zip(held, steps)])
         index = [given.names.index(n) for n in held]
         noise = noise + to_held @ given.noise_covariance[np.ix_(index, index)] @ to_held.T
-        if sheet:  # the held constants moved with the data sheet too
-            sensitivity = sensitivity + to_held @ given.sensitivity[index]
+        if sheet:  # the held constants moved with the data sheet too (the columns of the constants still given)
+            columns = [list(given.datasheet).index(n) for n in sheet]
+            sensitivity = sensitivity + to_held @ given.sensitivity[np.ix_(index, columns)]
     rms = math.sqrt(2 * solution.cost / solution.fun.size)
     return _fit(fitted, names, values, {"steps": rms}, noise, (), sheet, sensitivity)
 

@@ -69,6 +69,8 @@ def odd_multisine(omegas=None, period=MULTISINE_PERIOD, Ts=1e-3, amplitude=3.0, 
     Ts = check_number("Ts", Ts, unit="s")
     period = check_number("period", period, unit="s")
     amplitude = check_number("amplitude", amplitude, unit="V")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed must be a whole number >= 0, got {seed!r}")
     omegas = DEFAULT_OMEGAS if omegas is None else np.atleast_1d(np.asarray(omegas, dtype=float))
     if omegas.ndim != 1 or omegas.size == 0 or not np.all(np.isfinite(omegas)) or np.any(omegas <= 0):
         raise ValueError("omegas must be a non-empty sequence of finite frequencies > 0 rad/s")
@@ -99,7 +101,8 @@ def measure_multisine_response(plant, omegas=None, offset=6.0, amplitude=3.0, pe
     offset, amplitude : float
         The drive voltage is ``offset`` plus the multisine, whose peak is ``amplitude``, V.
     periods : int
-        Periods measured (after the transient's): the more, the less noise (as ``1/sqrt(periods)``).
+        Periods measured (after the transient's): the more, the less noise (as ``1/sqrt(periods)``); the spread
+        and the coherence need two at least (with one, they are not known: zeros and None).
     period : float
         s, the multisine's period (its lines lie ``4π/period`` apart).
     transient_periods : int
@@ -112,7 +115,8 @@ def measure_multisine_response(plant, omegas=None, offset=6.0, amplitude=3.0, pe
     FrequencyResponse
         At the excited lines, with the noise read off the lines between (:attr:`~FrequencyResponse.noise`), the
         spread of ``|H|`` over the periods, the coherence (:attr:`~FrequencyResponse.coherence`) and in
-        ``metadata`` the experiment's settings (``"experiment": "multisine"``).
+        ``metadata`` the experiment's settings (``"experiment": "multisine"``, its ``"phase_seed"``) beside the
+        plant's.
 
     Raises
     ------
@@ -133,6 +137,8 @@ def measure_multisine_response(plant, omegas=None, offset=6.0, amplitude=3.0, pe
     for name, value, least in (("periods", periods, 1), ("transient_periods", transient_periods, 0)):
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
             raise ValueError(f"{name} must be a whole number >= {least}, got {value!r}")
+    if isinstance(offset, bool) or not isinstance(offset, (int, float, np.floating)) or not math.isfinite(offset):
+        raise ValueError(f"offset must be a finite voltage, V, got {offset!r}")
     Ts = plant.Ts
     signal, lines = odd_multisine(omegas, period, Ts, amplitude, seed)
     if abs(offset) + amplitude > plant.u_max:
@@ -155,14 +161,17 @@ def measure_multisine_response(plant, omegas=None, offset=6.0, amplitude=3.0, pe
         noise.append(math.sqrt(np.mean(np.abs(mean_output[between]) ** 2)) / abs(mean_output[k]) if between else 0.0)
     spread = np.std(np.abs(each), axis=0) / np.abs(response) if periods > 1 else np.zeros(lines.size)
     phase_spread = np.degrees(np.std(np.angle(each / response), axis=0)) if periods > 1 else np.zeros(lines.size)
-    with np.errstate(invalid="ignore", divide="ignore"):  # the lines not excited: no input power, 0/0
-        _, share = coherence(inputs.ravel(), outputs.ravel(), fs=1 / Ts, window="boxcar", nperseg=n, noverlap=0,
-                             detrend=False)
+    share = None  # over one period the coherence is 1 whatever the noise: not known
+    if periods > 1:
+        with np.errstate(invalid="ignore", divide="ignore"):  # the lines not excited: no input power, 0/0
+            _, share = coherence(inputs.ravel(), outputs.ravel(), fs=1 / Ts, window="boxcar", nperseg=n, noverlap=0,
+                                 detrend=False)
+        share = share[lines]
     requested = np.atleast_1d(np.asarray(DEFAULT_OMEGAS if omegas is None else omegas, dtype=float))
     metadata = {"experiment": "multisine", "offset": offset, "amplitude": amplitude, "period": n * Ts,
-                "periods": int(periods), "transient_periods": int(transient_periods), "seed": seed,
+                "periods": int(periods), "transient_periods": int(transient_periods), "phase_seed": int(seed),
                 **plant.metadata()}
     lab_time = u.size * Ts
     return FrequencyResponse(lines * 2 * math.pi / (n * Ts), response, lab_time,
                              requested, "u", metadata,
-                             spread, phase_spread, np.full(lines.size, lab_time), np.array(noise), share[lines])
+                             spread, phase_spread, np.full(lines.size, lab_time), np.array(noise), share)

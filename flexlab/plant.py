@@ -261,6 +261,10 @@ class LinearPlant(Plant):
 _I1, _W1, _W2, _PHI = range(4)
 
 
+#: Seeds of the virtual rig's ripple: below 2**32 (one word of a random generator's seed).
+RIPPLE_SEEDS = 2**32
+
+
 class VirtualLab(Plant):
     """The virtual lab rig: the flexible shaft as hardware would show it.
 
@@ -284,7 +288,7 @@ class VirtualLab(Plant):
         Rig constants; by default those of ``data/lab_params.toml``, or, where the environment names a variant
         (:data:`flexlab.params.RIG_VARIANT_ENV`: the grader sets it in each submission's kernel), that variant.
     seed : int, optional
-        Seed of the torque ripple; the same seed gives the same recordings.
+        Seed of the torque ripple, 0 to 2**32 - 1; the same seed gives the same recordings.
     measurement : int, optional
         Which of the rig's measurements comes first. Each reset after the rig has run begins the next one, with
         a ripple of its own (independent of the others, as on hardware): a sweep, the steps and a ramp measured
@@ -312,9 +316,10 @@ class VirtualLab(Plant):
         self.lab = rig_constants(self.variant) if lab is None else lab
         if not isinstance(self.lab, LabParams):
             raise TypeError(f"lab must be a LabParams or None, got {type(self.lab).__name__}")
-        for name, value in (("seed", seed), ("measurement", measurement)):
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
-                raise ValueError(f"{name} must be a whole number >= 0, got {value!r}")
+        # a seed of one 32-bit word: (seed, measurement) then never makes the stream another seed alone makes
+        for name, value, top in (("seed", seed, RIPPLE_SEEDS), ("measurement", measurement, None)):
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0 or (top and value >= top):
+                raise ValueError(f"{name} must be a whole number >= 0{f' and below {top}' if top else ''}, got {value!r}")
         self.seed = int(seed)
         #: The measurement under way (its ripple's stream): the next reset after the rig ran begins another.
         self.measurement = int(measurement)

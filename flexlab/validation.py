@@ -1,8 +1,8 @@
 """Validation of a fitted model on data it was not fitted to, as the textbooks do it.
 
 A fit is judged by what it predicts, not by how well it matches the data it was fitted to (Ljung, *System
-Identification: Theory for the User*, ch. 16). Measured afresh (another seed of the rig's ripple, so another
-noise), the model's residuals should hold nothing the model could have explained:
+Identification: Theory for the User*, ch. 16). Measured afresh (each measurement of the virtual rig has a
+ripple of its own), the model's residuals should hold nothing the model could have explained:
 
 * **In frequency** (:func:`frequency_residuals`): each point of a fresh sweep, its residual in units of the
   point's own uncertainty (:func:`flexlab.identification.point_uncertainty`). Where the model is right these
@@ -51,7 +51,9 @@ class CorrelationTest:
     band : numpy.ndarray
         Each lag's half-width at ``level``, where a residual that passes lies.
     statistic, threshold : float
-        The test over all lags together, and its χ² bound at ``level``.
+        The test over all lags together and its bound at ``level``: for whiteness Ljung and Box's statistic and
+        its χ² quantile, for independence the largest ratio of a lag's correlation to its standard error and the
+        normal quantile that all lags together stay within (Šidák).
     level : float
         The test's confidence level.
     """
@@ -84,7 +86,8 @@ class CorrelationTest:
 def _series(name, values, least):
     values = np.asarray(values, dtype=float).reshape(-1)
     if values.size < least or not np.all(np.isfinite(values)):
-        raise ValueError(f"{name} must be a finite series of at least {least} samples, got {values.size}"
+        raise ValueError(f"{name} must be a finite series of at least {least} samples (four times lags), got "
+                         f"{values.size}"
                          + ("" if np.all(np.isfinite(values)) else " with NaN or inf"))
     return values - values.mean()
 
@@ -101,6 +104,21 @@ def whiteness_test(residual, lags=25, level=0.99, Ts=1.0):
 
     The statistic ``N (N + 2) Σ r(k)² / (N - k)`` is χ² with ``lags`` degrees of freedom for a white residual
     (Ljung and Box).
+
+    Parameters
+    ----------
+    residual : array_like
+        At least ``4 lags`` finite samples.
+    lags : int
+        The lags tested, 1 to ``lags``.
+    level : float
+        The confidence level of the band and the test.
+    Ts : float
+        s, the series' sample time (for the lags in seconds).
+
+    Returns
+    -------
+    CorrelationTest
 
     Examples
     --------
@@ -130,6 +148,23 @@ def independence_test(residual, inputs, lags=25, level=0.99, Ts=1.0, window=None
     coloured residual whose size changes with the input. The largest of these ratios is the statistic, against
     the bound that all ``lags + 1`` of them together stay within at ``level`` (Šidák): a residual passes when
     no lag lies outside its band.
+
+    Parameters
+    ----------
+    residual, inputs : array_like
+        As long as each other, at least ``4 lags`` finite samples.
+    lags : int
+        The lags tested, 0 to ``lags`` (the residual against the inputs that long before).
+    level : float
+        The confidence level of all lags together.
+    Ts : float
+        s, the series' sample time.
+    window : int, optional
+        Lags over which the products may be correlated (at most a quarter of the series); default ``2 lags``.
+
+    Returns
+    -------
+    CorrelationTest
 
     Examples
     --------
@@ -170,7 +205,7 @@ def independence_test(residual, inputs, lags=25, level=0.99, Ts=1.0, window=None
                            mean / scale, z * spread / scale, float(np.max(np.abs(mean) / spread)), float(z), level)
 
 
-def residual_tests(model, recording, every=20, lags=25, level=0.99):
+def residual_tests(model, recording, every=20, lags=25, level=0.99, correlation_time=4.0):
     """Both tests of a model's output-error residual on a recording (fresh data, ideally): (independence, whiteness).
 
     Parameters
@@ -181,10 +216,14 @@ def residual_tests(model, recording, every=20, lags=25, level=0.99):
     recording : Recording
         Open loop, from rest.
     every : int
-        Test every ``every``-th sample (the speed filter makes neighbours alike; 20 ms apart by default).
+        Test every ``every``-th sample (the speed filter makes neighbours alike).
     lags : int
-        Lags of both tests, in those samples (0.5 s by default).
+        Lags of both tests, in those samples.
     level : float
+        The confidence level of both tests.
+    correlation_time : float
+        s, how far apart the residual's samples may still be correlated (the independence test's window: the
+        ripple rings in the shaft's slow modes), as :func:`flexlab.identification.fit_step_responses` takes it.
 
     Returns
     -------
@@ -198,7 +237,8 @@ def residual_tests(model, recording, every=20, lags=25, level=0.99):
     residual = (np.asarray(recording.y, dtype=float) - simulated_speed(model, recording))[::every]
     inputs = np.asarray(recording.u, dtype=float)[::every]
     Ts = recording.Ts * every
-    return (independence_test(residual, inputs, lags, level, Ts), whiteness_test(residual, lags, level, Ts))
+    window = max(2 * lags, math.ceil(correlation_time / Ts))
+    return (independence_test(residual, inputs, lags, level, Ts, window), whiteness_test(residual, lags, level, Ts))
 
 
 def frequency_residuals(model, response, tolerance=None):
@@ -218,9 +258,18 @@ def frequency_residuals(model, response, tolerance=None):
     -------
     numpy.ndarray of complex
         Where the model is right, real and imaginary parts standard normal: about 95 % of them within ±2.
+
+    Raises
+    ------
+    ValueError
+        For a response that does not carry its own noise (one made by hand): its residuals would have no unit.
     """
     from .identification import measured_response, point_uncertainty
 
+    noise = getattr(response, "noise", None)
+    if noise is None or np.size(noise) != np.size(response.response):
+        raise ValueError("response must carry its noise, one per point (as measure_frequency_response and "
+                         "measure_multisine_response measure it)")
     measured = np.asarray(response.response, dtype=complex)
     return (measured - measured_response(model, np.asarray(response.omega, dtype=float))) / point_uncertainty(
         response, tolerance)

@@ -90,8 +90,15 @@ def test_it_measures_the_sweeps_response_in_a_third_of_the_rig_time_and_fits_as_
     ({"periods": 0}, "periods must be a whole number >= 1"), ({"transient_periods": -1}, "transient_periods"),
     ({"amplitude": 20.0}, r"offset ± amplitude = 6 ± 20 V exceeds"), ({"omegas": [1.0, 4000.0]}, "Nyquist"),
     ({"period": 0.004}, "period must hold at least 8 samples"), ({"omegas": [0.0]}, "omegas must be"),
-    ({"amplitude": -1.0}, "amplitude"),
+    ({"amplitude": -1.0}, "amplitude"), ({"offset": float("nan")}, "offset must be a finite voltage"),
+    ({"offset": True}, "offset must be"), ({"seed": -1}, "seed must be a whole number"), ({"seed": 1.5}, "seed"),
 ])
 def test_bad_settings_are_named(options, said):
     with pytest.raises(ValueError, match=said):
         measure_multisine_response(LinearPlant(), **options)
+
+
+def test_one_period_says_its_spread_and_coherence_are_not_known_and_the_metadata_keep_both_seeds():
+    one = measure_multisine_response(VirtualLab(TRUE, seed=9), [1.0, 5.0], periods=1, period=10 * math.pi, seed=4)
+    assert one.coherence is None and not np.any(one.spread)
+    assert one.metadata["phase_seed"] == 4 and one.metadata["seed"] == 9  # the multisine's and the ripple's

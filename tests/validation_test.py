@@ -103,6 +103,8 @@ def test_frequency_residuals_are_standard_normal_for_the_right_model():
     (lambda: independence_test(np.random.default_rng(0).standard_normal(200), np.zeros(200)), "must vary"),
     (lambda: independence_test(np.zeros(200), np.zeros(200), window=-1), "window must be"),
     (lambda: residual_tests(TRUE, record_profile("input_steps", VirtualLab(TRUE), hold=1.0), every=0), "every"),
+    (lambda: frequency_residuals(TRUE, replace(measure_frequency_response(VirtualLab(TRUE), [1.0, 5.0], progress=False),
+                                               noise=None)), "response must carry its noise"),
 ])
 def test_bad_input_is_named(call, said):
     with pytest.raises(ValueError, match=said):

@@ -98,8 +98,8 @@ REAL_RIG_TOLERANCE = 0.3
 #: Task 12: fitted constants are right when they predict every measurement within this factor of the RMS error
 #: of the pack's own fit of the same data (half the points when they still beat the nominal model threefold).
 #: Held against the scatter it must allow (tests/course/verdicts/fits_test.py): students who measure and fit as
-#: the notebook does, each on measurements of their own, land at most 1.24 times the reference over 12 (30 in the
-#: CI's full run), and earn full points.
+#: the notebook does, each on measurements of their own, all earn full points, and the worst of them uses more
+#: than half of this margin.
 FIT_FACTOR = 1.5
 
 #: The most recorded samples the grader fits (every step of a fit simulates them all): three times the default

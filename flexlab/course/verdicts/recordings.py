@@ -15,7 +15,7 @@ import numpy as np
 from ..text import quoted
 from .encoding import describe, error, jsonable_metadata, pack_array, unpack_array
 from .policy import REAL_RIG_TOLERANCE, RECORDING_SAMPLES, same_figures
-from .references import inertia_text, ripple_of, shipped_rig_message
+from .references import inertia_text, ripple_of, ripple_text, shipped_rig_message
 from .verdict import Verdict, right, unreadable, wrong
 
 __all__ = ["encode_recording", "decode_recording", "judge_recording", "longest_profile"]
@@ -209,10 +209,8 @@ def judge_recording(name, data, context, profile, plant, closed):
             if not _same(_replay("virtual rig", columns, metadata, context), y):
                 shipped = shipped_rig_message(name, context, lambda rig: _same(
                     _replay("virtual rig", columns, metadata, context, rig=rig), y))
-                which = f"seed {metadata.get('seed', 0)}" + (f", measurement {metadata['measurement']}"
-                                                            if metadata.get("measurement") else "")
                 return shipped or wrong(f"{name} is not the virtual rig's response to its own inputs (replayed "
-                                        f"with {which}, the speeds differ).", "not genuine")
+                                        f"with {ripple_text(metadata)}, the speeds differ).", "not genuine")
         elif claimed == "simulator":
             return wrong(f"{name} says it was made on the simulator; the task asks for the rig.", "plant")
         else:

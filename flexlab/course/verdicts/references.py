@@ -10,7 +10,8 @@ from functools import lru_cache
 
 from .verdict import wrong
 
-__all__ = ["model_transfer_functions", "other_inertia", "inertia_text", "shipped_rig_message", "ripple_of"]
+__all__ = ["model_transfer_functions", "other_inertia", "inertia_text", "shipped_rig_message", "ripple_of",
+           "ripple_text"]
 
 
 @lru_cache(maxsize=64)
@@ -47,11 +48,34 @@ def shipped_rig_message(name, context, made_on):
 
 
 def ripple_of(metadata):
-    """Which ripple a virtual-rig measurement's metadata name: ``{"seed": s, "measurement": k}``, or None if unreadable.
+    """Which ripple a virtual-rig measurement's metadata name, as :class:`flexlab.VirtualLab` takes it to measure
+    it again.
 
-    What :class:`flexlab.VirtualLab` takes to measure it again.
+    Parameters
+    ----------
+    metadata : dict
+
+    Returns
+    -------
+    dict or None
+        ``{"seed": s, "measurement": k}``; None if either is not a whole number in range.
     """
+    from ...plant import RIPPLE_SEEDS
+
     ripple = {"seed": metadata.get("seed", 0), "measurement": metadata.get("measurement", 0)}
     if any(isinstance(v, bool) or not isinstance(v, int) or v < 0 for v in ripple.values()):
         return None
-    return ripple
+    return ripple if ripple["seed"] < RIPPLE_SEEDS else None
+
+
+def ripple_text(metadata):
+    """The seed and the measurement a measurement's metadata name, in words for a message ("seed 3, measurement 1";
+    what is not a modest whole number quoted as the submission's own words)."""
+    from ..text import quoted
+
+    def shown(value):
+        plain = isinstance(value, int) and not isinstance(value, bool) and abs(value) < 10**12
+        return str(value) if plain else quoted(value, 30)
+
+    measurement = metadata.get("measurement", 0)
+    return f"seed {shown(metadata.get('seed', 0))}" + (f", measurement {shown(measurement)}" if measurement else "")

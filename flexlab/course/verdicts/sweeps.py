@@ -11,7 +11,7 @@ import numpy as np
 from ..text import quoted
 from .encoding import describe, error, jsonable_metadata
 from .policy import REPLAY_BOUNDS
-from .references import ripple_of, shipped_rig_message
+from .references import ripple_of, ripple_text, shipped_rig_message
 from .verdict import BudgetedPlant, right, unreadable, wrong
 
 __all__ = ["encode_frequency_response", "sweep_arrays", "decode_sweep", "judge_frequency_response"]
@@ -117,7 +117,10 @@ def judge_frequency_response(name, data, context):
         return wrong(f"{name} could not be verified: {beyond}, more than the grader re-measures "
                       "(measure with the default settings).", "not verified")
     ripple = ripple_of(metadata)
-    if metadata.get("plant") == "virtual rig" and ripple is not None:
+    if metadata.get("plant") == "virtual rig" and ripple is None:
+        return wrong(f"{name} names a ripple of the virtual rig that no measurement has ({ripple_text(metadata)}): it "
+                     "cannot be measured again.", "not genuine")
+    if metadata.get("plant") == "virtual rig":
         def made_on(rig):
             again = measure_frequency_response(BudgetedPlant(VirtualLab(rig, **ripple), context), requested,
                                                progress=False, **settings)

@@ -85,3 +85,18 @@ def test_a_compressed_bomb_is_refused_before_a_byte_of_it_is_decompressed():
         tracemalloc.stop()
     assert results["measured"].score == 0 and f"a packed array of {samples} values" in results["measured"].message
     assert peak < 20e6, f"{peak / 1e6:.0f} MB taken to refuse it"
+
+
+def test_a_later_measurement_on_one_rig_is_replayed_as_that_measurement():
+    """A recording made after others on the same rig (its own ripple: measurement 2) is the rig's; the same
+    speeds claimed as the rig's first measurement are not, and the message names what was replayed."""
+    rig = VirtualLab(seed=5)
+    for _ in range(2):
+        record_profile("input_steps", rig, hold=1.0)
+    third = record_profile("input_steps", rig, hold=4.0)
+    assert third.metadata["measurement"] == 2
+    [ok] = [r for r in evaluate(9, forms_of(9, {"measured": third})) if r.answer.name == "measured"]
+    assert ok.correct, ok.message
+    del third.metadata["measurement"]
+    [moved] = [r for r in evaluate(9, forms_of(9, {"measured": third})) if r.answer.name == "measured"]
+    assert not moved.correct and moved.criterion == "not genuine" and "seed 5, the speeds differ" in moved.message

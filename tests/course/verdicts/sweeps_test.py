@@ -51,3 +51,14 @@ def test_a_multisine_measurement_is_named_for_what_it_is():
     multisine = measure_multisine_response(VirtualLab(), sweep_frequencies(8), periods=1)
     [result] = evaluate(8, forms_of(8, {"measured": multisine}))
     assert result.score == 0 and result.criterion == "multisine" and "measure_frequency_response" in result.message
+
+
+@pytest.mark.parametrize("seed, measurement, shown", [
+    (-1, 0, "seed -1"), (3, 1.5, 'measurement "1.5"'), (2**40, 0, 'seed "1099511627776"'), ("x" * 500, 0, 'seed "xxx'),
+])
+def test_a_sweep_naming_a_ripple_no_measurement_has_is_told_so(seed, measurement, shown):
+    sweep = measure_frequency_response(VirtualLab(seed=3), sweep_frequencies(8), progress=False)
+    sweep.metadata.update(seed=seed, measurement=measurement)
+    [result] = evaluate(8, forms_of(8, {"measured": sweep}))
+    assert result.score == 0 and result.criterion == "not genuine" and "cannot be measured again" in result.message
+    assert shown in result.message and len(result.message) < 400
