@@ -31,7 +31,7 @@ import numpy as np
 import control
 
 from .goertzel import goertzel
-from .params import check_number
+from .params import check_number, check_whole
 
 __all__ = [
     "DEFAULT_OMEGAS",
@@ -234,15 +234,33 @@ def settling_time(model, tolerance=0.01):
     return math.log(1 / tolerance) / decay
 
 
+def excitation_frequencies(omegas):
+    """``omegas`` as an array of frequencies to excite (rad/s), :data:`DEFAULT_OMEGAS` if None.
+
+    Raises
+    ------
+    ValueError
+        Unless a non-empty sequence of finite frequencies > 0.
+    """
+    omegas = DEFAULT_OMEGAS if omegas is None else np.atleast_1d(np.asarray(omegas, dtype=float))
+    if omegas.ndim != 1 or omegas.size == 0 or not np.all(np.isfinite(omegas)) or np.any(omegas <= 0):
+        raise ValueError("omegas must be a non-empty sequence of finite frequencies > 0 rad/s")
+    return omegas
+
+
+def check_excitation(offset, amplitude, limit, unit):
+    """ValueError if ``offset ± amplitude`` exceeds the plant's input limit ``± limit`` (in ``unit``)."""
+    if abs(offset) + amplitude > limit:
+        raise ValueError(f"offset ± amplitude = {offset:g} ± {amplitude:g} {unit} exceeds the plant's limit ±{limit:g} {unit}")
+
+
 def _sweep(plant, excited, omegas, offset, amplitude, constant, progress, settle_tolerance, max_settle, min_periods,
            min_duration, settle_time=None, repeats=3):
     from tqdm.auto import tqdm
 
     Ts = plant.Ts
     nyquist = math.pi / Ts
-    omegas = DEFAULT_OMEGAS if omegas is None else np.atleast_1d(np.asarray(omegas, dtype=float))
-    if omegas.ndim != 1 or omegas.size == 0 or not np.all(np.isfinite(omegas)) or np.any(omegas <= 0):
-        raise ValueError("omegas must be a non-empty sequence of finite frequencies > 0 rad/s")
+    omegas = excitation_frequencies(omegas)
     if np.any(omegas >= nyquist / 4):
         raise ValueError(f"omegas must lie below a quarter of the Nyquist frequency (π/Ts/4 = {nyquist / 4:g} rad/s), "
                          f"got up to {omegas.max():g} rad/s")
@@ -251,12 +269,10 @@ def _sweep(plant, excited, omegas, offset, amplitude, constant, progress, settle
     check_number("min_duration", min_duration, unit="s")
     if not 0 < settle_tolerance < 1:
         raise ValueError(f"settle_tolerance must lie strictly between 0 and 1, got {settle_tolerance!r}")
-    if isinstance(min_periods, bool) or not isinstance(min_periods, (int, np.integer)) or min_periods < 1:
-        raise ValueError(f"min_periods must be a whole number >= 1, got {min_periods!r}")
+    check_whole("min_periods", min_periods, 1)
     limit = plant.u_max if excited == "u" else plant.z_max
     unit = "V" if excited == "u" else "A"
-    if abs(offset) + amplitude > limit:
-        raise ValueError(f"offset ± amplitude = {offset:g} ± {amplitude:g} {unit} exceeds the plant's limit ±{limit:g} {unit}")
+    check_excitation(offset, amplitude, limit, unit)
     if settle_time is not None:
         settle_time = check_number("settle_time", settle_time, inclusive=True, unit="s")
 
@@ -326,8 +342,9 @@ def _sweep(plant, excited, omegas, offset, amplitude, constant, progress, settle
 
 
 #: The DFT lines on either side of the excitation's that estimate the noise (Pintelon & Schoukens' non-excited
-#: lines): close enough that the noise's spectrum is the same there, as many as the window has above DC.
-_NOISE_LINES = (-3, -2, -1, 1, 2, 3)
+#: lines): close enough that the noise's spectrum is the same there. A sweep takes those its window has above DC,
+#: a multisine (flexlab.multisine) those its period leaves unexcited.
+NOISE_LINES = (-3, -2, -1, 1, 2, 3)
 
 
 def _line_noise(y, omega, n, Ts):
@@ -339,7 +356,7 @@ def _line_noise(y, omega, n, Ts):
     """
     spacing = 2 * math.pi / (n * Ts)
     periods = round(omega / spacing)
-    lines = [omega + m * spacing for m in _NOISE_LINES if periods + m >= 1 and omega + m * spacing < math.pi / Ts]
+    lines = [omega + m * spacing for m in NOISE_LINES if periods + m >= 1 and omega + m * spacing < math.pi / Ts]
     return float(np.sqrt(np.mean([abs(goertzel(y, w, Ts)) ** 2 for w in lines])))
 
 

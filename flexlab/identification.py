@@ -322,18 +322,17 @@ class Fit:
         0.01
         """
         value = float(quantity(self.lab))
-        moved = [(name, self.values[name]) for name in self.names]
-        moved += [(name, getattr(self.lab, name)) for name in self.datasheet]
-        gradient = []
-        for name, at in moved:
-            h = 1e-6 * (abs(at) or 1.0)
-            if name in self.datasheet:  # per relative change, as the sensitivities are
-                up, down = _with_datasheet(self.lab, name, 1 + 1e-6), _with_datasheet(self.lab, name, 1 - 1e-6)
-                h = 1e-6
-            else:
-                up, down = replace(self.lab, **{name: at + h}), replace(self.lab, **{name: at - h})
-            gradient.append((quantity(up) - quantity(down)) / (2 * h))
-        by_constant, by_sheet = np.array(gradient[:len(self.names)]), np.array(gradient[len(self.names):])
+
+        def slope(up, down, h):
+            return (quantity(up) - quantity(down)) / (2 * h)
+
+        steps = {name: 1e-6 * (abs(self.values[name]) or 1.0) for name in self.names}
+        by_constant = np.array([slope(replace(self.lab, **{name: self.values[name] + h}),
+                                      replace(self.lab, **{name: self.values[name] - h}), h)
+                                for name, h in steps.items()])
+        # per relative change of a data-sheet constant, as the sensitivities are
+        by_sheet = np.array([slope(_with_datasheet(self.lab, name, 1 + 1e-6), _with_datasheet(self.lab, name, 1 - 1e-6),
+                                   1e-6) for name in self.datasheet])
         noise = float(by_constant @ self.noise_covariance @ by_constant) if self.noise_covariance is not None else 0.0
         sheet = by_constant @ self.sensitivity + by_sheet
         tolerance = np.array(list(self.datasheet.values()))
@@ -750,15 +749,15 @@ def fit_rig(response, recordings, ramp=None, lab=None, datasheet=DATASHEET_TOLER
     >>> round(float(fit.values["f"] / rig.lab.f), 2), round(float(fit.values["Mc"] / rig.lab.Mc), 2)
     (1.0, 1.0)
     """
+    from scipy.linalg import block_diag
+
     frequency = fit_frequency_response(response, lab, datasheet=datasheet)
     held = frequency
     if ramp is not None:
         voltage, resolution = breakaway_voltage(ramp)
         fitted = frequency.lab
         Ms, Ms_error = fitted.Kt * voltage / fitted.R, fitted.Kt * resolution / fitted.R
-        noise = np.zeros((len(frequency.names) + 1,) * 2)
-        noise[:-1, :-1] = frequency.noise_covariance
-        noise[-1, -1] = Ms_error**2
+        noise = block_diag(frequency.noise_covariance, Ms_error**2)
         # Ms = Kt u_b / R: up with Kt, down with R, whatever the inductance
         by_sheet = [{"Kt": Ms, "R": -Ms}.get(n, 0.0) for n in frequency.datasheet]
         held = _fit(replace(fitted, Ms=Ms, Mc=min(fitted.Mc, Ms)), frequency.names + ("Ms",),
@@ -766,9 +765,7 @@ def fit_rig(response, recordings, ramp=None, lab=None, datasheet=DATASHEET_TOLER
                     np.vstack([frequency.sensitivity, by_sheet]))
     steps = fit_step_responses(recordings, held.lab, given=held)
     names = held.names + steps.names
-    noise = np.zeros((len(names),) * 2)  # the step fit's own block holds what it took from the first
-    noise[:len(held.names), :len(held.names)] = held.noise_covariance
-    noise[len(held.names):, len(held.names):] = steps.noise_covariance
+    noise = block_diag(held.noise_covariance, steps.noise_covariance)  # the step fit's block holds what it took
     return _fit(steps.lab, names, [*held.values.values(), *steps.values.values()], {**frequency.rms, **steps.rms},
                 noise, frequency.notes + steps.notes, held.datasheet, np.vstack([held.sensitivity, steps.sensitivity]))
 

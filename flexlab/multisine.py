@@ -24,14 +24,12 @@ import math
 
 import numpy as np
 
-from .params import check_number
+from .params import check_number, check_whole
 
 __all__ = ["MULTISINE_PERIOD", "odd_multisine", "measure_multisine_response"]
 
 #: The multisine's period, s: its odd lines lie 2 ω0 = 0.2 rad/s apart, the sweep's spacing at the resonance.
 MULTISINE_PERIOD = 20 * math.pi
-#: The DFT lines on either side of an excited one that estimate its noise, if they are not excited themselves.
-_NOISE_LINES = (-3, -2, -1, 1, 2, 3)
 
 
 def odd_multisine(omegas=None, period=MULTISINE_PERIOD, Ts=1e-3, amplitude=3.0, seed=0):
@@ -64,16 +62,13 @@ def odd_multisine(omegas=None, period=MULTISINE_PERIOD, Ts=1e-3, amplitude=3.0, 
     >>> signal.size, lines.tolist(), round(float(abs(signal).max()), 6)
     (31416, [5, 25], 3.0)
     """
-    from .frequency import DEFAULT_OMEGAS
+    from .frequency import excitation_frequencies
 
     Ts = check_number("Ts", Ts, unit="s")
     period = check_number("period", period, unit="s")
     amplitude = check_number("amplitude", amplitude, unit="V")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed must be a whole number >= 0, got {seed!r}")
-    omegas = DEFAULT_OMEGAS if omegas is None else np.atleast_1d(np.asarray(omegas, dtype=float))
-    if omegas.ndim != 1 or omegas.size == 0 or not np.all(np.isfinite(omegas)) or np.any(omegas <= 0):
-        raise ValueError("omegas must be a non-empty sequence of finite frequencies > 0 rad/s")
+    check_whole("seed", seed)
+    omegas = excitation_frequencies(omegas)
     n = int(round(period / Ts))
     if n < 8:
         raise ValueError(f"period must hold at least 8 samples of Ts = {Ts:g} s, got {period:g} s")
@@ -132,17 +127,14 @@ def measure_multisine_response(plant, omegas=None, offset=6.0, amplitude=3.0, pe
     """
     from scipy.signal import coherence
 
-    from .frequency import DEFAULT_OMEGAS, FrequencyResponse
+    from .frequency import DEFAULT_OMEGAS, NOISE_LINES, FrequencyResponse, check_excitation
 
-    for name, value, least in (("periods", periods, 1), ("transient_periods", transient_periods, 0)):
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
-            raise ValueError(f"{name} must be a whole number >= {least}, got {value!r}")
+    periods, transient_periods = check_whole("periods", periods, 1), check_whole("transient_periods", transient_periods)
     if isinstance(offset, bool) or not isinstance(offset, (int, float, np.floating)) or not math.isfinite(offset):
         raise ValueError(f"offset must be a finite voltage, V, got {offset!r}")
     Ts = plant.Ts
     signal, lines = odd_multisine(omegas, period, Ts, amplitude, seed)
-    if abs(offset) + amplitude > plant.u_max:
-        raise ValueError(f"offset ± amplitude = {offset:g} ± {amplitude:g} V exceeds the plant's limit ±{plant.u_max:g} V")
+    check_excitation(offset, amplitude, plant.u_max, "V")
     n = signal.size
     u = offset + np.tile(signal, periods + transient_periods)
     y = np.empty(u.size)
@@ -157,7 +149,7 @@ def measure_multisine_response(plant, omegas=None, offset=6.0, amplitude=3.0, pe
     excited[0], excited[lines] = True, True
     noise = []
     for k in lines:
-        between = [k + m for m in _NOISE_LINES if 0 < k + m < mean_output.size and not excited[k + m]]
+        between = [k + m for m in NOISE_LINES if 0 < k + m < mean_output.size and not excited[k + m]]
         noise.append(math.sqrt(np.mean(np.abs(mean_output[between]) ** 2)) / abs(mean_output[k]) if between else 0.0)
     spread = np.std(np.abs(each), axis=0) / np.abs(response) if periods > 1 else np.zeros(lines.size)
     phase_spread = np.degrees(np.std(np.angle(each / response), axis=0)) if periods > 1 else np.zeros(lines.size)

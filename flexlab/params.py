@@ -14,7 +14,8 @@ import numbers
 from dataclasses import dataclass, fields, replace
 
 __all__ = ["ShaftParams", "LabParams", "J_NOMINAL", "J_INCREASED", "check_number", "VARIED", "VARIANT_SPREAD",
-           "RIG_VARIANT_ENV", "rig_variant_seed", "rig_constants", "default_rig", "DATASHEET_TOLERANCE"]
+           "RIG_VARIANT_ENV", "rig_variant_seed", "rig_constants", "default_rig", "DATASHEET_TOLERANCE",
+           "check_whole"]
 
 #: Inertia of each flywheel with its half shaft, kg m² (the manual's value).
 J_NOMINAL = 402e-6
@@ -56,6 +57,41 @@ def rig_variant_seed():
     if not text.isdigit():
         raise ValueError(f"{RIG_VARIANT_ENV} must be a whole number >= 0 (a rig variant's seed), got {text!r}")
     return int(text)
+
+
+def check_whole(name, value, minimum=0, below=None):
+    """Return ``value`` as an int after checking that it is a whole number >= ``minimum`` (and < ``below``).
+
+    Parameters
+    ----------
+    name : str
+        Name of the parameter, used in the error message.
+    value : object
+        The value to check (bools are refused; numpy's integers are whole numbers).
+    minimum : int, optional
+        The least value allowed.
+    below : int, optional
+        A bound the value must stay under.
+
+    Returns
+    -------
+    int
+
+    Raises
+    ------
+    ValueError
+        Naming the parameter and what it may be.
+
+    Examples
+    --------
+    >>> check_whole("lags", 25, minimum=1)
+    25
+    """
+    if (isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum
+            or (below is not None and value >= below)):
+        bound = f" and below {below}" if below is not None else ""
+        raise ValueError(f"{name} must be a whole number >= {minimum}{bound}, got {value!r}")
+    return int(value)
 
 
 def check_number(name, value, *, minimum=0.0, inclusive=False, unit=""):
@@ -256,10 +292,7 @@ class LabParams:
     }
 
     def __post_init__(self):
-        counts = self.encoder_counts
-        if isinstance(counts, bool) or not isinstance(counts, numbers.Integral) or counts < 1:
-            raise ValueError(f"LabParams.encoder_counts must be a whole number >= 1, got {counts!r}")
-        object.__setattr__(self, "encoder_counts", int(counts))
+        object.__setattr__(self, "encoder_counts", check_whole("LabParams.encoder_counts", self.encoder_counts, 1))
         _validate_fields(self, self._RULES)
         if self.Ms < self.Mc:
             raise ValueError(f"LabParams.Ms (stiction, {self.Ms!r} N m) must be >= LabParams.Mc (Coulomb friction, {self.Mc!r} N m)")
@@ -322,9 +355,7 @@ class LabParams:
         """
         import numpy as np
 
-        if isinstance(seed, bool) or not isinstance(seed, numbers.Integral) or seed < 0:
-            raise ValueError(f"seed must be a whole number >= 0, got {seed!r}")
-        rng = np.random.default_rng([int(seed), 0x7269])  # a stream of its own, apart from the ripple's seeds
+        rng = np.random.default_rng([check_whole("seed", seed), 0x7269])  # a stream of its own, apart from the ripple's seeds
         least, most = VARIANT_SPREAD
         shares = rng.uniform(least, most, len(VARIED)) * rng.choice([-1.0, 1.0], len(VARIED))
         changed = {name: getattr(self, name) * (1.0 + float(share)) for name, share in zip(VARIED, shares)}

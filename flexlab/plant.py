@@ -25,7 +25,7 @@ import numpy as np
 from scipy.signal import lfilter
 
 from .model import state_space
-from .params import LabParams, ShaftParams, check_number
+from .params import LabParams, ShaftParams, check_number, check_whole
 
 __all__ = ["Plant", "ModalRecursion", "LinearPlant", "VirtualLab"]
 
@@ -317,12 +317,9 @@ class VirtualLab(Plant):
         if not isinstance(self.lab, LabParams):
             raise TypeError(f"lab must be a LabParams or None, got {type(self.lab).__name__}")
         # a seed of one 32-bit word: (seed, measurement) then never makes the stream another seed alone makes
-        for name, value, top in (("seed", seed, RIPPLE_SEEDS), ("measurement", measurement, None)):
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0 or (top and value >= top):
-                raise ValueError(f"{name} must be a whole number >= 0{f' and below {top}' if top else ''}, got {value!r}")
-        self.seed = int(seed)
+        self.seed = check_whole("seed", seed, below=RIPPLE_SEEDS)
         #: The measurement under way (its ripple's stream): the next reset after the rig ran begins another.
-        self.measurement = int(measurement)
+        self.measurement = check_whole("measurement", measurement)
         self._ran = False
         self.Ts = self.lab.Ts
         self.u_max = self.lab.u_max

@@ -31,6 +31,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .params import check_whole
+
 __all__ = ["CorrelationTest", "whiteness_test", "independence_test", "residual_tests", "frequency_residuals"]
 
 
@@ -93,8 +95,7 @@ def _series(name, values, least):
 
 
 def _check_test(lags, level):
-    if isinstance(lags, bool) or not isinstance(lags, (int, np.integer)) or lags < 1:
-        raise ValueError(f"lags must be a whole number >= 1, got {lags!r}")
+    check_whole("lags", lags, 1)
     if not 0 < level < 1:
         raise ValueError(f"level must lie strictly between 0 and 1, got {level!r}")
 
@@ -182,8 +183,7 @@ def independence_test(residual, inputs, lags=25, level=0.99, Ts=1.0, window=None
     if u.size != e.size:
         raise ValueError(f"inputs must be as long as residual ({e.size} samples), got {u.size}")
     window = 2 * lags if window is None else window
-    if isinstance(window, bool) or not isinstance(window, (int, np.integer)) or window < 0:
-        raise ValueError(f"window must be a whole number >= 0, got {window!r}")
+    window = check_whole("window", window)
     n = e.size
     past = np.column_stack([np.concatenate([np.zeros(tau), u[:n - tau]]) for tau in range(lags + 1)])
     products = e[:, None] * past
@@ -232,8 +232,7 @@ def residual_tests(model, recording, every=20, lags=25, level=0.99, correlation_
     """
     from .identification import simulated_speed
 
-    if isinstance(every, bool) or not isinstance(every, (int, np.integer)) or every < 1:
-        raise ValueError(f"every must be a whole number >= 1, got {every!r}")
+    every = check_whole("every", every, 1)
     residual = (np.asarray(recording.y, dtype=float) - simulated_speed(model, recording))[::every]
     inputs = np.asarray(recording.u, dtype=float)[::every]
     Ts = recording.Ts * every
