@@ -16,6 +16,9 @@ input and output over that window gives ``H(jω) = Y/U``.
   three estimates, where they still converge, are extrapolated to their limit (Aitken's Δ²), which removes
   most of what is left of a transient. If successive estimates stop converging (measurement noise, not a
   transient, is left) or ``max_settle`` seconds have passed, the last estimate is taken.
+* **Steady windows** (optional, ``steady_windows``). Once settled, more windows are measured; their mean is the
+  response and their scatter its noise, which a fit can weight by: repeated periods in steady state, the
+  textbook's nonparametric noise model (Pintelon & Schoukens), at the cost of those windows' rig time.
 * **Spread.** The scatter of the last windows' estimates (the first window at a frequency left out) is
   kept (:attr:`FrequencyResponse.spread`): on a rig it is the measurement's repeatability (encoder
   quantisation, torque ripple); on a noise-free simulator, what was left of the transients while it was
@@ -254,8 +257,17 @@ def check_excitation(offset, amplitude, limit, unit):
         raise ValueError(f"offset ± amplitude = {offset:g} ± {amplitude:g} {unit} exceeds the plant's limit ±{limit:g} {unit}")
 
 
+def check_steady_windows(steady_windows):
+    """``steady_windows`` as an int: 0 (none), or at least 3 (two windows' scatter is too uncertain to weight by)."""
+    steady_windows = check_whole("steady_windows", steady_windows, 0)
+    if steady_windows in (1, 2):
+        raise ValueError(f"steady_windows must be 0 (the noise read off the last window's spectrum) or at least 3 "
+                         f"(the scatter of fewer windows is too uncertain to weight a fit by), got {steady_windows}")
+    return int(steady_windows)
+
+
 def _sweep(plant, excited, omegas, offset, amplitude, constant, progress, settle_tolerance, max_settle, min_periods,
-           min_duration, settle_time=None, repeats=3):
+           min_duration, settle_time=None, steady_windows=0, repeats=3):
     from tqdm.auto import tqdm
 
     Ts = plant.Ts
@@ -275,6 +287,7 @@ def _sweep(plant, excited, omegas, offset, amplitude, constant, progress, settle
     check_excitation(offset, amplitude, limit, unit)
     if settle_time is not None:
         settle_time = check_number("settle_time", settle_time, inclusive=True, unit="s")
+    steady_windows = check_steady_windows(steady_windows)
 
     used, responses, spreads, phase_spreads, settles, noises = [], [], [], [], [], []
     total = 1
@@ -317,25 +330,39 @@ def _sweep(plant, excited, omegas, offset, amplitude, constant, progress, settle
                     break  # the estimates no longer converge: what is left is noise, not a transient
                 if spent * Ts >= max_settle:
                     break
-        final = estimates[-1]
-        if len(estimates) >= 3:
-            d1, d2 = estimates[-2] - estimates[-3], estimates[-1] - estimates[-2]
-            if abs(d2) < 0.7 * abs(d1) and d2 != d1:  # still converging geometrically: Aitken's extrapolation
-                final = estimates[-1] - d2 * d2 / (d2 - d1)
-        # the spread: the scatter of the last windows, leaving out the first (it carries the switch's transient)
-        last = np.array(estimates[1:][-repeats:])
-        if last.size < 2 and len(estimates) >= 2:  # two windows: their difference
-            last = np.array(estimates[-2:])
+        if steady_windows:  # settled: windows in steady state, whose mean is the response and scatter its noise
+            steady = []
+            for _ in range(steady_windows):
+                x, y = run(omega_used, n_window)
+                spent += n_window
+                steady.append(goertzel(y, omega_used, Ts) / goertzel(x, omega_used, Ts))
+            last = np.array(steady)
+            final = complex(last.mean())
+            # the standard deviation of the mean, relative (the complex sample variance over the windows)
+            scatter = math.sqrt(float(np.sum(np.abs(last - final) ** 2)) / (steady_windows - 1) / steady_windows)
+            noise = scatter / abs(final) if final != 0 else 0.0
+        else:
+            final = estimates[-1]
+            if len(estimates) >= 3:
+                d1, d2 = estimates[-2] - estimates[-3], estimates[-1] - estimates[-2]
+                if abs(d2) < 0.7 * abs(d1) and d2 != d1:  # still converging geometrically: Aitken's extrapolation
+                    final = estimates[-1] - d2 * d2 / (d2 - d1)
+            # the spread: the scatter of the last windows, leaving out the first (it carries the switch's transient)
+            last = np.array(estimates[1:][-repeats:])
+            if last.size < 2 and len(estimates) >= 2:  # two windows: their difference
+                last = np.array(estimates[-2:])
+            noise = _line_noise(y, omega_used, n_window, Ts) / abs(output) if final != 0 else 0.0
         used.append(omega_used)
         responses.append(final)
-        noises.append(_line_noise(y, omega_used, n_window, Ts) / abs(output) if final != 0 else 0.0)
+        noises.append(noise)
         spreads.append(float(np.std(np.abs(last)) / abs(final)) if last.size > 1 and final != 0 else 0.0)
         phase_spreads.append(float(np.degrees(np.std(np.angle(last / final)))) if last.size > 1 and final != 0 else 0.0)
         settles.append(spent * Ts)
         total += spent
     metadata = {"offset": offset, "amplitude": amplitude, "settle_tolerance": settle_tolerance,
                 "max_settle": max_settle, "settle_time": settle_time, "min_periods": int(min_periods),
-                "min_duration": min_duration, **plant.metadata()}
+                "min_duration": min_duration, **({"steady_windows": steady_windows} if steady_windows else {}),
+                **plant.metadata()}
     return FrequencyResponse(np.array(used), np.array(responses), total * Ts, np.array(omegas, dtype=float),
                              excited, metadata, np.array(spreads), np.array(phase_spreads), np.array(settles),
                              np.array(noises))
@@ -361,7 +388,7 @@ def _line_noise(y, omega, n, Ts):
 
 
 def measure_frequency_response(plant, omegas=None, offset=6.0, amplitude=1.5, progress=True, *, settle_tolerance=1e-3,
-                               max_settle=30.0, min_periods=1, min_duration=3.0, settle_time=None):
+                               max_settle=30.0, min_periods=1, min_duration=3.0, settle_time=None, steady_windows=0):
     """Measure ``G(jω)`` (from u to y) on ``plant`` with the lab's procedure.
 
     Parameters
@@ -384,6 +411,12 @@ def measure_frequency_response(plant, omegas=None, offset=6.0, amplitude=1.5, pr
         ... and lasts at least this long, s.
     settle_time : float, optional
         Instead of settling adaptively: wait this long, s, then measure one window.
+    steady_windows : int, optional
+        Once settled, measure this many more windows (0, or at least 3): the response is their mean and its noise
+        their scatter (repeated periods in steady state, as Pintelon & Schoukens measure a noise model), which a
+        fit weights by (:func:`flexlab.identification.point_uncertainty`). Costs that many windows of rig time at
+        every frequency; 0 (the lab's procedure): the last window's estimate, extrapolated where it still
+        converges, its noise read off the window's spectrum beside the excitation.
 
     Returns
     -------
@@ -404,11 +437,12 @@ def measure_frequency_response(plant, omegas=None, offset=6.0, amplitude=1.5, pr
     (2, 'u')
     """
     return _sweep(plant, "u", omegas, offset, amplitude, 0.0, progress, settle_tolerance, max_settle, min_periods,
-                  min_duration, settle_time)
+                  min_duration, settle_time, steady_windows)
 
 
 def measure_disturbance_response(plant, omegas=None, amplitude=0.2, drive=6.0, progress=True, *, settle_tolerance=1e-3,
-                                 max_settle=30.0, min_periods=1, min_duration=3.0, settle_time=None):
+                                 max_settle=30.0, min_periods=1, min_duration=3.0, settle_time=None,
+                                 steady_windows=0):
     """Measure ``Gz(jω)`` (from the load current z to y), the drive held at ``drive`` volts.
 
     Parameters are those of :func:`measure_frequency_response`, except
@@ -420,7 +454,7 @@ def measure_disturbance_response(plant, omegas=None, amplitude=0.2, drive=6.0, p
     FrequencyResponse
     """
     return _sweep(plant, "z", omegas, 0.0, amplitude, drive, progress, settle_tolerance, max_settle, min_periods,
-                  min_duration, settle_time)
+                  min_duration, settle_time, steady_windows)
 
 
 def replay_settings(metadata):
@@ -440,4 +474,7 @@ def replay_settings(metadata):
         return None
     if wait is not None and not (isinstance(wait, (int, float)) and not isinstance(wait, bool) and math.isfinite(wait)):
         return None
-    return {**values, "min_periods": periods, "settle_time": wait}
+    steady = metadata.get("steady_windows", 0)  # absent: a sweep without them (or made before they existed)
+    if isinstance(steady, bool) or not isinstance(steady, int) or steady < 0 or steady in (1, 2):
+        return None  # no sweep has these (measure_frequency_response refuses them)
+    return {**values, "min_periods": periods, "settle_time": wait, **({"steady_windows": steady} if steady else {})}

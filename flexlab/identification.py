@@ -561,7 +561,9 @@ def point_uncertainty(response, tolerance=None):
 
     The measurement's own noise (:attr:`flexlab.FrequencyResponse.noise`, read off the output's spectrum beside
     the excitation) where it was measured, and for a sweep a share of its windows' spread (what its transient
-    left), with ``tolerance`` (relative) added if given; a response without it (made by hand, or of an older
+    left); for a sweep with steady windows their scatter, enlarged by ``sqrt(nu / (nu - 2))`` for the
+    ``nu = 2 (R - 1)`` degrees of freedom of ``R`` windows (the inverse of an estimated variance is on average that
+    much too large); ``tolerance`` (relative) added if given; a response without it (made by hand, or of an older
     sweep) counts with its spread and the sweep's settling tolerance.
 
     Parameters
@@ -581,10 +583,18 @@ def point_uncertainty(response, tolerance=None):
     if noise is not None and np.size(noise) == measured.size:
         # a complex noise of variance s² is s²/2 in each part; what the transient left, a quarter of the last
         # windows' spread (the extrapolation takes most of it away: calibrated over seeded rigs, see the tests).
-        # A multisine leaves no transient in its measured periods: their spread is the noise, counted already
+        # A multisine leaves no transient in its measured periods: their spread is the noise, counted already;
+        # so do a sweep's steady windows, whose scatter is itself an estimate (below)
         metadata = getattr(response, "metadata", None) or {}
-        transient = 0.0 if metadata.get("experiment") == "multisine" else TRANSIENT_SHARE
+        steady = metadata.get("steady_windows", 0) if isinstance(metadata.get("steady_windows", 0), int) else 0
+        transient = 0.0 if metadata.get("experiment") == "multisine" or steady else TRANSIENT_SHARE
         relative = np.hypot(np.asarray(noise, dtype=float) / math.sqrt(2), transient * spread)
+        if steady >= 3:
+            # a variance estimated from R windows has 2 (R - 1) real degrees of freedom, nu; its inverse, the
+            # weight, is on average nu / (nu - 2) times too large, which would make the fit's intervals too
+            # narrow by that factor's root: the weights take it out
+            nu = 2 * (steady - 1)
+            relative = relative * math.sqrt(nu / (nu - 2))
         if tolerance is not None:
             relative = np.hypot(relative, tolerance)
     else:

@@ -159,3 +159,48 @@ def test_the_rig_sweep_reports_its_spread_and_can_be_repeated_from_its_metadata(
     assert np.array_equal(again.response, fr.response)
     fixed = measure_frequency_response(VirtualLab(seed=2), omegas, progress=False, settle_time=10.0)
     assert fixed.metadata["settle_time"] == 10.0 and np.all(fixed.spread == 0)
+
+
+# --- steady windows (issue 31.1): repeated windows in steady state, their scatter the noise -----------------------
+
+def test_steady_windows_give_their_mean_and_its_scatter_and_replay_from_the_metadata():
+    from flexlab import VirtualLab
+    from flexlab.frequency import goertzel, replay_settings
+
+    omegas = [1.0, 6.0, 30.0]
+    plain = measure_frequency_response(VirtualLab(seed=4), omegas, progress=False)
+    steady = measure_frequency_response(VirtualLab(seed=4), omegas, progress=False, steady_windows=4)
+    assert steady.metadata["steady_windows"] == 4 and "steady_windows" not in plain.metadata
+    # the same settling, then four windows more at each frequency
+    periods = np.maximum(1, np.ceil(3.0 * np.asarray(omegas) / (2 * np.pi)))
+    window = 2 * np.pi * periods / steady.omega
+    assert np.allclose(steady.settle_times - plain.settle_times, 4 * window, atol=4e-3)
+    assert steady.lab_time == pytest.approx(plain.lab_time + 4 * window.sum(), abs=0.02)
+    again = measure_frequency_response(VirtualLab(seed=4), steady.requested, progress=False,
+                                       **replay_settings(steady.metadata))
+    assert np.array_equal(again.response, steady.response) and np.array_equal(again.noise, steady.noise)
+    # the windows, measured by hand after the sweep's own settling: their mean and the standard error of it
+    rig = VirtualLab(seed=4)
+    settled = measure_frequency_response(rig, [6.0], progress=False)  # the same start, then the windows
+    n = round(settled.settle_times[0] / 1e-3)
+    omega = steady.omega[1]
+    rig = VirtualLab(seed=4)
+    k = np.arange(n + 4 * round(window[1] / 1e-3))
+    u = 6.0 + 1.5 * np.sin(omega * 1e-3 * k)
+    y = np.concatenate([[rig.reset()], rig.simulate(u, np.zeros(k.size))[:-1]])
+    m = round(window[1] / 1e-3)
+    windows = [goertzel(y[n + j * m:n + (j + 1) * m], omega, 1e-3) / goertzel(u[n + j * m:n + (j + 1) * m], omega, 1e-3)
+               for j in range(4)]
+    single = measure_frequency_response(VirtualLab(seed=4), [6.0], progress=False, steady_windows=4)
+    assert single.response[0] == pytest.approx(np.mean(windows), rel=1e-12)
+    scatter = np.sqrt(np.sum(np.abs(np.array(windows) - np.mean(windows)) ** 2) / 3 / 4)
+    assert single.noise[0] == pytest.approx(scatter / abs(np.mean(windows)), rel=1e-9)
+
+
+@pytest.mark.parametrize("value, said", [(1, "at least 3"), (2, "at least 3"), (-1, "steady_windows"),
+                                         (2.5, "steady_windows"), (True, "steady_windows")])
+def test_bad_steady_windows_are_named(value, said):
+    from flexlab import VirtualLab
+
+    with pytest.raises(ValueError, match=said):
+        measure_frequency_response(VirtualLab(), [5.0], progress=False, steady_windows=value)

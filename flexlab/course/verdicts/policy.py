@@ -72,7 +72,7 @@ VERIFY_BUDGET = 60.0
 #: The measurement settings the grader re-measures a frequency response with; a claim beyond them is
 #: not re-measured (the default sweep: 30 s of settling at most, 3 s windows, about a quarter of an hour).
 REPLAY_BOUNDS = {"frequencies": 200, "settle_time": 120.0, "max_settle": 120.0, "min_duration": 60.0,
-                 "min_periods": 100, "rig_time": 7200.0}
+                 "min_periods": 100, "steady_windows": 20, "rig_time": 7200.0}
 
 #: The largest state-space answer encoded (and judged): a model of this lab has 4 or 5 states.
 MAX_STATES = 50

@@ -48,7 +48,7 @@ def _beyond_bounds(requested, settings):
     bounds = REPLAY_BOUNDS
     if requested.size > bounds["frequencies"]:
         return f"it has {requested.size} frequencies (at most {bounds['frequencies']})"
-    for key in ("settle_time", "max_settle", "min_duration", "min_periods"):
+    for key in ("settle_time", "max_settle", "min_duration", "min_periods", "steady_windows"):
         value = settings.get(key)
         if value is not None and value > bounds[key]:
             return f"its {key} is {value:g} (at most {bounds[key]:g})"
@@ -56,7 +56,7 @@ def _beyond_bounds(requested, settings):
         return ""  # the measurement itself refuses these, with its own message
     windows = np.maximum(settings["min_periods"], np.ceil(settings["min_duration"] * requested / (2 * np.pi)))
     wait = settings["settle_time"] if settings["settle_time"] is not None else settings["max_settle"]
-    rig_time = float(np.sum(wait + 2 * windows * 2 * np.pi / requested))
+    rig_time = float(np.sum(wait + (2 + settings.get("steady_windows", 0)) * windows * 2 * np.pi / requested))
     if rig_time > bounds["rig_time"]:
         return f"its settings ask for up to {rig_time / 60:.0f} min of rig time (at most {bounds['rig_time'] / 60:g} min)"
     return ""

@@ -15,6 +15,7 @@ from answer_corpus import (forms_of, assert_own_hint)
     ("settle_time", 1e4, "its settle_time is 10000 (at most 120)"),
     ("max_settle", 600.0, "its max_settle is 600 (at most 120)"),
     ("min_periods", 1000, "its min_periods is 1000 (at most 100)"),
+    ("steady_windows", 1000, "its steady_windows is 1000 (at most 20)"),
 ])
 def test_a_sweep_is_re_measured_only_within_stated_bounds(setting, value, said):
     import time
@@ -62,3 +63,16 @@ def test_a_sweep_naming_a_ripple_no_measurement_has_is_told_so(seed, measurement
     [result] = evaluate(8, forms_of(8, {"measured": sweep}))
     assert result.score == 0 and result.criterion == "not genuine" and "cannot be measured again" in result.message
     assert shown in result.message and len(result.message) < 400
+
+
+def test_a_sweep_with_steady_windows_is_re_measured_with_them_and_counts_alike():
+    """A sweep that took steady windows (notebook 12's way to weight a fit) is the same measurement of the rig:
+    the grader replays it with them; steady_windows no sweep can have is told it does not say how it was made."""
+    sweep = measure_frequency_response(VirtualLab(), sweep_frequencies(16), progress=False, steady_windows=4)
+    [result] = evaluate(8, forms_of(8, {"measured": sweep}))
+    assert result.correct and result.score == result.answer.points, result.message
+    for claimed in (2, "4", -3):
+        form = json.loads(json.dumps(encode("frequency_response", sweep)))
+        form["metadata"]["steady_windows"] = claimed
+        [result] = evaluate(8, {"measured": form})
+        assert result.score == 0 and "does not say how it was measured" in result.message, result.message
