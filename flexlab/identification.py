@@ -7,7 +7,7 @@ Three measurements, fitted in turn (each stage starts from the one before and ke
    the shaft one way round (its offset), so Coulomb friction is a constant torque there and does not
    show; it shows in
 2. **a slow voltage ramp from rest**: the voltage at which the shaft breaks loose gives the stiction
-   ``Ms = Kt u_b / R`` (:func:`breakaway_ramp`, :func:`breakaway_voltage`), and
+   ``Ms = Kt (u_b - dead_zone) / R`` (:func:`breakaway_ramp`, :func:`breakaway_voltage`), and
 3. **task 9's step recordings** give the Coulomb friction Mc (:func:`fit_step_responses`, output error
    on y, simulated with the rig's own equations: :func:`simulated_speed`).
 
@@ -178,7 +178,8 @@ def breakaway_ramp(Ts=1e-3, rate=0.05, top=0.5):
     rate : float
         V/s. Slow, so the voltage barely moves while the shaft takes its first encoder count.
     top : float
-        The last voltage, V (above the breakaway voltage: about 0.14 V on the virtual rig).
+        The last voltage, V (above the breakaway voltage: about 0.19 V on the virtual rig, its dead zone and
+        the stiction's Ms R / Kt).
 
     Returns
     -------
@@ -766,10 +767,12 @@ def fit_rig(response, recordings, ramp=None, lab=None, datasheet=DATASHEET_TOLER
     if ramp is not None:
         voltage, resolution = breakaway_voltage(ramp)
         fitted = frequency.lab
-        Ms, Ms_error = fitted.Kt * voltage / fitted.R, fitted.Kt * resolution / fitted.R
+        # the torque of the current the voltage beyond the module's dead zone drives through the resistance
+        Ms, Ms_error = fitted.Kt * (voltage - fitted.dead_zone) / fitted.R, fitted.Kt * resolution / fitted.R
         noise = block_diag(frequency.noise_covariance, Ms_error**2)
-        # Ms = Kt u_b / R: up with Kt, down with R, whatever the inductance
-        by_sheet = [{"Kt": Ms, "R": -Ms}.get(n, 0.0) for n in frequency.datasheet]
+        # Ms = Kt (u_b - dead zone) / R: up with Kt, down with R and the dead zone, whatever the inductance
+        by_sheet = [{"Kt": Ms, "R": -Ms, "dead_zone": -fitted.Kt * fitted.dead_zone / fitted.R}.get(n, 0.0)
+                    for n in frequency.datasheet]
         held = _fit(replace(fitted, Ms=Ms, Mc=min(fitted.Mc, Ms)), frequency.names + ("Ms",),
                     [*frequency.values.values(), Ms], frequency.rms, noise, frequency.notes, frequency.datasheet,
                     np.vstack([frequency.sensitivity, by_sheet]))

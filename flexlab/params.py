@@ -35,7 +35,9 @@ VARIANT_SPREAD = (0.005, 0.015)
 #: an inertia in kg m², only their ratio), and their relative standard uncertainty. The manual gives none; these
 #: are what a small DC motor's catalogue values hold to (its winding's resistance also drifts 0.4 %/K with the
 #: temperature). "Kt" moves Ku with it: in SI units the torque and back-emf constants are one constant of the motor.
-DATASHEET_TOLERANCE = {"R": 0.05, "L": 0.2, "Kt": 0.05}
+#: The motor module's dead zone is known to half its size (a bridge's dead time, which a module may partly make
+#: up for): a fit cannot tell it from the friction, which in steady motion needs the same voltage.
+DATASHEET_TOLERANCE = {"R": 0.05, "L": 0.2, "Kt": 0.05, "dead_zone": 0.5}
 #: The environment variable that makes :class:`flexlab.VirtualLab` a variant: its seed (``flexlab grade`` sets
 #: it in each submission's kernel, from a secret of the grading run and the student).
 RIG_VARIANT_ENV = "FLEXLAB_RIG_VARIANT"
@@ -257,6 +259,10 @@ class LabParams:
         Load-current limit: ±z_max, A (> 0).
     torque_noise : float
         Standard deviation of the torque ripple on flywheel 1 per sample, N m (>= 0).
+    dead_zone : float
+        The motor module's dead zone, V (>= 0): a command within it of zero puts out nothing, one beyond it that
+        much less (the dead time of its bridge's switching, the same share of every pulse). A constant of the
+        module's data sheet, with the motor's (:data:`DATASHEET_TOLERANCE`).
 
     Raises
     ------
@@ -282,13 +288,14 @@ class LabParams:
     u_max: float = 24.0
     z_max: float = 1.0
     torque_noise: float = 2e-5
+    dead_zone: float = 0.05
 
     _RULES = {
         "J1": ("kg m²", False), "J2": ("kg m²", False), "f": ("N m/rad", False), "d": ("N m s/rad", True),
         "Kv1": ("N m s/rad", True), "Kv2": ("N m s/rad", True), "Mc": ("N m", True), "Ms": ("N m", True),
         "R": ("Ω", False), "L": ("H", False), "Kt": ("N m/A", False), "Ku": ("V s/rad", False),
         "T1": ("s", False), "Ts": ("s", False), "u_max": ("V", False), "z_max": ("A", False),
-        "torque_noise": ("N m", True),
+        "torque_noise": ("N m", True), "dead_zone": ("V", True),
     }
 
     def __post_init__(self):

@@ -257,6 +257,12 @@ class LinearPlant(Plant):
         return _LinearStepper(self)
 
 
+def _amplified(u, dead_zone):
+    """The voltage the motor module puts out for the commands ``u``: nothing within its dead zone, and the
+    command less the dead zone beyond it (the bridge's dead time eats that much of every pulse)."""
+    return np.where(u > dead_zone, u - dead_zone, np.where(u < -dead_zone, u + dead_zone, 0.0))
+
+
 # rig state layout: [i1, w1, w2, phi]
 _I1, _W1, _W2, _PHI = range(4)
 
@@ -270,7 +276,9 @@ class VirtualLab(Plant):
 
     Departures from the nominal model (constants in :class:`LabParams`): unequal
     flywheels, spring damping, viscous plus Coulomb friction with stiction on
-    both bearings, the inductance of motor 1, the supply limit on ``u`` and the
+    both bearings, the inductance of motor 1, the motor module's dead zone (a
+    command within ``dead_zone`` of zero drives nothing, one beyond it that much
+    less), the supply limit on ``u`` and the
     load-current limit on ``z`` (inputs beyond them are clipped, as the motor
     module would, and counted in :attr:`clipped`), torque ripple (seeded), and the
     measurement chain of the kit: a quantised encoder angle, differenced over
@@ -373,7 +381,7 @@ class VirtualLab(Plant):
         return x
 
     def linear_model(self):
-        """The rig without Coulomb friction, stiction, quantisation and ripple, as a state-space system.
+        """The rig without Coulomb friction, stiction, the dead zone, quantisation and ripple, as a state-space system.
 
         States ``i1, w1, w2, phi, w_m1`` (the speed low-pass taken as continuous),
         inputs ``u, z``, output ``y``: the rig's own linear dynamics, whose
@@ -442,7 +450,7 @@ class VirtualLab(Plant):
         self.clipped["u"] += int(np.count_nonzero(np.abs(u) > p.u_max))
         self.clipped["z"] += int(np.count_nonzero(np.abs(z) > p.z_max))
         w_all = np.vstack([
-            np.clip(u, -p.u_max, p.u_max),
+            _amplified(np.clip(u, -p.u_max, p.u_max), p.dead_zone),
             np.clip(z, -p.z_max, p.z_max),
             (self._rng.standard_normal(n) if noise is None else noise) * p.torque_noise,
             np.ones(n),
@@ -686,7 +694,7 @@ class _RigStepper:
         p = rig.lab
         rig._ran = rig._ran or count > 0
         noise = rig._rng.standard_normal(max(int(count), 0)).tolist()
-        u_max, z_max, torque_noise, Ms = p.u_max, p.z_max, p.torque_noise, p.Ms
+        u_max, z_max, torque_noise, Ms, dead = p.u_max, p.z_max, p.torque_noise, p.Ms, p.dead_zone
         f, d, Kt, Kv1, Kv2 = p.f, p.d, p.Kt, p.Kv1, p.Kv2
         quantum, per_count, alpha = rig._quantum, rig._quantum / rig.Ts, rig._alpha
         gain = 1.0 - alpha
@@ -756,7 +764,9 @@ class _RigStepper:
                 if (s1 == 0 and abs(Kt * i1 - spring - Kv1 * w1 + ripple) > Ms) or (
                         s2 == 0 and abs(spring - Kv2 * w2 - Kt * zc) > Ms):
                     return batch(u, z, standard)
-            new_q, new_zi, new_x, increment = core(uc, zc, ripple, 1.0, zi, q)
+            # the amplifier's dead zone: the same subtraction as the batch engine's (_amplified)
+            ud = uc - dead if uc > dead else (uc + dead if uc < -dead else 0.0)
+            new_q, new_zi, new_x, increment = core(ud, zc, ripple, 1.0, zi, q)
             if (s1 and s1 * new_x[1] <= 0.0) or (s2 and s2 * new_x[2] <= 0.0):  # w1, w2
                 return batch(u, z, standard)  # a flywheel comes to rest within this sample
             if uc != u:

@@ -72,9 +72,10 @@ def linear_offset(gain, r):
 
 
 def rig_offset(gain, r):
-    """The rig's torque balance with u = K (r - w): Kt/R (u - Ku w) = (Kv1 + Kv2) w + 2 Mc."""
+    """The rig's torque balance with u = K (r - w), the module's dead zone taken off it:
+    Kt/R (u - dead_zone - Ku w) = (Kv1 + Kv2) w + 2 Mc."""
     p = LabParams()
-    return (p.Kt / p.R * gain * r - 2 * p.Mc) / (p.Kt / p.R * (gain + p.Ku) + p.Kv1 + p.Kv2)
+    return (p.Kt / p.R * (gain * r - p.dead_zone) - 2 * p.Mc) / (p.Kt / p.R * (gain + p.Ku) + p.Kv1 + p.Kv2)
 
 
 @pytest.mark.parametrize("plant, steady_state", [(LinearPlant(), linear_offset), (VirtualLab(), rig_offset)],

@@ -171,11 +171,14 @@ def test_steady_windows_give_their_mean_and_its_scatter_and_replay_from_the_meta
     plain = measure_frequency_response(VirtualLab(seed=4), omegas, progress=False)
     steady = measure_frequency_response(VirtualLab(seed=4), omegas, progress=False, steady_windows=4)
     assert steady.metadata["steady_windows"] == 4 and "steady_windows" not in plain.metadata
-    # the same settling, then four windows more at each frequency
+    # at the first frequency the same settling, then four windows more; at the next ones (which begin where the
+    # longer first one left the shaft) whole windows, at least the two a settling takes and the four steady ones
     periods = np.maximum(1, np.ceil(3.0 * np.asarray(omegas) / (2 * np.pi)))
     window = 2 * np.pi * periods / steady.omega
-    assert np.allclose(steady.settle_times - plain.settle_times, 4 * window, atol=4e-3)
-    assert steady.lab_time == pytest.approx(plain.lab_time + 4 * window.sum(), abs=0.02)
+    assert steady.settle_times[0] == pytest.approx(plain.settle_times[0] + 4 * window[0], abs=4e-3)
+    windows = steady.settle_times / window
+    assert np.allclose(windows, np.round(windows), atol=2e-3) and np.all(windows >= 6)
+    assert steady.lab_time == pytest.approx(steady.settle_times.sum(), abs=0.02)
     again = measure_frequency_response(VirtualLab(seed=4), steady.requested, progress=False,
                                        **replay_settings(steady.metadata))
     assert np.array_equal(again.response, steady.response) and np.array_equal(again.noise, steady.noise)

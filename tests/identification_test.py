@@ -19,7 +19,7 @@ OMEGAS = sweep_frequencies(16)
 
 def test_the_model_is_what_a_sweep_of_the_frictionless_rig_measures():
     """Without friction and ripple, the sweep and the model differ by the encoder's quantisation only."""
-    smooth = replace(TRUE, Mc=0.0, Ms=0.0)
+    smooth = replace(TRUE, Mc=0.0, Ms=0.0, dead_zone=0.0)  # (the dead zone would only move the operating speed)
     swept = measure_frequency_response(VirtualLab(smooth), OMEGAS, progress=False)
     ratio = swept.response / measured_response(smooth, swept.omega)
     assert np.abs(np.abs(ratio) - 1).max() < 1e-3 and np.degrees(np.abs(np.angle(ratio))).max() < 0.1
@@ -93,7 +93,7 @@ def test_the_intervals_hold_the_true_values_and_agree_with_repeated_measurements
 def test_the_breakaway_voltage_gives_the_stiction():
     ramp = run_open_loop(VirtualLab(TRUE, seed=5), *breakaway_ramp())
     voltage, resolution = breakaway_voltage(ramp)
-    assert voltage == pytest.approx(TRUE.Ms * TRUE.R / TRUE.Kt, rel=0.03)
+    assert voltage == pytest.approx(TRUE.dead_zone + TRUE.Ms * TRUE.R / TRUE.Kt, rel=0.03)
     assert resolution == pytest.approx(0.005)  # 0.1 s of the 0.05 V/s ramp
     with pytest.raises(ValueError, match="never moved.*ramp higher"):
         breakaway_voltage(run_open_loop(VirtualLab(TRUE), *breakaway_ramp(top=0.1)))
@@ -309,18 +309,40 @@ def _calibration(condition, steady_windows):
     return np.mean(inside), {name: np.std(estimates[name]) / np.median(errors[name]) for name in estimates}
 
 
+def exact_ratio_bounds(runs, constants, level=0.01):
+    """Where scatter / standard error lies for every one of ``constants`` estimates over ``runs`` runs, with
+    probability 1 - ``level`` (Sidak), when the stated errors are exactly right: the sample standard deviation
+    (numpy's, over n) is sigma sqrt(chi2(n - 1) / n). Over 30 runs this is about 0.59 to 1.41 for seven constants;
+    the issue's 0.7 to 1.4 would fail exactly right intervals in some condition 44 % of the time (one of 42)."""
+    from scipy import stats
+
+    share = 1 - (1 - level) ** (1 / constants)
+    return tuple(math.sqrt(stats.chi2.ppf(q, runs - 1) / runs) for q in (share / 2, 1 - share / 2))
+
+
+def test_the_ratio_bounds_are_those_of_exact_intervals():
+    """A second opinion: exactly right intervals, simulated, stay within the bounds 99 % of the time."""
+    low, high = exact_ratio_bounds(30, 7)
+    ratios = np.std(np.random.default_rng(1).standard_normal((4000, 7, 30)), axis=2)
+    inside = np.mean((ratios.min(axis=1) >= low) & (ratios.max(axis=1) <= high))
+    assert 0.985 <= inside <= 0.995 and 0.55 < low < 0.65 and 1.3 < high < 1.45
+
+
 @pytest.mark.parametrize("condition", CALIBRATED)
 def test_with_steady_windows_the_intervals_are_as_wide_as_the_estimates_scatter(condition):
-    """Two-sided, the issue's test: over 30 seeded runs per condition, sweeps with four steady windows (their
-    mean the response, their scatter its noise), the 95 % intervals hold the true constants 88 to 99 % of the
-    time (over all seven), and each estimate's scatter lies between 0.65 and 1.4 of its stated standard error.
-    Measured: coverage 0.93 to 0.98; ratios 0.67 to 1.22. The issue asks 0.7 at the lower end: the viscous
-    frictions come to 0.67 to 0.79, because what tells them is the lowest frequencies, where the encoder's
-    differenced quantisation (its error telescopes from one window to the next) makes the windows' scatter
-    overstate the noise of their mean: their intervals are a little wide, never narrow."""
+    """Two-sided: over 30 seeded runs per condition, sweeps with four steady windows (their mean the response,
+    their scatter its noise), the 95 % intervals hold the true constants 88 to 99 % of the time (over all
+    seven), and each estimate's scatter over its stated standard error lies where that of exactly right
+    intervals would lie (:func:`exact_ratio_bounds`: 30 runs tell a ratio to about 13 %, not to the issue's
+    0.7 to 1.4). Measured: coverage 0.92 to 0.98; ratios 0.61 to 1.30, their median 0.89: the intervals are a
+    little wide rather than narrow, the most for the viscous frictions (0.61 to 0.92) and with six frequencies.
+    (A hypothesis, untested: at the lowest frequencies, which tell the frictions, the encoder's differenced
+    quantisation telescopes from one window to the next, so that the windows' scatter overstates the noise of
+    their mean.)"""
     coverage, ratios = _calibration(condition, steady_windows=4)
+    low, high = exact_ratio_bounds(30, len(ratios))
     assert 0.88 <= coverage <= 0.99, coverage
-    assert all(0.65 <= ratio <= 1.4 for ratio in ratios.values()), ratios
+    assert all(low <= ratio <= high for ratio in ratios.values()), (ratios, low, high)
 
 
 def test_the_lab_procedures_sweep_gives_intervals_within_a_factor_of_two():
@@ -328,7 +350,7 @@ def test_the_lab_procedures_sweep_gives_intervals_within_a_factor_of_two():
     excitation, which at the lowest frequencies (the lines lie at two to four times the frequency, where the noise
     is weaker) and next to the notch and the peak (where the noise's spectrum follows the response and what is left
     of the transient leaks into the lines) misjudges a point's noise by up to a factor of five either way; over
-    the fit these partly cancel. Measured (30 runs): coverage 0.97, ratios 0.58 to 1.24."""
+    the fit these partly cancel. Measured (30 runs): coverage 0.97, ratios 0.56 to 1.10."""
     coverage, ratios = _calibration("default", steady_windows=0)
     assert 0.86 <= coverage <= 0.999, coverage
     assert all(0.4 <= ratio <= 1.8 for ratio in ratios.values()), ratios
@@ -408,7 +430,11 @@ def test_the_stiction_and_friction_carry_the_data_sheet_through_the_stages():
     fit = fit_rig(sweep, steps[:1], ramp=ramp)
     Ms = dict(zip(fit.datasheet, fit.sensitivity[fit.names.index("Ms")]))
     assert Ms["Kt"] == pytest.approx(fit.values["Ms"]) and Ms["R"] == pytest.approx(-fit.values["Ms"])
-    assert fit.errors["Ms"] ** 2 == pytest.approx(fit.noise_errors["Ms"] ** 2 + (0.05**2 + 0.05**2) * fit.values["Ms"] ** 2)
+    # Ms = Kt (u_b - dead zone) / R: the dead zone's share is its own voltage's torque
+    zone = TRUE.Kt * TRUE.dead_zone / TRUE.R
+    assert Ms["dead_zone"] == pytest.approx(-zone)
+    assert fit.errors["Ms"] ** 2 == pytest.approx(fit.noise_errors["Ms"] ** 2 + (0.05**2 + 0.05**2) * fit.values["Ms"] ** 2
+                                                  + (0.5 * zone) ** 2)
     # Mc is a torque: it moves with the motor's gain as the inertias do, nearly one for one
     Mc = dict(zip(fit.datasheet, fit.sensitivity[fit.names.index("Mc")] / fit.values["Mc"]))
     assert Mc["R"] == pytest.approx(-1, abs=0.2) and fit.errors["Mc"] > 3 * fit.noise_errors["Mc"]

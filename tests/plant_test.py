@@ -172,9 +172,9 @@ def test_stiction_holds_the_shaft_where_the_model_would_turn():
     assert np.all(rig == 0.0)  # ... the rig does not move a single count
 
 
-def test_breakaway_voltage_is_ms_r_over_kt():
+def test_breakaway_voltage_is_the_dead_zone_and_ms_r_over_kt():
     lab = LabParams()
-    breakaway = lab.Ms * lab.R / lab.Kt  # 0.142 V
+    breakaway = lab.dead_zone + lab.Ms * lab.R / lab.Kt  # 0.05 + 0.142 V
     below = VirtualLab(replace(lab, torque_noise=0.0)).simulate(np.full(3000, 0.97 * breakaway), np.zeros(3000))
     above = VirtualLab(replace(lab, torque_noise=0.0)).simulate(np.full(3000, 1.05 * breakaway), np.zeros(3000))
     assert np.all(below == 0.0)
@@ -186,8 +186,9 @@ def test_steady_state_at_6V_within_5_percent_of_the_model():
     model = LinearPlant().simulate(u, z)[-1000:].mean()
     rig = VirtualLab().simulate(u, z)[-1000:].mean()
     lab = LabParams()
-    # the rig's own torque balance: Kt/R (u - Ku w) = (Kv1 + Kv2) w + 2 Mc
-    expected = (lab.Kt / lab.R * 6.0 - 2 * lab.Mc) / (lab.Kv1 + lab.Kv2 + lab.Kt * lab.Ku / lab.R)
+    # the rig's own torque balance, the module's dead zone taken off the command:
+    # Kt/R (u - dead_zone - Ku w) = (Kv1 + Kv2) w + 2 Mc
+    expected = (lab.Kt / lab.R * (6.0 - lab.dead_zone) - 2 * lab.Mc) / (lab.Kv1 + lab.Kv2 + lab.Kt * lab.Ku / lab.R)
     assert rig == pytest.approx(expected, rel=2e-3)
     assert 0.95 * model < rig < model  # slower than the model, by less than 5 %
 
@@ -300,3 +301,23 @@ def test_the_closed_loop_fast_path_equals_the_generic_one(make):
     assert np.array_equal(fast.y, generic.y) and np.array_equal(fast.u, generic.u)
     assert (fast_pi.integral, fast_pi.saturated, fast_pi.unclamped) == (
         generic_pi.integral, generic_pi.saturated, generic_pi.unclamped) and fast_pi.saturated > 0
+
+
+def test_the_dead_zone_drives_nothing_within_it_and_that_much_less_beyond():
+    """The module's dead zone as an independent derivation sees it: a rig with dead zone d given u acts as one
+    without given u - d (beyond it) and 0 (within it), sample for sample, stepping and batch alike."""
+    lab = replace(LabParams(), dead_zone=0.3)
+    bare = replace(lab, dead_zone=0.0)
+    u = np.concatenate([np.full(2000, 0.25), np.full(3000, 6.0), np.full(2000, -0.29), np.full(3000, -4.0)])
+    expected = np.where(u > 0.3, u - 0.3, np.where(u < -0.3, u + 0.3, 0.0))
+    z = np.zeros(u.size)
+    with_zone = VirtualLab(lab, seed=2).simulate(u, z)
+    assert np.array_equal(with_zone, VirtualLab(bare, seed=2).simulate(expected, z))
+    rig = VirtualLab(lab, seed=2)
+    stepper = rig.stepper(u.size)
+    stepped = np.array([stepper.step(a, b) for a, b in zip(u, z)])
+    stepper.close()
+    assert np.array_equal(stepped, with_zone)
+    assert np.all(with_zone[:2000] == 0.0)  # 0.25 V, within the dead zone: the shaft stays put
+    with pytest.raises(ValueError, match="dead_zone"):
+        LabParams(dead_zone=-0.1)

@@ -13,7 +13,7 @@ from ..text import quoted
 from .encoding import describe, error
 from .policy import FIT_FACTOR, FIT_SAMPLES
 from .recordings import decode_recording
-from .sweeps import decode_sweep
+from .sweeps import decode_sweep, replayed_sweep
 from .verdict import Verdict, right, unreadable, wrong
 
 __all__ = ["encode_constants", "judge_fitted"]
@@ -76,11 +76,12 @@ def _is_shipped(values):
 
 
 def _breaks_away_where_the_rig_does(lab, ramp):
-    """Whether the stiction ``lab`` says puts the breakaway voltage where a ramp on the rig finds it."""
+    """Whether the stiction ``lab`` says puts the breakaway voltage where a ramp on the rig finds it (beyond the
+    motor module's dead zone, the voltage whose current's torque is the stiction)."""
     from ...identification import breakaway_voltage
 
     voltage, resolution = breakaway_voltage(ramp)
-    return abs(lab.Ms * lab.R / lab.Kt - voltage) <= 2 * resolution
+    return abs(lab.dead_zone + lab.Ms * lab.R / lab.Kt - voltage) <= 2 * resolution
 
 
 def _read_constants(name, data):
@@ -107,12 +108,16 @@ def _read_constants(name, data):
         return None, wrong(f"{name} is not a valid set of constants ({exc}).", "form")
 
 
-def _students_data(name, others, data_names):
-    """(sweep, recordings) the answer was fitted to, or (None, the verdict that says what is missing)."""
+def _students_data(name, others, data_names, context):
+    """(sweep, recordings) the answer was fitted to, or (None, the verdict that says what is missing). The sweep
+    as the grader's replay measures it (:func:`.sweeps.replayed_sweep`: with its noise, so that the pack's fit
+    weights it as the notebook's does), else as handed in."""
     from ...recording import Recording
 
     sweep_name, recording_names = data_names
     sweep = decode_sweep(others.get(sweep_name))
+    if sweep is not None:
+        sweep = replayed_sweep(others.get(sweep_name), context) or sweep
     recordings = []
     for other in recording_names:
         columns, metadata, problem = decode_recording(other, others.get(other))
@@ -150,7 +155,7 @@ def judge_fitted(name, data, others, context, data_names):
         return wrong(f"{name} holds the constants that ship with the pack (data/lab_params.toml, the rig's column of "
                      "the notebook's table), not what your measurements say: the grader runs this notebook on a rig "
                      "of its own, whose constants differ. Hand in what your fit found (fit.lab).", "shipped constants")
-    measured, problem = _students_data(name, others, data_names)
+    measured, problem = _students_data(name, others, data_names, context)
     if problem is not None:
         return problem
     context.charge()

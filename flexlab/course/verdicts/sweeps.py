@@ -81,6 +81,32 @@ def decode_sweep(data):
         return None
 
 
+def replayed_sweep(data, context):
+    """The student's sweep measured again on the grader's rig, with all a measurement holds (its noise, which a
+    fit weights by: the handed-in form carries none), or None where it is not a sweep of that rig within
+    :data:`.policy.REPLAY_BOUNDS` that replays to the same response (the sweep's own verdict says why)."""
+    from ...frequency import measure_frequency_response, replay_settings
+    from ...plant import VirtualLab
+
+    try:
+        omega, requested, response = sweep_arrays(data)
+    except (KeyError, TypeError, ValueError):
+        return None
+    metadata = data.get("metadata") if isinstance(data.get("metadata"), dict) else {}
+    settings, ripple = replay_settings(metadata), ripple_of(metadata)
+    if (settings is None or ripple is None or metadata.get("plant") != "virtual rig" or data.get("input") != "u"
+            or omega.size != response.size or _beyond_bounds(requested, settings)
+            or abs(settings["offset"]) <= abs(settings["amplitude"])):
+        return None
+    try:
+        again = measure_frequency_response(BudgetedPlant(VirtualLab(context.rig, **ripple), context), requested,
+                                           progress=False, **settings)
+    except ValueError:
+        return None
+    same = np.array_equal(again.omega, omega) and np.allclose(again.response, response, rtol=1e-9, atol=0)
+    return again if same else None
+
+
 def judge_frequency_response(name, data, context):
     from ...frequency import FrequencyResponse, measure_frequency_response, replay_settings
     from ...plant import LinearPlant, VirtualLab

@@ -1,5 +1,6 @@
 """Tests of flexlab.course.verdicts.fits: fitted constants judged by what they predict."""
 
+import numpy as np
 import pytest
 
 from answer_corpus import (DATA12, FITTED12, assert_own_hint)
@@ -22,12 +23,12 @@ REPEATS = 30 if __import__("os").environ.get("FLEXLAB_FULL_CALIBRATION") else 3
 
 
 def test_the_margin_is_the_packs_own_estimators_scatter():
-    """FIT_FACTOR held against the scatter it must allow: students who measure as the notebook does (each with
-    another seed of the ripple: independent measurements) and fit as it does (fit_rig with a ramp) earn full
-    points, the grader's pack fit of the same data (weighted otherwise: the handed-in sweep carries no noise)
-    as the reference; and the margin is no looser than that scatter needs: the worst ratio of a student's
-    prediction error to the reference's, on any measurement, uses more than half of FIT_FACTOR (measured 1.24
-    over 12 students)."""
+    """Students who measure as the notebook does (each with another seed of the ripple: independent
+    measurements) and fit as it does (fit_rig with a ramp) earn full points. The judge's reference is the
+    pack's fit of the same data as the grader replays it, noise and all, so weighted as the notebook weights it
+    (without the ramp, which is not handed in): their prediction errors then differ only by the frictions, within
+    10 %. (The reference once fitted the handed-in sweep, which carries no noise, weighted otherwise: one
+    student in 30 then came out 1.6 times worse on the fresh sweep than that reference, beyond FIT_FACTOR.)"""
     from flexlab import VirtualLab, measure_frequency_response, record_profile, run_open_loop, sweep_frequencies
     from flexlab.course.verdicts.answers import evaluate
     from flexlab.course.verdicts.fits import fresh_measurements
@@ -48,7 +49,9 @@ def test_the_margin_is_the_packs_own_estimators_scatter():
         forms = forms_of(12, {"fitted": fit.lab, **data})
         [graded] = [r for r in evaluate(12, forms) if r.answer.name == "fitted"]
         assert graded.score == 3, (seed, graded.message)
-        reference = fit_rig(decode_sweep(forms["sweep"]), [data["steps"], data["load_steps"]]).lab  # the judge's
+        # the judge's: its replay of the sweep is the sweep itself, noise and all (the notebook's fit, less the ramp)
+        assert np.array_equal(decode_sweep(forms["sweep"]).response, data["sweep"].response)
+        reference = fit_rig(data["sweep"], [data["steps"], data["load_steps"]]).lab
         theirs, ours = (prediction_errors(lab, sweep, recordings) for lab in (fit.lab, reference))
         worst = max(worst, *(theirs[k] / ours[k] for k in theirs))
-    assert FIT_FACTOR / 2 < worst <= FIT_FACTOR, worst
+    assert worst <= 1.1 <= FIT_FACTOR, worst
