@@ -336,9 +336,9 @@ def test_with_steady_windows_the_intervals_are_as_wide_as_the_estimates_scatter(
     intervals would lie (:func:`exact_ratio_bounds`: 30 runs tell a ratio to about 13 %, not to the issue's
     0.7 to 1.4). Measured: coverage 0.92 to 0.98; ratios 0.61 to 1.30, their median 0.89: the intervals are a
     little wide rather than narrow, the most for the viscous frictions (0.61 to 0.92) and with six frequencies.
-    (A hypothesis, untested: at the lowest frequencies, which tell the frictions, the encoder's differenced
-    quantisation telescopes from one window to the next, so that the windows' scatter overstates the noise of
-    their mean.)"""
+    Each point's stated noise is right (over 40 seeds, 0.91 to 1.06 of the scatter of the means, with the encoder's
+    quantisation or without); what widens them is the sqrt(nu / (nu - 2)) = 1.22 that unbiases the weights, right
+    where many points tell a constant and too much where few do (one point alone: 1 / 1.22 = 0.82)."""
     coverage, ratios = _calibration(condition, steady_windows=4)
     low, high = exact_ratio_bounds(30, len(ratios))
     assert 0.88 <= coverage <= 0.99, coverage
