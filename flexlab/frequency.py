@@ -475,6 +475,10 @@ def replay_settings(metadata):
     if wait is not None and not (isinstance(wait, (int, float)) and not isinstance(wait, bool) and math.isfinite(wait)):
         return None
     steady = metadata.get("steady_windows", 0)  # absent: a sweep without them (or made before they existed)
-    if isinstance(steady, bool) or not isinstance(steady, int) or steady < 0 or steady in (1, 2):
+    if isinstance(steady, bool) or not isinstance(steady, int):
+        return None
+    try:
+        steady = check_steady_windows(steady)
+    except ValueError:
         return None  # no sweep has these (measure_frequency_response refuses them)
     return {**values, "min_periods": periods, "settle_time": wait, **({"steady_windows": steady} if steady else {})}

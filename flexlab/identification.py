@@ -587,7 +587,8 @@ def point_uncertainty(response, tolerance=None):
         # A multisine leaves no transient in its measured periods: their spread is the noise, counted already;
         # so do a sweep's steady windows, whose scatter is itself an estimate (below)
         metadata = getattr(response, "metadata", None) or {}
-        steady = metadata.get("steady_windows", 0) if isinstance(metadata.get("steady_windows", 0), int) else 0
+        steady = metadata.get("steady_windows", 0)
+        steady = steady if isinstance(steady, int) else 0
         transient = 0.0 if metadata.get("experiment") == "multisine" or steady else TRANSIENT_SHARE
         relative = np.hypot(np.asarray(noise, dtype=float) / math.sqrt(2), transient * spread)
         if steady >= 3:

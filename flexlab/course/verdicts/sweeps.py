@@ -85,8 +85,7 @@ def replayed_sweep(data, context):
     """The student's sweep measured again on the grader's rig, with all a measurement holds (its noise, which a
     fit weights by: the handed-in form carries none), or None where it is not a sweep of that rig within
     :data:`.policy.REPLAY_BOUNDS` that replays to the same response (the sweep's own verdict says why)."""
-    from ...frequency import measure_frequency_response, replay_settings
-    from ...plant import VirtualLab
+    from ...frequency import replay_settings
 
     try:
         omega, requested, response = sweep_arrays(data)
@@ -99,17 +98,26 @@ def replayed_sweep(data, context):
             or abs(settings["offset"]) <= abs(settings["amplitude"])):
         return None
     try:
-        again = measure_frequency_response(BudgetedPlant(VirtualLab(context.rig, **ripple), context), requested,
-                                           progress=False, **settings)
+        return _measured_again(context.rig, requested, settings, ripple, omega, response, context)
     except ValueError:
         return None
+
+
+def _measured_again(rig, requested, settings, ripple, omega, response, context):
+    """The sweep measured again on the virtual rig ``rig`` with its settings and ripple, if that gives the same
+    frequencies and responses; else None."""
+    from ...frequency import measure_frequency_response
+    from ...plant import VirtualLab
+
+    again = measure_frequency_response(BudgetedPlant(VirtualLab(rig, **ripple), context), requested,
+                                       progress=False, **settings)
     same = np.array_equal(again.omega, omega) and np.allclose(again.response, response, rtol=1e-9, atol=0)
     return again if same else None
 
 
 def judge_frequency_response(name, data, context):
     from ...frequency import FrequencyResponse, measure_frequency_response, replay_settings
-    from ...plant import LinearPlant, VirtualLab
+    from ...plant import LinearPlant
 
     bad = unreadable(name, data)
     if bad:
@@ -148,9 +156,7 @@ def judge_frequency_response(name, data, context):
                      "cannot be measured again.", "not genuine")
     if metadata.get("plant") == "virtual rig":
         def made_on(rig):
-            again = measure_frequency_response(BudgetedPlant(VirtualLab(rig, **ripple), context), requested,
-                                               progress=False, **settings)
-            return np.array_equal(again.omega, omega) and np.allclose(again.response, response, rtol=1e-9, atol=0)
+            return _measured_again(rig, requested, settings, ripple, omega, response, context) is not None
 
         if not made_on(context.rig):
             return shipped_rig_message(name, context, made_on) or wrong(
