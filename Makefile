@@ -24,7 +24,10 @@ WORKSPACE ?= work
 $(STAMP):
 	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info >= (3, 11) else "flexlab needs Python 3.11 or newer: run make with PYTHON=python3.11 (or newer)")'
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --disable-pip-version-check -c constraints.txt -e ".[test]"
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-compile -c constraints.txt -e ".[test]"
+	@# compiled once, on every core, as the edition's set-up does: the grader's kernels and the notebooks' would
+	@# otherwise compile flexlab again each time where PYTHONDONTWRITEBYTECODE is set (containers, CI)
+	$(BIN)/python -m compileall -q -j 0 $(VENV)/lib flexlab
 	@rm -f $(VENV)/.flexlab-installed*
 	@touch $@
 
@@ -63,10 +66,14 @@ edition: $(STAMP)
 refresh: $(STAMP)
 	$(BIN)/flexlab refresh
 
+# held back when re-pinning: scipy 1.17 parses the docstring of every special function when scipy.signal is
+# imported (xp_capabilities), 0.7 s more of every kernel's import cell on two cores; lift it when a release stops
+LOCK_HOLD := "scipy<1.17"
+
 lock:
 	rm -rf build/lock-venv
 	$(PYTHON) -m venv build/lock-venv
-	build/lock-venv/bin/python -m pip install --quiet --disable-pip-version-check -e ".[test]"
+	build/lock-venv/bin/python -m pip install --quiet --disable-pip-version-check -e ".[test]" $(LOCK_HOLD)
 	{ sed -n '1,3p' constraints.txt; build/lock-venv/bin/python -m pip freeze --exclude-editable; } > constraints.txt.new
 	mv constraints.txt.new constraints.txt
 	rm -rf build/lock-venv

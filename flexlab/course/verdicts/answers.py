@@ -261,15 +261,34 @@ def _results_of(results_file):
         return {}
 
 
+def _known_answers(task, values):
+    """The task's answers by name; ValueError if ``values`` names one the task does not have."""
+    answers = {a.name: a for a in _task(task)}
+    unknown = sorted(set(values) - set(answers))
+    if unknown:
+        raise ValueError(f"task {task} has no answer called {unknown}; its answers are {sorted(answers)}")
+    return answers
+
+
+_GRADED_RUN = {"on": False}
+
+
+def graded_run(on):
+    """Mark this process a graded run (``on``), or not: :func:`check` then judges nothing.
+
+    The grader's kernels capture the answers and the grader judges them after the run
+    (:func:`flexlab.course.verdicts.capture.install_capture` marks them), so their self-checks would only
+    spend the grader's time: a class's worth of fits and replays.
+    """
+    _GRADED_RUN["on"] = bool(on)
+
+
 def self_check(task, params=None, results_file=None, **values):
     """The verdicts of the self-check, without printing: one :class:`Result` per value given.
 
     Parameters are those of :func:`check`.
     """
-    answers = {a.name: a for a in _task(task)}
-    unknown = sorted(set(values) - set(answers))
-    if unknown:
-        raise ValueError(f"task {task} has no answer called {unknown}; its answers are {sorted(answers)}")
+    answers = _known_answers(task, values)
     graded = default_context(task)
     context = graded if params is None else Context(params, graded.spec)
     results = {r.answer.name: r for r in grade_answers(task, values, context, _results_of(results_file))}
@@ -307,6 +326,9 @@ def check(task, params=None, results_file=None, **values):
     ✔ G is right: its frequency response matches the model's.
     ✘ Gz has the right magnitude but the opposite sign: check the sign of the input where it acts. Hint: Gz goes from the load current z to y: the second input.
     """
+    if _GRADED_RUN["on"]:  # the grader judges every answer after the run; a verdict here would reach no one
+        _known_answers(task, values)  # but a check the notebook cannot make stops its run as on the laptop
+        return
     results = self_check(task, params, results_file, **values)
     graded = default_context(task)
     if params is not None and params != graded.params:

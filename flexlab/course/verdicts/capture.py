@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import json
 
-from .answers import encode_answers
+from .answers import encode_answers, graded_run
 
 __all__ = ["install_capture"]
 
@@ -20,10 +20,12 @@ def install_capture(task, path):
     """Write the task's answers to ``path`` after every cell (the grader starts its kernels with this).
 
     A later crash, hang or output flood then keeps what was answered before it. Each write replaces
-    the file atomically, so a run killed mid-write leaves the previous answers.
+    the file atomically, so a run killed mid-write leaves the previous answers. The kernel is then a
+    graded run (:func:`.answers.graded_run`): its self-checks judge nothing.
     """
     from IPython import get_ipython
 
+    graded_run(True)  # the notebook's self-checks judge nothing here: the grader judges what is written
     shell = get_ipython()
     cells = {"count": 0}
 

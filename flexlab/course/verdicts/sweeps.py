@@ -103,14 +103,27 @@ def replayed_sweep(data, context):
         return None
 
 
+#: The last few sweeps measured again, by all that decides a measurement (the rig, the requested frequencies, the
+#: settings and the ripple): a sweep is verified once where its answer and task 12's fit both need it, and a
+#: notebook's second self-check does not measure it again.
+_REPLAYED = {}
+_REPLAYS_KEPT = 4
+
+
 def _measured_again(rig, requested, settings, ripple, omega, response, context):
     """The sweep measured again on the virtual rig ``rig`` with its settings and ripple, if that gives the same
     frequencies and responses; else None."""
     from ...frequency import measure_frequency_response
     from ...plant import VirtualLab
 
-    again = measure_frequency_response(BudgetedPlant(VirtualLab(rig, **ripple), context), requested,
-                                       progress=False, **settings)
+    key = (rig, requested.tobytes(), tuple(sorted(settings.items())), ripple["seed"], ripple["measurement"])
+    again = _REPLAYED.pop(key, None)
+    if again is None:
+        again = measure_frequency_response(BudgetedPlant(VirtualLab(rig, **ripple), context), requested,
+                                           progress=False, **settings)
+    _REPLAYED[key] = again  # the newest last: the oldest goes first
+    while len(_REPLAYED) > _REPLAYS_KEPT:
+        del _REPLAYED[next(iter(_REPLAYED))]
     same = np.array_equal(again.omega, omega) and np.allclose(again.response, response, rtol=1e-9, atol=0)
     return again if same else None
 

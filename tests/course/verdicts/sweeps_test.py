@@ -76,3 +76,25 @@ def test_a_sweep_with_steady_windows_is_re_measured_with_them_and_counts_alike()
         form["metadata"]["steady_windows"] = claimed
         [result] = evaluate(8, {"measured": form})
         assert result.score == 0 and "does not say how it was measured" in result.message, result.message
+
+
+def test_a_sweep_is_measured_again_once_for_every_verdict_that_needs_it(monkeypatch):
+    """The grader's replay of a sweep serves every verdict that verifies it (task 12's sweep and its fit, a
+    notebook's second self-check): measured once; what is compared with it is compared every time, so a sweep
+    altered after the first verdict is still told it is not what the rig gives, and another ripple is measured anew."""
+    import flexlab.frequency
+
+    sweep = measure_frequency_response(VirtualLab(seed=5), sweep_frequencies(16), progress=False)
+    measured = []
+    real = flexlab.frequency.measure_frequency_response
+    monkeypatch.setattr(flexlab.frequency, "measure_frequency_response",
+                        lambda *args, **kwargs: measured.append(args[1]) or real(*args, **kwargs))
+    first, again = (evaluate(8, forms_of(8, {"measured": sweep}))[0] for _ in range(2))
+    assert len(measured) == 1 and first.correct and (again.score, again.message) == (first.score, first.message)
+    altered = json.loads(json.dumps(encode("frequency_response", sweep)))
+    altered["response"][3][0] *= 1.001
+    [told] = evaluate(8, {"measured": altered})
+    assert len(measured) == 1 and told.score == 0 and told.criterion == "not genuine", told.message
+    other = measure_frequency_response(VirtualLab(seed=6), sweep_frequencies(16), progress=False)
+    [result] = evaluate(8, forms_of(8, {"measured": other}))
+    assert len(measured) == 2 and result.correct, result.message
