@@ -35,17 +35,18 @@ that does not start at rest) or the result cannot be trusted (a constant at the 
 the data cannot tell apart, found by the singular values of the Jacobian, or a residual far above the points'
 uncertainty: data that are not a sweep of this rig from u).
 
-The intervals are as wide as the estimates scatter. A sweep's points count with the measurement's own noise,
-read off the output's spectrum beside each excitation (:attr:`flexlab.FrequencyResponse.noise`: the DFT lines
-next to the excited one hold only noise and what is left of the transient, as in Pintelon and Schoukens), and
-a quarter of their spread over the last windows (what the extrapolated transient leaves); the residual is tested
-against its χ² bound, and where it lies above (the model does not explain the sweep within its noise) the fit
-says so in :attr:`Fit.notes` and widens the intervals by it. A step recording's samples are not independent (the
-ripple is filtered by the shaft's slow modes), so its intervals are Newey-West (HAC) estimates over the residual's
-correlation time. Over 30 seeded runs in each of six conditions (the default sweep, six frequencies, short
-windows, unequal flywheels, doubled friction, a stiffer shaft) the 95 % intervals of the noise hold the true
-constants 89 to 99.5 % of the time and the estimates scatter 0.5 to 1.7 times their stated standard error
-(tested two-sided, on a virtual rig whose data sheet is exact).
+The intervals are as wide as the estimates scatter. A sweep's points count with the measurement's own noise
+(:func:`point_uncertainty`): with steady windows (``measure_frequency_response(..., steady_windows=R)``) the
+standard error of their mean, as in Pintelon and Schoukens' repeated periods; in the lab's procedure the
+output's spectrum beside each excitation (:attr:`flexlab.FrequencyResponse.noise`: the DFT lines next to the
+excited one hold only noise and what is left of the transient) and a quarter of the spread over the last windows
+(what the extrapolated transient leaves). The residual is tested against its χ² bound, and where it lies above
+(the model does not explain the sweep within its noise) the fit says so in :attr:`Fit.notes` and widens the
+intervals by it. A step recording's samples are not independent (the ripple is filtered by the shaft's slow
+modes), so its intervals are Newey-West (HAC) estimates over the residual's correlation time. How well the
+intervals hold, over 30 seeded runs in each of six conditions on a virtual rig whose data sheet is exact, both
+ways (coverage, and scatter over stated error), is tests/identification_test.py's calibration, which says what
+it measured.
 """
 
 from __future__ import annotations

@@ -441,6 +441,17 @@ def test_the_stiction_and_friction_carry_the_data_sheet_through_the_stages():
     assert np.allclose(fit.covariance, fit.covariance.T) and np.all(np.linalg.eigvalsh(fit.covariance) > -1e-30)
 
 
+def test_the_data_sheet_widens_the_intervals_and_moves_nothing_else():
+    """Task 12's judge fits without the data sheet (its columns cost a simulation each): what it reads, the
+    values and their noise errors, are those of the fit with it, bit for bit."""
+    sweep, steps, ramp = measurements(6, sweep_frequencies(12), hold=4.0)
+    for given in (ramp, None):
+        sheet, none = fit_rig(sweep, steps, ramp=given), fit_rig(sweep, steps, ramp=given, datasheet=None)
+        assert none.datasheet == {} and sheet.datasheet and none.names == sheet.names
+        assert none.values == sheet.values and none.noise_errors == sheet.noise_errors
+        assert all(sheet.errors[n] > none.errors[n] for n in ("J1", "J2", "f", "Mc"))
+
+
 @pytest.mark.parametrize("datasheet, said", [
     ({"R": 0.05, "J1": 0.01}, "datasheet may hold Kt, L, R"), ({"R": 1.5}, r"datasheet\['R'\] must be"),
     ({"R": float("nan")}, r"datasheet\['R'\]"), ([0.05], "datasheet must be a dict"),
