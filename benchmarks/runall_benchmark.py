@@ -77,6 +77,18 @@ def run_all(path):
     return started - start, cells[0][0], finished - started, max(cells[1:])  # the slowest after the imports
 
 
+def reference_import(repeats=3):
+    """Seconds a fresh interpreter takes to ``import scipy.signal`` (the fastest of ``repeats``): this machine's
+    speed at the time, printed beside the absolute goals (the same machine was twice as fast at one hour as at
+    another), so that runs on different days can be compared."""
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        subprocess.run([sys.executable, "-c", "import scipy.signal"], check=True)
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
 def grade(folder, out, jobs=2):
     """(seconds, rows of grades.csv graded ok) of ``flexlab grade`` on a class folder."""
     import csv
@@ -97,6 +109,7 @@ def main(students=4, only=None):
     previous = os.environ.get("PYTHONDONTWRITEBYTECODE")
     os.environ["PYTHONDONTWRITEBYTECODE"] = "1"  # the kernels inherit it
     scratch = Path(tempfile.mkdtemp(prefix="flexlab-runall-bench-"))
+    reference = reference_import()
     try:
         order = [p for p in answered_workspace(scratch / "work") if only is None or p.stem[:2] in only]
         notebooks = {}
@@ -119,6 +132,7 @@ def main(students=4, only=None):
     per_notebook = 2 * seconds / graded
     return {
         "notebooks": notebooks, "students": students, "grade_seconds": seconds, "graded_ok": graded_ok,
+        "reference_import_seconds": reference,
         "runall_max_seconds": max(runall for _, _, runall, _ in notebooks.values()),
         "import_cell_max_seconds": max(imports for _, imports, _, _ in notebooks.values()),
         "kernel_start_seconds": max(start for start, _, _, _ in notebooks.values()),
@@ -128,7 +142,8 @@ def main(students=4, only=None):
 
 
 def lines(f):
-    out = ["  notebook  kernel start  import cell  Run All  slowest cell after the imports"]
+    out = [f"  this machine now: a fresh interpreter imports scipy.signal in {f['reference_import_seconds']:.2f} s",
+           "  notebook  kernel start  import cell  Run All  slowest cell after the imports"]
     for name, (start, imports, runall, (slowest, cell)) in f["notebooks"].items():
         out.append(f"  {name}        {start:9.2f}  {imports:11.2f}  {runall:7.2f}  {slowest:.2f} in cell {cell}")
     out.append(f"  {f['students']} students x {len(f['notebooks'])} notebooks graded (--jobs 2, sandboxed) in "
