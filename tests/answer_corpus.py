@@ -21,7 +21,8 @@ from flexlab import (J_INCREASED, PI, LinearPlant, Recording, ShaftParams, Virtu
                      transfer_functions, zeros)
 from flexlab import LabParams
 from flexlab.course.verdicts.answers import encode_answers, evaluate, self_check
-from flexlab.identification import breakaway_ramp, fit_frequency_response, fit_rig
+from flexlab.identification import (FREQUENCY_FIT, breakaway_ramp, breakaway_voltage, fit_frequency_response,
+                                    fit_rig, fit_step_responses, measured_response, starting_point)
 from flexlab.pi import fastest_design
 
 G, GZ = transfer_functions()
@@ -168,6 +169,39 @@ FITTED12 = {name: FIT12.values[name] for name in FIT12.names}
 NO_RAMP12 = fit_rig(DATA12["sweep"], [DATA12["steps"], DATA12["load_steps"]])  # stiction left at the fit's guess
 _N = ShaftParams()
 NOMINAL12 = {"J1": _N.J, "J2": _N.J, "f": _N.f, "Kv1": _N.Kv, "Kv2": _N.Kv, "T1": _N.T1}
+
+
+def _with_the_frictions(lab):
+    """fit_rig's later stages on ``lab``'s linear constants: the ramp's stiction, then the steps' Coulomb friction."""
+    voltage, _ = breakaway_voltage(RAMP12)
+    Ms = lab.Kt * (voltage - lab.dead_zone) / lab.R
+    return fit_step_responses([DATA12["steps"], DATA12["load_steps"]], replace(lab, Ms=Ms, Mc=min(lab.Mc, Ms))).lab
+
+
+def _own_sweep_fit(weight):
+    """A student's own fit of the sweep's linear constants (scipy's least_squares on the complex error over
+    ``weight``, from where the pack's fits start), then the pack's friction stages."""
+    from scipy.optimize import least_squares
+
+    sweep, start = DATA12["sweep"], starting_point()
+    scale = np.array([getattr(start, n) for n in FREQUENCY_FIT])
+
+    def lab_at(x):
+        return replace(start, **dict(zip(FREQUENCY_FIT, x * scale)))
+
+    def error(x):
+        e = (measured_response(lab_at(x), sweep.omega) - sweep.response) / weight
+        return np.concatenate([e.real, e.imag])
+
+    solution = least_squares(error, np.ones(scale.size), x_scale="jac", bounds=(1e-3, 1e3))  # none below zero
+    return _with_the_frictions(lab_at(solution.x))
+
+
+#: Valid estimators besides the notebook's, which predict fresh data of every rig variant as well as it (the
+#: fresh sweep's RMS error 0.5 to 1.3 times the reference's over 20 variants): the pack's fit with its points'
+#: noise floored lower (``tolerance=1e-4``), and a student's own least squares of the complex error, unweighted
+OWN12 = {"floor 1e-4": _with_the_frictions(fit_frequency_response(DATA12["sweep"], tolerance=1e-4).lab),
+         "unweighted": _own_sweep_fit(1.0)}
 FASTEST = fastest_design()
 SLOW = PI(0.001, 0.01)
 
@@ -256,6 +290,8 @@ CORPUS = [
     (12, {"fitted": {k: float(f"{getattr(LabParams(), k):.4g}") for k in FITTED12}, **DATA12}, {"fitted": 0}),
     (12, {"fitted": NO_RAMP12.lab, **DATA12}, {"fitted": 0.5}),  # everything but the stiction
     (12, {"fitted": dict(fit_frequency_response(DATA12["sweep"]).values), **DATA12}, {"fitted": 0.5}),  # no friction
+    (12, {"fitted": OWN12["floor 1e-4"], **DATA12}, {"fitted": 1}),
+    (12, {"fitted": OWN12["unweighted"], **DATA12}, {"fitted": 1}),
     (12, {"fitted": NOMINAL12, **DATA12}, {"fitted": 0}),
     (12, {"fitted": {**FITTED12, "J1": 2 * FITTED12["J1"]}, **DATA12}, {"fitted": 0}),
     (12, {"fitted": "J1 = 0.00041", **DATA12}, {"fitted": 0}),
