@@ -77,16 +77,25 @@ def run_all(path):
     return started - start, cells[0][0], finished - started, max(cells[1:])  # the slowest after the imports
 
 
-def reference_import(repeats=3):
-    """Seconds a fresh interpreter takes to ``import scipy.signal`` (the fastest of ``repeats``): this machine's
-    speed at the time, printed beside the absolute goals (the same machine was twice as fast at one hour as at
-    another), so that runs on different days can be compared."""
-    times = []
+def machine_speed(repeats=3):
+    """(a fresh interpreter's ``import scipy.signal``, a closed loop on the virtual rig over task 10's reference
+    profile), seconds, the fastest of ``repeats`` each: this machine's speed at the time, printed beside the
+    absolute goals. The same machine ran the notebooks twice as fast at one hour as at another, and the import
+    alone does not show it (it stayed within 10 %, where the closed loop took 0.085 s and 0.16 s)."""
+    from flexlab import PI, VirtualLab, run_closed_loop
+    from flexlab.profiles import reference_steps
+
+    imports, loops = [], []
+    r, z = reference_steps()
+    design = PI(0.2, 2.0).discrete()
     for _ in range(repeats):
         start = time.perf_counter()
         subprocess.run([sys.executable, "-c", "import scipy.signal"], check=True)
-        times.append(time.perf_counter() - start)
-    return min(times)
+        imports.append(time.perf_counter() - start)
+        start = time.perf_counter()
+        run_closed_loop(VirtualLab(seed=1), design, r, z)
+        loops.append(time.perf_counter() - start)
+    return min(imports), min(loops)
 
 
 def grade(folder, out, jobs=2):
@@ -109,7 +118,7 @@ def main(students=4, only=None):
     previous = os.environ.get("PYTHONDONTWRITEBYTECODE")
     os.environ["PYTHONDONTWRITEBYTECODE"] = "1"  # the kernels inherit it
     scratch = Path(tempfile.mkdtemp(prefix="flexlab-runall-bench-"))
-    reference = reference_import()
+    reference = machine_speed()
     try:
         order = [p for p in answered_workspace(scratch / "work") if only is None or p.stem[:2] in only]
         notebooks = {}
@@ -132,7 +141,7 @@ def main(students=4, only=None):
     per_notebook = 2 * seconds / graded
     return {
         "notebooks": notebooks, "students": students, "grade_seconds": seconds, "graded_ok": graded_ok,
-        "reference_import_seconds": reference,
+        "reference_import_seconds": reference[0], "reference_loop_seconds": reference[1],
         "runall_max_seconds": max(runall for _, _, runall, _ in notebooks.values()),
         "import_cell_max_seconds": max(imports for _, imports, _, _ in notebooks.values()),
         "kernel_start_seconds": max(start for start, _, _, _ in notebooks.values()),
@@ -142,7 +151,8 @@ def main(students=4, only=None):
 
 
 def lines(f):
-    out = [f"  this machine now: a fresh interpreter imports scipy.signal in {f['reference_import_seconds']:.2f} s",
+    out = [f"  this machine now: a fresh interpreter imports scipy.signal in {f['reference_import_seconds']:.2f} s, "
+           f"a closed loop on the virtual rig (task 10's reference profile) takes {f['reference_loop_seconds']:.3f} s",
            "  notebook  kernel start  import cell  Run All  slowest cell after the imports"]
     for name, (start, imports, runall, (slowest, cell)) in f["notebooks"].items():
         out.append(f"  {name}        {start:9.2f}  {imports:11.2f}  {runall:7.2f}  {slowest:.2f} in cell {cell}")

@@ -87,4 +87,4 @@ def test_runall_benchmark_times_every_cell_and_grades_what_it_ran():
     assert list(f["notebooks"]) == ["01", "04"] and f["graded_ok"] == 2
     for start, imports, runall, (slowest, cell) in f["notebooks"].values():
         assert 0 < imports <= runall and slowest <= runall and cell > 1 and start > 0
-    assert f["reference_import_seconds"] > 0  # the machine's speed, printed beside the absolute goals
+    assert f["reference_import_seconds"] > 0 and f["reference_loop_seconds"] > 0  # the machine's speed, printed
