@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import math
+import threading
 from functools import lru_cache
 
 import numpy as np
@@ -108,6 +109,7 @@ def replayed_sweep(data, context):
 #: notebook's second self-check does not measure it again.
 _REPLAYED = {}
 _REPLAYS_KEPT = 4
+_REPLAYED_LOCK = threading.Lock()  # the grader judges submissions in threads of its own (--jobs)
 
 
 def _measured_again(rig, requested, settings, ripple, omega, response, context):
@@ -117,13 +119,16 @@ def _measured_again(rig, requested, settings, ripple, omega, response, context):
     from ...plant import VirtualLab
 
     key = (rig, requested.tobytes(), tuple(sorted(settings.items())), ripple["seed"], ripple["measurement"])
-    again = _REPLAYED.pop(key, None)
-    if again is None:
+    with _REPLAYED_LOCK:
+        again = _REPLAYED.get(key)
+    if again is None:  # measured outside the lock: two threads may both measure it, never wait for each other
         again = measure_frequency_response(BudgetedPlant(VirtualLab(rig, **ripple), context), requested,
                                            progress=False, **settings)
-    _REPLAYED[key] = again  # the newest last: the oldest goes first
-    while len(_REPLAYED) > _REPLAYS_KEPT:
-        del _REPLAYED[next(iter(_REPLAYED))]
+    with _REPLAYED_LOCK:
+        _REPLAYED.pop(key, None)
+        _REPLAYED[key] = again  # the newest last: the oldest goes first
+        while len(_REPLAYED) > _REPLAYS_KEPT:
+            del _REPLAYED[next(iter(_REPLAYED))]
     same = np.array_equal(again.omega, omega) and np.allclose(again.response, response, rtol=1e-9, atol=0)
     return again if same else None
 

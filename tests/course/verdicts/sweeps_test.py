@@ -98,3 +98,16 @@ def test_a_sweep_is_measured_again_once_for_every_verdict_that_needs_it(monkeypa
     other = measure_frequency_response(VirtualLab(seed=6), sweep_frequencies(16), progress=False)
     [result] = evaluate(8, forms_of(8, {"measured": other}))
     assert len(measured) == 2 and result.correct, result.message
+
+
+def test_the_kept_replays_serve_submissions_judged_at_once():
+    """The grader judges submissions in threads of its own (--jobs): sweeps of six ripples (more than are kept),
+    each judged twice by four threads at once, all get their own verdict."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    sweeps = [measure_frequency_response(VirtualLab(seed=40 + k), sweep_frequencies(16), progress=False)
+              for k in range(6)]
+    forms = [forms_of(8, {"measured": sweep}) for sweep in sweeps] * 2
+    with ThreadPoolExecutor(4) as pool:
+        results = list(pool.map(lambda form: evaluate(8, form)[0], forms))
+    assert all(r.correct for r in results), [r.message for r in results if not r.correct]
