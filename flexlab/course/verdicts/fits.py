@@ -159,9 +159,9 @@ def judge_fitted(name, data, others, context, data_names):
     if problem is not None:
         return problem
     context.charge()
-    try:
-        pack = fit_rig(*measured, datasheet=None)  # the judge reads its values and noise errors, which the data
-        # sheet leaves as they are: its intervals' columns would cost a simulation each
+    try:  # without the data sheet: it leaves the values and noise errors read here as they are, and its
+        # intervals' columns would cost a simulation each
+        pack = fit_rig(*measured, datasheet=None)
     except FitError as exc:  # genuine data (verified above) the pack cannot fit: say why, never guess
         return wrong(f"{name} cannot be judged: the pack's own fit of your measurements refuses them ({exc}). "
                      "Measure with the defaults.", "data not fittable")
