@@ -7,8 +7,9 @@ released), runs in the released order in one workspace that shares its results f
 does it: the kernel is started, then every cell executed, each cell timed. The kernels run with
 ``PYTHONDONTWRITEBYTECODE=1`` (containers and some hubs set it): what the set-up compiled is all they have.
 
-Then STUDENTS copies of that workspace are graded by ``flexlab grade --jobs 2`` (sandboxed, from the command's
-start), and the class of 200 is extrapolated from it. The grader's own cost of a notebook (its worker-seconds:
+Then STUDENTS copies of that workspace (its notebooks and its results file, as a student hands them in) are
+graded by ``flexlab grade --jobs 2`` (sandboxed, from the command's start), and the class of 200 is extrapolated
+from it (each notebook must grade "ok": a run that stops early would cost the grader less than a student's). The grader's own cost of a notebook (its worker-seconds:
 the wall time times the two workers, over the notebooks) is compared with what the same notebooks cost a
 student (kernel start and Run All), which the grader cannot do without.
 """
@@ -115,6 +116,8 @@ def grade(folder, out, jobs=2):
 
 def main(students=4, only=None):
     """The figures; ``only`` (task numbers as two-digit strings) runs a few notebooks, as the tests do."""
+    from flexlab.results import DEFAULT_RESULTS_FILE
+
     previous = os.environ.get("PYTHONDONTWRITEBYTECODE")
     os.environ["PYTHONDONTWRITEBYTECODE"] = "1"  # the kernels inherit it
     scratch = Path(tempfile.mkdtemp(prefix="flexlab-runall-bench-"))
@@ -129,6 +132,9 @@ def main(students=4, only=None):
             target.mkdir(parents=True)
             for path in order:
                 shutil.copy(path, target / path.name)
+            results = scratch / "work" / DEFAULT_RESULTS_FILE  # handed in beside the notebooks: task 10 reads it
+            if results.exists():
+                shutil.copy(results, target / results.name)
         seconds, graded_ok = grade(scratch / "class", scratch / "out")
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
@@ -156,7 +162,8 @@ def lines(f):
            "  notebook  kernel start  import cell  Run All  slowest cell after the imports"]
     for name, (start, imports, runall, (slowest, cell)) in f["notebooks"].items():
         out.append(f"  {name}        {start:9.2f}  {imports:11.2f}  {runall:7.2f}  {slowest:.2f} in cell {cell}")
-    out.append(f"  {f['students']} students x {len(f['notebooks'])} notebooks graded (--jobs 2, sandboxed) in "
+    out.append(f"  {f['students']} students x {len(f['notebooks'])} notebooks graded (--jobs 2, sandboxed; "
+               f"{f['graded_ok']} ran through) in "
                f"{f['grade_seconds']:.0f} s: a class of {CLASS} in {f['class_hours']:.2f} h; the grader's worker-"
                f"seconds per notebook are {f['grader_vs_student']:.2f} x a student's kernel start and Run All")
     return out

@@ -1,10 +1,10 @@
 """Run one submission in a sandboxed kernel of its own, driven from the grader's process.
 
 The grader (trusted) drives the kernel (untrusted, in its :class:`~flexlab.course.grading.sandbox.Sandbox`)
-with nbclient over Unix-domain sockets. The kernel is started with the pack's imports done and
-with a hook that writes the task's answers to ``answers.json`` after every cell
-(:func:`flexlab.course.verdicts.capture.install_capture`), so it can be started ahead of its turn and a
-later crash, hang or flood keeps what was answered before. Each cell has ``timeout`` seconds:
+with nbclient over Unix-domain sockets. The kernel is started with the pack's imports done, its figures
+left undrawn (nothing keeps a graded run's outputs), and with a hook that writes the task's answers to
+``answers.json`` after every cell (:func:`flexlab.course.verdicts.capture.install_capture`), so it can be
+started ahead of its turn and a later crash, hang or flood keeps what was answered before. Each cell has ``timeout`` seconds:
 then the kernel is interrupted and the run goes on; a cell that ignores the interrupt is stopped,
 kernel and all, ``grace`` seconds later. The whole notebook has ``notebook_timeout`` seconds.
 
@@ -37,6 +37,8 @@ __all__ = ["RunOutcome", "KernelRun", "ANSWERS_FILE", "PRELOAD"]
 
 #: Where the kernel writes its answers, in the scratch folder.
 ANSWERS_FILE = "answers.json"
+#: The inline backend's image formats in a graded kernel: none (a figure shows as its text form, never drawn).
+UNDRAWN = "set()"
 #: Imported when the kernel starts (without binding names in the notebook's namespace).
 PRELOAD = ("numpy", "scipy.signal", "control", "matplotlib.pyplot", "flexlab", "flexlab.course.verdicts.capture")
 
@@ -166,7 +168,8 @@ def _kernel_manager(sandbox, task, context):
     scratch = str(sandbox.scratch)
     preload = f"[__import__(m) for m in {PRELOAD!r}];"
     capture = f"__import__('flexlab.course.verdicts.capture').course.verdicts.capture.install_capture({task!r}, {ANSWERS_FILE!r})"
-    arguments = [f"--IPKernelApp.exec_lines={[preload, capture]!r}"]
+    # the run's outputs are not kept, so its figures are not drawn: plt.show() closes them as ever, unrendered
+    arguments = [f"--IPKernelApp.exec_lines={[preload, capture]!r}", f"--InlineBackend.figure_formats={UNDRAWN}"]
 
     class SandboxKernelManager(AsyncKernelManager):
         def write_connection_file(self, **kwargs):

@@ -72,3 +72,19 @@ def test_a_notebooks_total_time_is_bounded_and_its_answers_kept(tmp_path):
     assert grade.score == 1
 
 
+
+
+def test_a_graded_kernel_draws_no_figure_and_shows_them_as_ever(tmp_path):
+    """Nothing keeps a graded run's outputs, so its figures are not drawn (a figure costs the grader 0.15 to 0.25 s
+    of drawing): plt.show() closes them as in the student's kernel, code that draws explicitly still draws, the
+    answers are captured and graded."""
+    sub = write(tmp_path / "s" / "figures" / "03_bode_analysis.ipynb", [
+        "import matplotlib.pyplot as plt\nfrom matplotlib_inline.backend_inline import InlineBackend",
+        "assert not InlineBackend.instance().figure_formats",
+        "fig, ax = plt.subplots()\nax.loglog([1, 2, 3], [1, 4, 9])\nplt.show()\nassert not plt.get_fignums()",
+        "fig, ax = plt.subplots()\nfig.canvas.draw()\nassert fig.canvas.get_renderer() is not None",
+        "from flexlab import check\ncheck(3, relative_degree_G=2)\nrelative_degree_G = 2",
+    ], 3)
+    [grade] = grade_submissions(collect_submissions([sub]), tmp_path / "out", progress=False)
+    assert grade.status == "ok", grade.reason
+    assert grade.score == 1
