@@ -9,9 +9,10 @@ does it: the kernel is started, then every cell executed, each cell timed. The k
 
 Then STUDENTS copies of that workspace (its notebooks and its results file, as a student hands them in) are
 graded by ``flexlab grade --jobs 2`` (sandboxed, from the command's start), and the class of 200 is extrapolated
-from it (each notebook must grade "ok": a run that stops early would cost the grader less than a student's). The grader's own cost of a notebook (its worker-seconds:
-the wall time times the two workers, over the notebooks) is compared with what the same notebooks cost a
-student (kernel start and Run All), which the grader cannot do without.
+from it; the summary says how many graded "ok" (a run that stops early costs the grader less than a student's).
+The grader's own cost of a notebook (its worker-seconds: the wall time times the two workers, over the notebooks)
+is compared with what the same notebooks cost a student (kernel start and Run All), which the grader cannot do
+without.
 """
 
 from __future__ import annotations

@@ -4,9 +4,9 @@ The grader (trusted) drives the kernel (untrusted, in its :class:`~flexlab.cours
 with nbclient over Unix-domain sockets. The kernel is started with the pack's imports done, its figures
 left undrawn (nothing keeps a graded run's outputs), and with a hook that writes the task's answers to
 ``answers.json`` after every cell (:func:`flexlab.course.verdicts.capture.install_capture`), so it can be
-started ahead of its turn and a later crash, hang or flood keeps what was answered before. Each cell has ``timeout`` seconds:
-then the kernel is interrupted and the run goes on; a cell that ignores the interrupt is stopped,
-kernel and all, ``grace`` seconds later. The whole notebook has ``notebook_timeout`` seconds.
+started ahead of its turn and a later crash, hang or flood keeps what was answered before. Each cell has
+``timeout`` seconds: then the kernel is interrupted and the run goes on; a cell that ignores the interrupt is
+stopped, kernel and all, ``grace`` seconds later. The whole notebook has ``notebook_timeout`` seconds.
 
 Nothing a run writes is read by another: the kernel's standard output and error go to a pipe of
 its own that the grader drains, keeping a few kilobytes and stopping the run past the output
