@@ -40,9 +40,11 @@ The intervals are as wide as the estimates scatter. A sweep's points count with 
 standard error of their mean, as in Pintelon and Schoukens' repeated periods; in the lab's procedure the
 output's spectrum beside each excitation (:attr:`flexlab.FrequencyResponse.noise`: the DFT lines next to the
 excited one hold only noise and what is left of the transient) and a quarter of the spread over the last windows
-(what the extrapolated transient leaves). The residual is tested against its χ² bound, and where it lies above
-(the model does not explain the sweep within its noise) the fit says so in :attr:`Fit.notes` and widens the
-intervals by it. A step recording's samples are not independent (the ripple is filtered by the shaft's slow
+(what the extrapolated transient leaves). Steady windows' weights are inverses of estimated variances, on
+average too large, which the weights take out; that is right for a constant many points tell, too much for one
+that rests on few, whose variance takes it back by their effective number (:func:`_few_points_correction`). The
+residual is tested against its χ² bound, and where it lies above (the model does not explain the sweep within its
+noise) the fit says so in :attr:`Fit.notes` and widens the intervals by it; below it, the noise alone sets them. A step recording's samples are not independent (the ripple is filtered by the shaft's slow
 modes), so its intervals are Newey-West (HAC) estimates over the residual's correlation time. How well the
 intervals hold, over 30 seeded runs in each of six conditions on a virtual rig whose data sheet is exact, both
 ways (coverage, and scatter over stated error), is tests/identification_test.py's calibration, which says what
@@ -518,8 +520,12 @@ def fit_frequency_response(response, lab=None, names=FREQUENCY_FIT, tolerance=No
         notes.append(f"the residual is {rms:.2g} times the points' uncertainty, above the {bound:.2g} a model that "
                      "fits stays below: the model does not explain the sweep within its noise (a transient left by "
                      "a short fixed wait, or a rig the model does not describe); the intervals are widened by it")
-    # the points' uncertainty sets the intervals; a residual larger than it widens them (the model misses)
-    noise = np.linalg.inv(jac.T @ jac) * max(1.0, rms**2) * np.outer(start, start)
+    # the points' uncertainty sets the intervals; a residual above its bound widens them (the model misses), one
+    # below it is the noise's chance and leaves them
+    noise = np.linalg.inv(jac.T @ jac) * (rms**2 if rms > bound else 1.0) * np.outer(start, start)
+    if tolerance is None:  # (a tolerance added to every point makes its weights no longer purely estimated)
+        fewer = np.sqrt(_few_points_correction(jac, _weight_bias(response)))
+        noise = noise * np.outer(fewer, fewer)
     # d estimates / d ln(sheet constant) = -(J'J)^-1 J' dr/d ln(constant), the latter by central differences
     h = 1e-4
     moved = [(residual(solution.x, _with_datasheet(lab, n, 1 + h)) - residual(solution.x, _with_datasheet(lab, n, 1 - h)))
@@ -592,12 +598,9 @@ def point_uncertainty(response, tolerance=None):
         steady = steady if isinstance(steady, int) else 0
         transient = 0.0 if metadata.get("experiment") == "multisine" or steady else TRANSIENT_SHARE
         relative = np.hypot(np.asarray(noise, dtype=float) / math.sqrt(2), transient * spread)
-        if steady >= 3:
-            # a variance estimated from R windows has 2 (R - 1) real degrees of freedom, nu; its inverse, the
-            # weight, is on average nu / (nu - 2) times too large, which would make the fit's intervals too
-            # narrow by that factor's root: the weights take it out
-            nu = 2 * (steady - 1)
-            relative = relative * math.sqrt(nu / (nu - 2))
+        # the weight, the inverse of a variance estimated from the windows, is on average that much too large,
+        # which would make the fit's intervals too narrow by the factor's root: the weights take it out
+        relative = relative * math.sqrt(_weight_bias(response))
         if tolerance is not None:
             relative = np.hypot(relative, tolerance)
     else:
@@ -605,6 +608,41 @@ def point_uncertainty(response, tolerance=None):
             tolerance = float((getattr(response, "metadata", None) or {}).get("settle_tolerance", 1e-3))
         relative = np.hypot(spread, tolerance)
     return np.maximum(relative, 1e-9) * np.abs(measured)  # a noise-free simulation: round-off
+
+
+def _weight_bias(response):
+    """How much too large, on average, the inverse of each point's estimated noise variance is: ``nu / (nu - 2)``
+    for a sweep's ``R >= 3`` steady windows (their scatter has ``nu = 2 (R - 1)`` real degrees of freedom), else 1
+    (a noise read off the spectrum, or none)."""
+    steady = (getattr(response, "metadata", None) or {}).get("steady_windows", 0)
+    noise = getattr(response, "noise", None)
+    if (isinstance(steady, bool) or not isinstance(steady, int) or steady < 3 or noise is None
+            or np.size(noise) != np.size(response.response)):
+        return 1.0
+    nu = 2 * (steady - 1)
+    return nu / (nu - 2)
+
+
+def _few_points_correction(jac, bias):
+    """Per constant, the factor on the variance of a fit whose weights were divided by ``bias``
+    (:func:`_weight_bias`): 1 where many points tell the constant, ``1 / bias`` where one point does.
+
+    The weights' correction is right on average over many points, where the errors of their estimated variances
+    average out; a constant told by one point is that point's value, whose own estimated variance is unbiased
+    for it, so the correction only widens its interval (by ``sqrt(bias)``: 1.22 for four windows). In between,
+    by the effective number of points that carry the constant, ``n = 1 / sum(p_i^2)``, where ``p_i`` is point
+    i's share of the estimate's variance (its rows of ``(J'J)^-1 J'``, real and imaginary part together):
+    ``(1 + (bias - 1) (1 - 1 / n)) / bias``. ``jac``: the weighted residual's Jacobian, the real parts' rows
+    above the imaginary parts'.
+    """
+    if bias == 1.0:
+        return np.ones(jac.shape[1])
+    gain = np.linalg.solve(jac.T @ jac, jac.T) ** 2
+    half = gain.shape[1] // 2
+    per_point = gain[:, :half] + gain[:, half:]
+    shares = per_point / per_point.sum(axis=1, keepdims=True)
+    effective = 1 / np.sum(shares**2, axis=1)
+    return (1 + (bias - 1) * (1 - 1 / effective)) / bias
 
 
 def start_from_response(response):

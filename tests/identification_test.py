@@ -334,15 +334,55 @@ def test_with_steady_windows_the_intervals_are_as_wide_as_the_estimates_scatter(
     their scatter its noise), the 95 % intervals hold the true constants 88 to 99 % of the time (over all
     seven), and each estimate's scatter over its stated standard error lies where that of exactly right
     intervals would lie (:func:`exact_ratio_bounds`: 30 runs tell a ratio to about 13 %, not to the issue's
-    0.7 to 1.4). Measured: coverage 0.92 to 0.98; ratios 0.61 to 1.30, their median 0.89: the intervals are a
-    little wide rather than narrow, the most for the viscous frictions (0.61 to 0.92) and with six frequencies.
-    Each point's stated noise is right (over 40 seeds, 0.91 to 1.06 of the scatter of the means, with the encoder's
-    quantisation or without); what widens them is the sqrt(nu / (nu - 2)) = 1.22 that unbiases the weights, right
-    where many points tell a constant and too much where few do (one point alone: 1 / 1.22 = 0.82)."""
+    0.7 to 1.4). Measured: coverage 0.91 to 0.98; ratios 0.70 to 1.35, their median 0.93 (before the weights'
+    correction was taken back where few points tell a constant, and with the residual widening the intervals
+    whenever it exceeded 1 rather than its χ² bound: 0.61 to 1.30, median 0.89). Still a little wide rather than
+    narrow with six frequencies and short windows (J1, d and the viscous frictions 0.70 to 0.80); each point's
+    stated noise is right (over 40 seeds, 0.91 to 1.06 of the scatter of the means)."""
     coverage, ratios = _calibration(condition, steady_windows=4)
     low, high = exact_ratio_bounds(30, len(ratios))
     assert 0.88 <= coverage <= 0.99, coverage
     assert all(low <= ratio <= high for ratio in ratios.values()), (ratios, low, high)
+
+
+def test_the_weights_correction_is_undone_for_a_constant_one_point_tells():
+    """Per constant, the variance factor of a fit whose estimated weights were divided by nu / (nu - 2): derived
+    by hand for a Jacobian in which the first constant rests on one point alone (its estimate is that point's
+    value, and that point's estimated variance is unbiased for it: factor 1 / bias) and the second on N points
+    equally (n = N: (1 + (bias - 1)(1 - 1 / N)) / bias, towards 1 as N grows)."""
+    from flexlab.identification import _few_points_correction
+
+    N, bias = 10, 6 / 4  # four windows: nu = 6
+    real = np.zeros((N + 1, 2))
+    real[0, 0], real[1:, 1] = 1.0, 1.0
+    jac = np.vstack([real, np.zeros((N + 1, 2))])  # the imaginary parts' rows below: they tell nothing here
+    first, second = _few_points_correction(jac, bias)
+    assert first == pytest.approx(1 / bias) and second == pytest.approx((1 + (bias - 1) * (1 - 1 / N)) / bias)
+    assert _few_points_correction(jac, 1.0).tolist() == [1.0, 1.0]  # a noise read off the spectrum: none
+
+
+@pytest.fixture(scope="module")
+def steady_sweep():
+    return measure_frequency_response(VirtualLab(TRUE, seed=21), OMEGAS, progress=False, steady_windows=4)
+
+
+def test_a_residual_below_its_bound_leaves_the_intervals_as_the_noise_says(steady_sweep):
+    """The points' noise sets the intervals; the residual widens them only above its χ² bound (a model that fits
+    lies below it 999 times in 1000, and a residual above 1 that stays below is the noise's chance). Checked by
+    stating every point's noise 20 % lower than measured, which the residual still allows: the estimates stay,
+    every standard error shrinks by exactly that factor (the intervals scale with the weights), and no note."""
+    from dataclasses import replace as changed
+
+    from scipy.stats import chi2
+
+    fit = fit_frequency_response(steady_sweep)
+    lower = fit_frequency_response(changed(steady_sweep, noise=0.8 * np.asarray(steady_sweep.noise)))
+    dof = 2 * steady_sweep.omega.size - len(fit.names)
+    assert 1 < lower.rms["frequency"] < math.sqrt(chi2.ppf(0.999, dof) / dof), lower.rms  # the case in question
+    assert not lower.notes
+    for name in fit.names:
+        assert lower.values[name] == pytest.approx(fit.values[name], rel=1e-6), name
+        assert lower.noise_errors[name] == pytest.approx(0.8 * fit.noise_errors[name], rel=1e-3), name
 
 
 def test_the_lab_procedures_sweep_gives_intervals_within_a_factor_of_two():
