@@ -7,7 +7,7 @@ Three measurements, fitted in turn (each stage starts from the one before and ke
    the shaft one way round (its offset), so Coulomb friction is a constant torque there and does not
    show; it shows in
 2. **a slow voltage ramp from rest**: the voltage at which the shaft breaks loose gives the stiction
-   ``Ms = Kt (u_b - dead_zone) / R`` (:func:`breakaway_ramp`, :func:`breakaway_voltage`), and
+   ``Ms = Kt (u_b - dead_zone) / R`` (:func:`breakaway_ramp`, :func:`stiction_from_ramp`), and
 3. **task 9's step recordings** give the Coulomb friction Mc (:func:`fit_step_responses`, output error
    on y, simulated with the rig's own equations: :func:`simulated_speed`).
 
@@ -63,7 +63,7 @@ import numpy as np
 from .params import DATASHEET_TOLERANCE
 
 __all__ = ["FREQUENCY_FIT", "STEP_FIT", "IDENTIFIABLE", "FitError", "measured_response", "simulated_speed",
-           "breakaway_ramp", "breakaway_voltage", "Fit", "Estimate", "starting_point", "start_from_response",
+           "breakaway_ramp", "breakaway_voltage", "stiction_from_ramp", "Fit", "Estimate", "starting_point", "start_from_response",
            "point_uncertainty", "fit_frequency_response", "fit_step_responses", "fit_rig", "prediction_errors"]
 
 #: The constants fitted to a frequency response by default.
@@ -218,6 +218,25 @@ def breakaway_voltage(recording):
         raise ValueError("recording: the shaft moved from the first sample; a breakaway ramp starts at rest")
     rate = (u[moved[0]] - u[0]) / (recording.t[moved[0]] - recording.t[0])
     return float(u[moved[0]]), float(0.1 * rate)
+
+
+def stiction_from_ramp(ramp, lab):
+    """The stiction a ramp from rest finds, with the motor constants of ``lab``: ``(Ms, resolution)``, N m.
+
+    Beyond the motor module's dead zone, the voltage at breakaway (:func:`breakaway_voltage`) drives through the
+    resistance the current whose torque is the stiction: ``Ms = Kt (u_b - dead_zone) / R``; the resolution is the
+    voltage's, as a torque.
+
+    Examples
+    --------
+    >>> from flexlab import LabParams, VirtualLab, run_open_loop
+    >>> rig = LabParams()
+    >>> Ms, resolution = stiction_from_ramp(run_open_loop(VirtualLab(rig), *breakaway_ramp()), rig)
+    >>> round(Ms / rig.Ms, 2)
+    1.0
+    """
+    voltage, resolution = breakaway_voltage(ramp)
+    return lab.Kt * (voltage - lab.dead_zone) / lab.R, lab.Kt * resolution / lab.R
 
 
 class Estimate(NamedTuple):
@@ -805,10 +824,8 @@ def fit_rig(response, recordings, ramp=None, lab=None, datasheet=DATASHEET_TOLER
     frequency = fit_frequency_response(response, lab, datasheet=datasheet)
     held = frequency
     if ramp is not None:
-        voltage, resolution = breakaway_voltage(ramp)
         fitted = frequency.lab
-        # the torque of the current the voltage beyond the module's dead zone drives through the resistance
-        Ms, Ms_error = fitted.Kt * (voltage - fitted.dead_zone) / fitted.R, fitted.Kt * resolution / fitted.R
+        Ms, Ms_error = stiction_from_ramp(ramp, fitted)
         noise = block_diag(frequency.noise_covariance, Ms_error**2)
         # Ms = Kt (u_b - dead zone) / R: up with Kt, down with R and the dead zone, whatever the inductance
         by_sheet = [{"Kt": Ms, "R": -Ms, "dead_zone": -fitted.Kt * fitted.dead_zone / fitted.R}.get(n, 0.0)

@@ -21,7 +21,7 @@ from flexlab import (J_INCREASED, PI, LinearPlant, Recording, ShaftParams, Virtu
                      transfer_functions, zeros)
 from flexlab import LabParams
 from flexlab.course.verdicts.answers import encode_answers, evaluate, self_check
-from flexlab.identification import (FREQUENCY_FIT, breakaway_ramp, breakaway_voltage, fit_frequency_response,
+from flexlab.identification import (FREQUENCY_FIT, breakaway_ramp, fit_frequency_response, stiction_from_ramp,
                                     fit_rig, fit_step_responses, measured_response, starting_point)
 from flexlab.pi import fastest_design
 
@@ -173,8 +173,7 @@ NOMINAL12 = {"J1": _N.J, "J2": _N.J, "f": _N.f, "Kv1": _N.Kv, "Kv2": _N.Kv, "T1"
 
 def _with_the_frictions(lab):
     """fit_rig's later stages on ``lab``'s linear constants: the ramp's stiction, then the steps' Coulomb friction."""
-    voltage, _ = breakaway_voltage(RAMP12)
-    Ms = lab.Kt * (voltage - lab.dead_zone) / lab.R
+    Ms, _ = stiction_from_ramp(RAMP12, lab)
     return fit_step_responses([DATA12["steps"], DATA12["load_steps"]], replace(lab, Ms=Ms, Mc=min(lab.Mc, Ms))).lab
 
 

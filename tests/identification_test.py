@@ -10,7 +10,8 @@ from flexlab import (LabParams, ShaftParams, VirtualLab, measure_frequency_respo
                      sweep_frequencies, transfer_functions)
 from flexlab.identification import (FREQUENCY_FIT, IDENTIFIABLE, STEP_FIT, _with_datasheet, breakaway_ramp,
                                     breakaway_voltage, fit_frequency_response, fit_rig, fit_step_responses,
-                                    measured_response, prediction_errors, simulated_speed, start_from_response)
+                                    measured_response, prediction_errors, simulated_speed, start_from_response,
+                                    stiction_from_ramp)
 from flexlab.params import DATASHEET_TOLERANCE
 
 TRUE = LabParams()
@@ -95,6 +96,9 @@ def test_the_breakaway_voltage_gives_the_stiction():
     voltage, resolution = breakaway_voltage(ramp)
     assert voltage == pytest.approx(TRUE.dead_zone + TRUE.Ms * TRUE.R / TRUE.Kt, rel=0.03)
     assert resolution == pytest.approx(0.005)  # 0.1 s of the 0.05 V/s ramp
+    Ms, torque_resolution = stiction_from_ramp(ramp, TRUE)  # the breakaway's torque balance, read backwards
+    assert TRUE.dead_zone + Ms * TRUE.R / TRUE.Kt == pytest.approx(voltage, rel=1e-12)
+    assert torque_resolution == pytest.approx(0.005 * TRUE.Kt / TRUE.R)
     with pytest.raises(ValueError, match="never moved.*ramp higher"):
         breakaway_voltage(run_open_loop(VirtualLab(TRUE), *breakaway_ramp(top=0.1)))
     with pytest.raises(ValueError, match="starts at rest"):

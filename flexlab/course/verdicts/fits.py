@@ -78,10 +78,10 @@ def _is_shipped(values):
 def _breaks_away_where_the_rig_does(lab, ramp):
     """Whether the stiction ``lab`` says puts the breakaway voltage where a ramp on the rig finds it (beyond the
     motor module's dead zone, the voltage whose current's torque is the stiction)."""
-    from ...identification import breakaway_voltage
+    from ...identification import stiction_from_ramp
 
-    voltage, resolution = breakaway_voltage(ramp)
-    return abs(lab.dead_zone + lab.Ms * lab.R / lab.Kt - voltage) <= 2 * resolution
+    Ms, resolution = stiction_from_ramp(ramp, lab)
+    return abs(lab.Ms - Ms) <= 2 * resolution
 
 
 def _read_constants(name, data):
