@@ -43,8 +43,11 @@ excited one hold only noise and what is left of the transient) and a quarter of 
 (what the extrapolated transient leaves). Steady windows' weights are inverses of estimated variances, on
 average too large, which the weights take out; that is right for a constant many points tell, too much for one
 that rests on few, whose variance takes it back by their effective number (:func:`_few_points_correction`). The
-residual is tested against its χ² bound, and where it lies above (the model does not explain the sweep within its
-noise) the fit says so in :attr:`Fit.notes` and widens the intervals by it; below it, the noise alone sets them. A step recording's samples are not independent (the ripple is filtered by the shaft's slow
+residual is tested against its χ² bound (for the lab's sweep, whose noise read off the spectrum is itself right only
+to within a factor of about two, :data:`SPECTRUM_NOISE_FACTOR` times it), and where it lies above (the model does
+not explain the sweep within its noise) the fit says so in :attr:`Fit.notes` and widens the intervals by it; below
+it, the noise alone sets them. A sweep that waited a fixed time too short for the fitted model's slowest mode is
+named too: its single window per frequency carries the transient, which no residual shows. A step recording's samples are not independent (the ripple is filtered by the shaft's slow
 modes), so its intervals are Newey-West (HAC) estimates over the residual's correlation time. How well the
 intervals hold, over 30 seeded runs in each of six conditions on a virtual rig whose data sheet is exact, both
 ways (coverage, and scatter over stated error), is tests/identification_test.py's calibration, which says what
@@ -73,6 +76,11 @@ STEP_FIT = ("Mc",)
 #: A weighted residual this many times its expected size (1 when the model explains the data) is a model that
 #: does not fit: the wrong data, or a wrong minimum.
 MISFIT = 3.0
+#: How far the noise a sweep reads off its spectrum beside the excitation (the lab's procedure, without steady
+#: windows) may misjudge the points' noise as a whole: over seeded rigs where the model is right, its weighted
+#: residual reaches 1.5 to 2.5 (the 99th percentiles over 40 to 100 sweeps in four conditions) where the χ² bound
+#: for a known noise is 1.3 to 1.45. Such a residual is a misfit only beyond this factor times that bound.
+SPECTRUM_NOISE_FACTOR = 2.0
 #: The share of a point's spread over its last windows that counts as what the sweep's transient left in it.
 TRANSIENT_SHARE = 0.25
 #: Singular values of the scaled Jacobian below this share of the largest: directions the data cannot tell.
@@ -535,6 +543,8 @@ def fit_frequency_response(response, lab=None, names=FREQUENCY_FIT, tolerance=No
 
     notes = []
     bound = math.sqrt(chi2.ppf(0.999, dof) / dof)  # what a model that fits stays below, 999 times in 1000
+    if _noise_read_off_the_spectrum(response, tolerance):
+        bound *= SPECTRUM_NOISE_FACTOR  # that noise is itself only right to within this factor
     if rms > bound:
         notes.append(f"the residual is {rms:.2g} times the points' uncertainty, above the {bound:.2g} a model that "
                      "fits stays below: the model does not explain the sweep within its noise (a transient left by "
@@ -551,8 +561,37 @@ def fit_frequency_response(response, lab=None, names=FREQUENCY_FIT, tolerance=No
              / (2 * h) for n in sheet]
     sensitivity = (-np.linalg.solve(jac.T @ jac, jac.T @ np.column_stack(moved)) * start[:, None] if moved
                    else np.zeros((len(names), 0)))
-    return _fit(replace(lab, **dict(zip(names, values))), names, values, {"frequency": rms}, noise, notes, sheet,
-                sensitivity)
+    fitted = replace(lab, **dict(zip(names, values)))
+    notes += _fixed_wait_note(response, fitted, sigma / np.abs(measured))
+    return _fit(fitted, names, values, {"frequency": rms}, noise, notes, sheet, sensitivity)
+
+
+def _noise_read_off_the_spectrum(response, tolerance):
+    """Whether every point of a sweep counts with the noise it read off its spectrum beside the excitation (the
+    lab's procedure: no steady windows, no multisine, no tolerance added)."""
+    metadata = getattr(response, "metadata", None) or {}
+    noise = getattr(response, "noise", None)
+    return (tolerance is None and noise is not None and np.size(noise) == np.size(response.response)
+            and not metadata.get("steady_windows") and metadata.get("experiment") != "multisine")
+
+
+def _fixed_wait_note(response, fitted, relative_noise):
+    """A note where a sweep's fixed wait (``settle_time``) leaves more of each frequency's transient than its
+    points' noise: the fitted model's slowest mode decays as exp(-t / tau), which no residual of a single window
+    per frequency can show (the transient moves the point it is measured in)."""
+    wait = (getattr(response, "metadata", None) or {}).get("settle_time")
+    if isinstance(wait, bool) or not isinstance(wait, (int, float)) or not math.isfinite(wait):
+        return []
+    from .plant import VirtualLab
+
+    tau = float(np.max(-1 / np.linalg.eigvals(VirtualLab(fitted).linear_model().A).real))
+    left, noise = math.exp(-wait / tau), float(np.median(relative_noise))
+    if left <= noise:
+        return []
+    return [f"the sweep waited a fixed {wait:g} s at each frequency: the rig's slowest mode (tau = {tau:.2g} s, the "
+            f"fitted model's) leaves about {100 * left:.2g} % of each change's transient, more than the points' noise "
+            f"({100 * noise:.2g} %), so the points carry it and the intervals do not hold; measure with the adaptive "
+            "wait (settle_time=None, the default)"]
 
 
 def _fit(lab, names, values, rms, noise, notes, sheet, sensitivity):

@@ -400,12 +400,28 @@ def test_the_lab_procedures_sweep_gives_intervals_within_a_factor_of_two():
     assert all(0.4 <= ratio <= 1.8 for ratio in ratios.values()), ratios
 
 
-def test_a_fixed_wait_too_short_for_the_transient_says_the_model_does_not_fit():
+def test_a_fixed_wait_too_short_for_the_transient_is_named():
+    """A fixed 10 s wait leaves exp(-10 / 2.0) = 0.6 % of each transient (the slowest mode's time constant, from
+    the rig's poles: an independent derivation below), ten times the points' noise; 20 s leave 0.005 %, below it."""
+    tau = float(np.max(-1 / np.linalg.eigvals(VirtualLab(TRUE).linear_model().A).real))
+    assert tau == pytest.approx(1.97, abs=0.01)
     swept = measure_frequency_response(VirtualLab(TRUE, seed=3), OMEGAS, progress=False, settle_time=10.0)
-    fit = fit_frequency_response(swept)
-    assert any("does not explain the sweep within its noise" in note for note in fit.notes), fit.rms
-    assert not fit_frequency_response(measure_frequency_response(VirtualLab(TRUE, seed=3), OMEGAS,
-                                                                 progress=False)).notes
+    notes = fit_frequency_response(swept).notes
+    assert len(notes) == 1 and "waited a fixed 10 s" in notes[0] and f"{100 * math.exp(-10 / tau):.2g} %" in notes[0]
+    for settle_time in (20.0, None):
+        assert not fit_frequency_response(measure_frequency_response(VirtualLab(TRUE, seed=3), OMEGAS, progress=False,
+                                                                     settle_time=settle_time)).notes
+
+
+def test_the_lab_procedures_sweep_of_a_right_model_is_not_called_a_misfit():
+    """Its noise, read off the spectrum, is right only to within a factor of about two, so the residual of a right
+    model goes beyond the χ² bound of a known noise in about one sweep in ten (two of 30 seeded sweeps did, at 1.3
+    and 1.55 against 1.3: these two, and two below it): no note says the model misses unless it goes beyond
+    SPECTRUM_NOISE_FACTOR times that."""
+    fits = [fit_frequency_response(measure_frequency_response(VirtualLab(TRUE, seed=500 + seed), None, progress=False))
+            for seed in (13, 14, 15, 16)]
+    assert max(fit.rms["frequency"] for fit in fits) > 1.5  # the case in question
+    assert not any(fit.notes for fit in fits), [fit.notes for fit in fits if fit.notes]
 
 
 # --- the data sheet (issue 31.3): what the measurements cannot tell, carried into the intervals -------------------
