@@ -136,7 +136,7 @@ def measured_response(lab, omega, Ts=None):
 
     Ts = lab.Ts if Ts is None else Ts
     omega = np.atleast_1d(np.asarray(omega, dtype=float))
-    A4, B4, _ = VirtualLab(lab)._matrices((1, 1))  # i1, w1, w2, phi, with both flywheels free
+    A4, B4, _ = VirtualLab(lab)._matrices((1, 1, 1))  # i1, w1, w2, phi: both flywheels turning, the current flowing
     A = np.zeros((5, 5))
     A[:4, :4] = A4
     A[4, 1] = 1.0  # the angle of flywheel 1, which the encoder reads
@@ -231,9 +231,9 @@ def breakaway_voltage(recording):
 def stiction_from_ramp(ramp, lab):
     """The stiction a ramp from rest finds, with the motor constants of ``lab``: ``(Ms, resolution)``, N m.
 
-    Beyond the motor module's dead zone, the voltage at breakaway (:func:`breakaway_voltage`) drives through the
-    resistance the current whose torque is the stiction: ``Ms = Kt (u_b - dead_zone) / R``; the resolution is the
-    voltage's, as a torque.
+    Beyond the motor module's dead zone and the brushes' drop, the voltage at breakaway (:func:`breakaway_voltage`)
+    drives through the resistance the current whose torque is the stiction:
+    ``Ms = Kt (u_b - dead_zone - brush_drop) / R``; the resolution is the voltage's, as a torque.
 
     Examples
     --------
@@ -244,7 +244,7 @@ def stiction_from_ramp(ramp, lab):
     1.0
     """
     voltage, resolution = breakaway_voltage(ramp)
-    return lab.Kt * (voltage - lab.dead_zone) / lab.R, lab.Kt * resolution / lab.R
+    return lab.Kt * (voltage - lab.dead_zone - lab.brush_drop) / lab.R, lab.Kt * resolution / lab.R
 
 
 class Estimate(NamedTuple):

@@ -263,6 +263,9 @@ class LabParams:
         The motor module's dead zone, V (>= 0): a command within it of zero puts out nothing, one beyond it that
         much less (the dead time of its bridge's switching, the same share of every pulse). A constant of the
         module's data sheet, with the motor's (:data:`DATASHEET_TOLERANCE`).
+    brush_drop : float
+        The voltage motor 1's brushes take, V (>= 0): its current flows only while the voltage beyond the back-emf
+        exceeds it, and with that much less (0: none, the current flows both ways freely).
 
     Raises
     ------
@@ -289,13 +292,14 @@ class LabParams:
     z_max: float = 1.0
     torque_noise: float = 2e-5
     dead_zone: float = 0.05
+    brush_drop: float = 0.0
 
     _RULES = {
         "J1": ("kg m²", False), "J2": ("kg m²", False), "f": ("N m/rad", False), "d": ("N m s/rad", True),
         "Kv1": ("N m s/rad", True), "Kv2": ("N m s/rad", True), "Mc": ("N m", True), "Ms": ("N m", True),
         "R": ("Ω", False), "L": ("H", False), "Kt": ("N m/A", False), "Ku": ("V s/rad", False),
         "T1": ("s", False), "Ts": ("s", False), "u_max": ("V", False), "z_max": ("A", False),
-        "torque_noise": ("N m", True), "dead_zone": ("V", True),
+        "torque_noise": ("N m", True), "dead_zone": ("V", True), "brush_drop": ("V", True),
     }
 
     def __post_init__(self):

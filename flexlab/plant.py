@@ -287,8 +287,11 @@ class VirtualLab(Plant):
     Friction is modelled per bearing in three regimes: turning forwards,
     turning backwards (Coulomb torque ``Mc`` against the motion), or stuck.
     A stuck flywheel breaks away once the torque on it exceeds ``Ms``; a turning
-    one sticks when its speed reaches zero. Between such events the rig is
-    linear and is integrated exactly.
+    one sticks when its speed reaches zero. Motor 1's brushes, where they take a
+    drop (``brush_drop``), give its current three regimes alike: flowing either
+    way, that much voltage less, or none while the voltage beyond the back-emf
+    stays within the drop (it stops where it reaches zero). Between such events
+    the rig is linear and is integrated exactly.
 
     Parameters
     ----------
@@ -339,9 +342,10 @@ class VirtualLab(Plant):
 
     # ------------------------------------------------------------------ model
     def _matrices(self, regime):
-        """Continuous (A, B) on the free states of a friction regime; inputs [u, z, ripple, 1]."""
+        """Continuous (A, B) on the free states of a regime (flywheel 1, flywheel 2, motor 1's current); inputs
+        [u, z, ripple, 1]."""
         p = self.lab
-        s1, s2 = regime
+        s1, s2, conducting = regime
         A = np.array([
             [-p.R / p.L, -p.Ku / p.L, 0.0, 0.0],
             [p.Kt / p.J1, -(p.d + p.Kv1) / p.J1, p.d / p.J1, -p.f / p.J1],
@@ -354,7 +358,9 @@ class VirtualLab(Plant):
             [0.0, -p.Kt / p.J2, 0.0, -p.Mc * s2 / p.J2],
             [0.0, 0.0, 0.0, 0.0],
         ])
-        free = [_I1] + ([_W1] if s1 else []) + ([_W2] if s2 else []) + [_PHI]
+        if p.brush_drop:  # the brushes take their drop off the voltage the current flows with
+            B[_I1, 3] = -p.brush_drop * conducting / p.L
+        free = ([_I1] if conducting else []) + ([_W1] if s1 else []) + ([_W2] if s2 else []) + [_PHI]
         return A[np.ix_(free, free)], B[free], free
 
     def _regime(self, regime):
@@ -393,7 +399,7 @@ class VirtualLab(Plant):
         """
         import control
 
-        A4, B4, _ = self._matrices((1, 1))
+        A4, B4, _ = self._matrices((1, 1, 1))
         T1 = self.lab.T1
         A = np.zeros((5, 5))
         A[:4, :4] = A4
@@ -412,7 +418,8 @@ class VirtualLab(Plant):
         # the first measurement's stream is the seed's own, as before measurements were told apart
         self._rng = np.random.default_rng(self.seed if self.measurement == 0 else [self.seed, self.measurement])
         self._state = np.zeros(4)  # physical state at the current sample
-        self._set_regime((0, 0), self._state)
+        # at rest: both flywheels stuck, and motor 1's current off where the brushes need a voltage to conduct
+        self._set_regime((0, 0, 0 if self.lab.brush_drop else 1), self._state)
         self._theta = 0.0  # angle of flywheel 1, rad
         self._count = 0.0  # encoder count at the last sample
         self._y = 0.0  # filtered speed measurement
@@ -467,12 +474,11 @@ class VirtualLab(Plant):
             # first event: a turning flywheel whose speed reached zero, or a stuck one that breaks away
             event = end - pos  # number of samples accepted
             crossing = None
-            for wheel, sign in ((_W1, self.regime[0]), (_W2, self.regime[1])):
-                if sign:
-                    hits = np.flatnonzero(sign * x[wheel] <= 0.0)
-                    if hits.size and hits[0] + 1 <= event:
-                        event, crossing = hits[0] + 1, True
-            stuck = [k for k, s in enumerate(self.regime) if s == 0]
+            for state, sign in self._crossings():
+                hits = np.flatnonzero(sign * x[state] <= 0.0)
+                if hits.size and hits[0] + 1 <= event:
+                    event, crossing = hits[0] + 1, True
+            stuck = [k for k, s in enumerate(self.regime[:2]) if s == 0]
             if stuck and end - pos > 1:
                 # the breakaway test of sample pos+k+1 uses its own inputs
                 t = self._torques(x[:, :-1], w_all[:, pos + 1 : end])
@@ -480,6 +486,11 @@ class VirtualLab(Plant):
                     hits = np.flatnonzero(np.abs(t[k]) > p.Ms)
                     if hits.size and hits[0] + 1 < event:
                         event, crossing = hits[0] + 1, False
+            if self.regime[2] == 0 and end - pos > 1:  # the current starts once the drive beyond the back-emf
+                # exceeds the brushes' drop (sample pos+k+1's drive, from its own input and the speed before it)
+                hits = np.flatnonzero(np.abs(w_all[0, pos + 1 : end] - p.Ku * x[_W1, :-1]) > p.brush_drop)
+                if hits.size and hits[0] + 1 < event:
+                    event, crossing = hits[0] + 1, False
             # accept samples pos .. pos+event-1
             q_start = np.concatenate([self._q[:, None], q[:, : event - 1]], axis=1)
             if _W1 in free:
@@ -490,25 +501,38 @@ class VirtualLab(Plant):
                 self._zi = zf
                 self._state = state
             else:
-                if crossing:
-                    for wheel, sign in ((_W1, self.regime[0]), (_W2, self.regime[1])):
-                        if sign and sign * state[wheel] <= 0.0:
-                            state[wheel] = 0.0
-                    self.regime = tuple(0 if (s and s * state[wh] <= 0.0) else s
-                                        for s, wh in zip(self.regime, (_W1, _W2)))
+                if crossing:  # what reached zero within the last sample stops there
+                    regime = list(self.regime)
+                    for k, (target, sign) in enumerate(zip((_W1, _W2, _I1), self.regime)):
+                        if (target, sign) in self._crossings() and sign * state[target] <= 0.0:
+                            state[target], regime[k] = 0.0, 0
+                    self.regime = tuple(regime)
                 self._state = state
                 self._set_regime(self.regime, state)
             pos += event
         return self._measure(theta_inc)
 
+    def _crossings(self):
+        """(state, sign) of what stops where it reaches zero: a turning flywheel's speed, and motor 1's current
+        where the brushes take a drop (without one the current flows both ways, with no event)."""
+        s1, s2, conducting = self.regime
+        return [(state, sign) for state, sign in ((_W1, s1), (_W2, s2), (_I1, conducting if self.lab.brush_drop else 0))
+                if sign]
+
     def _decide(self, w):
-        """Friction regime for the coming sample: stuck flywheels break away if the torque exceeds Ms."""
+        """Regime for the coming sample: stuck flywheels break away if the torque exceeds Ms; motor 1's current
+        starts to flow once the voltage beyond the back-emf exceeds the brushes' drop."""
         regime = list(self.regime)
         t = self._torques(self._state, w)
         changed = False
         for k in (0, 1):
             if regime[k] == 0 and abs(t[k]) > self.lab.Ms:
                 regime[k] = 1 if t[k] > 0 else -1
+                changed = True
+        if regime[2] == 0:
+            drive = w[0] - self.lab.Ku * self._state[_W1]
+            if abs(drive) > self.lab.brush_drop:
+                regime[2] = 1 if drive > 0 else -1
                 changed = True
         if changed:
             self._set_regime(tuple(regime), self._state)
@@ -683,18 +707,19 @@ class _LinearStepper:
 
 
 class _RigStepper:
-    """``step(u, z) -> y`` of a :class:`VirtualLab`, in scalar arithmetic while the friction regime holds.
+    """``step(u, z) -> y`` of a :class:`VirtualLab`, in scalar arithmetic while the regime holds.
 
     The torque ripple of the next ``count`` samples is drawn at once (the same numbers, in the same
-    order, as ``count`` calls of ``step`` draw); a sample at which a flywheel sticks or breaks away goes
-    to the batch engine with its ripple value.
+    order, as ``count`` calls of ``step`` draw); a sample at which a flywheel sticks or breaks away, or motor 1's
+    current through its brushes stops or starts, goes to the batch engine with its ripple value.
     """
 
     def __init__(self, rig, count):
         p = rig.lab
         rig._ran = rig._ran or count > 0
         noise = rig._rng.standard_normal(max(int(count), 0)).tolist()
-        u_max, z_max, torque_noise, Ms, dead = p.u_max, p.z_max, p.torque_noise, p.Ms, p.dead_zone
+        u_max, z_max, torque_noise, Ms, dead, brushes, Ku = p.u_max, p.z_max, p.torque_noise, p.Ms, p.dead_zone, \
+            p.brush_drop, p.Ku
         f, d, Kt, Kv1, Kv2 = p.f, p.d, p.Kt, p.Kv1, p.Kv2
         quantum, per_count, alpha = rig._quantum, rig._quantum / rig.Ts, rig._alpha
         gain = 1.0 - alpha
@@ -713,9 +738,10 @@ class _RigStepper:
             plan = _Plan(modes, rig._zi, rig._q, rows=range(len(free)), integral_row=row)
             key = (regime, tuple(plan.complex), tuple(plan.double))
             if key not in compiled:
-                # turning flywheels need only their speeds each sample (to see them stop); a stuck one needs the
-                # whole state (for its breakaway torque)
-                speeds = [free.index(i) if i in free and (i in (_W1, _W2) or 0 in regime) else None for i in range(4)]
+                # turning flywheels need only their speeds each sample (to see them stop), a current through the
+                # brushes its own value; a stuck flywheel needs the whole state (for its breakaway torque)
+                needed = (_W1, _W2, _I1) if brushes else (_W1, _W2)
+                speeds = [free.index(i) if i in free and (i in needed or 0 in regime[:2]) else None for i in range(4)]
                 compiled[key] = _compile(plan, ("uc", "zc", "ripple", "one"), integral=row is not None, layout=speeds)
             core = compiled[key]
             zi, q, x = list(plan.zi), list(plan.q), rig._state.tolist()  # x: the full state, when it is known
@@ -753,7 +779,7 @@ class _RigStepper:
             except IndexError:
                 raise RuntimeError(f"the stepper was made for {len(noise)} samples") from None
             k += 1
-            s1, s2 = regime
+            s1, s2, conducting = regime
             # np.clip's result, without its call
             uc = u if -u_max <= u <= u_max else (u_max if u > u_max else -u_max)
             zc = z if -z_max <= z <= z_max else (z_max if z > z_max else -z_max)
@@ -766,15 +792,19 @@ class _RigStepper:
                     return batch(u, z, standard)
             # the amplifier's dead zone: the same subtraction as the batch engine's (_amplified)
             ud = uc - dead if uc > dead else (uc + dead if uc < -dead else 0.0)
+            if not conducting and abs(ud - Ku * full_state()[1]) > brushes:
+                return batch(u, z, standard)  # the current starts to flow through the brushes
             new_q, new_zi, new_x, increment = core(ud, zc, ripple, 1.0, zi, q)
             if (s1 and s1 * new_x[1] <= 0.0) or (s2 and s2 * new_x[2] <= 0.0):  # w1, w2
                 return batch(u, z, standard)  # a flywheel comes to rest within this sample
+            if brushes and conducting and conducting * new_x[0] <= 0.0:
+                return batch(u, z, standard)  # the current through the brushes stops within this sample
             if uc != u:
                 clipped["u"] += 1
             if zc != z:
                 clipped["z"] += 1
             q, zi = new_q, new_zi
-            x = new_x if 0 in regime else None  # complete only where every row was formed
+            x = new_x if 0 in regime[:2] else None  # complete only where every row was formed
             theta = theta + increment
             counts = float(floor(theta / quantum))
             y = lp + gain * ((counts - count_) * per_count)

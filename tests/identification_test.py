@@ -99,6 +99,11 @@ def test_the_breakaway_voltage_gives_the_stiction():
     Ms, torque_resolution = stiction_from_ramp(ramp, TRUE)  # the breakaway's torque balance, read backwards
     assert TRUE.dead_zone + Ms * TRUE.R / TRUE.Kt == pytest.approx(voltage, rel=1e-12)
     assert torque_resolution == pytest.approx(0.005 * TRUE.Kt / TRUE.R)
+    brushes = replace(TRUE, brush_drop=0.3)  # a rig whose brushes take a drop: it adds to the breakaway voltage
+    voltage, _ = breakaway_voltage(run_open_loop(VirtualLab(brushes, seed=5), *breakaway_ramp(top=1.0)))
+    assert voltage == pytest.approx(brushes.dead_zone + brushes.brush_drop + brushes.Ms * brushes.R / brushes.Kt, rel=0.03)
+    assert stiction_from_ramp(run_open_loop(VirtualLab(brushes, seed=5), *breakaway_ramp(top=1.0)), brushes)[0] == \
+        pytest.approx(brushes.Ms, rel=0.05)
     with pytest.raises(ValueError, match="never moved.*ramp higher"):
         breakaway_voltage(run_open_loop(VirtualLab(TRUE), *breakaway_ramp(top=0.1)))
     with pytest.raises(ValueError, match="starts at rest"):

@@ -88,12 +88,12 @@ def test_a_variant_moves_every_mechanical_constant_within_its_spread_and_nothing
         rig = shipped.variant(seed)
         assert rig == shipped.variant(seed) and rig.Ms >= rig.Mc
         for field in fields(LabParams):
-            share = getattr(rig, field.name) / getattr(shipped, field.name) - 1
             if field.name in VARIED and field.name != "Ms":
+                share = getattr(rig, field.name) / getattr(shipped, field.name) - 1
                 assert least - 1e-12 <= abs(share) <= most + 1e-12, (seed, field.name, share)
                 seen.add((field.name, share > 0))
-            elif field.name != "Ms":
-                assert share == 0, (seed, field.name)  # the motor's data sheet, the control unit, the limits
+            elif field.name != "Ms":  # the motor's data sheet, the control unit, the limits
+                assert getattr(rig, field.name) == getattr(shipped, field.name), (seed, field.name)
     assert len(seen) == 2 * (len(VARIED) - 1)  # every constant both up and down
     assert len({shipped.variant(seed).J1 for seed in range(40)}) == 40
     with pytest.raises(ValueError, match="seed must be a whole number >= 0, got -1"):

@@ -13,8 +13,13 @@ from flexlab import LabParams, LinearPlant, Plant, ShaftParams, VirtualLab, stat
 RNG = np.random.default_rng(20261213)
 
 
+#: A rig whose motor-1 brushes take a drop (the shipped rig takes none): the current then stops and starts.
+BRUSHES = replace(LabParams(), brush_drop=0.4)
+PLANT_IDS = ["simulator", "virtual rig", "rig with brush drop"]
+
+
 def plants():
-    return [LinearPlant(), VirtualLab(seed=3)]
+    return [LinearPlant(), VirtualLab(seed=3), VirtualLab(BRUSHES, seed=3)]
 
 
 def again(plant):
@@ -28,7 +33,7 @@ def again(plant):
 
 # ---------------------------------------------------------------- the interface, for every plant
 
-@pytest.mark.parametrize("plant", plants(), ids=["simulator", "virtual rig"])
+@pytest.mark.parametrize("plant", plants(), ids=PLANT_IDS)
 def test_interface(plant):
     assert isinstance(plant, Plant)
     assert plant.Ts == 1e-3
@@ -38,7 +43,7 @@ def test_interface(plant):
     assert "plant" in plant.metadata() and plant.metadata()["Ts"] == plant.Ts
 
 
-@pytest.mark.parametrize("plant", plants(), ids=["simulator", "virtual rig"])
+@pytest.mark.parametrize("plant", plants(), ids=PLANT_IDS)
 def test_stepping_and_batch_give_the_same_samples(plant):
     n = 9000
     u = np.repeat(RNG.uniform(-12, 12, n // 300), 300)  # steps through zero speed
@@ -53,7 +58,7 @@ def test_stepping_and_batch_give_the_same_samples(plant):
     assert np.array_equal(pieces, batch)
 
 
-@pytest.mark.parametrize("plant", plants(), ids=["simulator", "virtual rig"])
+@pytest.mark.parametrize("plant", plants(), ids=PLANT_IDS)
 def test_reset_restores_the_initial_state(plant):
     u, z = np.full(2000, 5.0), np.zeros(2000)
     plant.reset()
@@ -93,7 +98,7 @@ def test_each_measurement_on_the_rig_has_a_ripple_of_its_own():
         VirtualLab(measurement=-1)
 
 
-@pytest.mark.parametrize("plant", plants(), ids=["simulator", "virtual rig"])
+@pytest.mark.parametrize("plant", plants(), ids=PLANT_IDS)
 @pytest.mark.parametrize("u, z, message", [
     (math.nan, 0.0, "u must be finite"), (1.0, math.inf, "z must be finite"), ("1", 0.0, "u must be a real number"),
 ])
@@ -103,7 +108,7 @@ def test_bad_samples_are_refused(plant, u, z, message):
         plant.step(u, z)
 
 
-@pytest.mark.parametrize("plant", plants(), ids=["simulator", "virtual rig"])
+@pytest.mark.parametrize("plant", plants(), ids=PLANT_IDS)
 def test_bad_sequences_are_refused(plant):
     with pytest.raises(ValueError, match="same length"):
         plant.simulate([1.0, 2.0], [0.0])
@@ -264,7 +269,10 @@ class _StepOnly:
         return self.plant.metadata()
 
 
-@pytest.mark.parametrize("make", [LinearPlant, VirtualLab], ids=["simulator", "rig"])
+MAKERS = [LinearPlant, VirtualLab, lambda: VirtualLab(BRUSHES)]
+
+
+@pytest.mark.parametrize("make", MAKERS, ids=["simulator", "rig", "rig with brush drop"])
 def test_the_fast_stepper_gives_the_samples_of_step_bit_for_bit(make):
     rng = np.random.default_rng(11)
     n = 12_000
@@ -280,12 +288,12 @@ def test_the_fast_stepper_gives_the_samples_of_step_bit_for_bit(make):
     assert np.array_equal(got, expected)
     # the plant is left as stepping would leave it: both continue identically
     assert np.array_equal(fast.simulate(u[:2000], z[:2000]), stepped.simulate(u[:2000], z[:2000]))
-    if make is VirtualLab:
+    if isinstance(fast, VirtualLab):
         assert fast.clipped == stepped.clipped and fast.clipped["u"] > 0
         assert fast.regime == stepped.regime
 
 
-@pytest.mark.parametrize("make", [LinearPlant, VirtualLab], ids=["simulator", "rig"])
+@pytest.mark.parametrize("make", MAKERS, ids=["simulator", "rig", "rig with brush drop"])
 def test_the_closed_loop_fast_path_equals_the_generic_one(make):
     from flexlab import closed_loop_disturbance, design_pi, reference_steps, run_closed_loop, transfer_functions
 
@@ -321,3 +329,49 @@ def test_the_dead_zone_drives_nothing_within_it_and_that_much_less_beyond():
     assert np.all(with_zone[:2000] == 0.0)  # 0.25 V, within the dead zone: the shaft stays put
     with pytest.raises(ValueError, match="dead_zone"):
         LabParams(dead_zone=-0.1)
+
+
+# ---------------------------------------------------------------- motor 1's brushes
+
+def test_the_brushes_add_their_drop_to_the_breakaway_voltage():
+    """From rest the current flows only beyond the brushes' drop: the breakaway voltage is the dead zone, the drop
+    and the stiction's voltage Ms R / Kt (0.05 + 0.4 + 0.142 V)."""
+    quiet = replace(BRUSHES, torque_noise=0.0)
+    breakaway = quiet.dead_zone + quiet.brush_drop + quiet.Ms * quiet.R / quiet.Kt
+    below = VirtualLab(quiet).simulate(np.full(3000, 0.98 * breakaway), np.zeros(3000))
+    above = VirtualLab(quiet).simulate(np.full(3000, 1.02 * breakaway), np.zeros(3000))
+    assert np.all(below == 0.0) and np.abs(above).max() > 0.0
+    rig = VirtualLab(quiet)
+    rig.simulate(np.full(100, quiet.dead_zone + 0.9 * quiet.brush_drop), np.zeros(100))
+    assert rig.regime == (0, 0, 0) and rig._state[0] == 0.0  # within the drop: no current at all
+
+
+def test_the_brushes_take_their_drop_off_the_steady_speed():
+    """The torque balance at 6 V with the drop: Kt/R (u - dead_zone - brush_drop - Ku w) = (Kv1 + Kv2) w + 2 Mc."""
+    lab = BRUSHES
+    rig = VirtualLab(lab).simulate(np.full(20000, 6.0), np.zeros(20000))[-1000:].mean()
+    expected = ((lab.Kt / lab.R * (6.0 - lab.dead_zone - lab.brush_drop) - 2 * lab.Mc)
+                / (lab.Kv1 + lab.Kv2 + lab.Kt * lab.Ku / lab.R))
+    assert rig == pytest.approx(expected, rel=2e-3)
+
+
+def test_below_the_drop_over_the_back_emf_the_motor_does_not_brake():
+    """With the drive off, the back-emf drives a braking current down to the speed brush_drop / Ku (10 rad/s here);
+    below it none flows, and the shaft coasts on its friction alone."""
+    lab = replace(BRUSHES, torque_noise=0.0)
+    rig = VirtualLab(lab)
+    rig.simulate(np.full(5000, 6.0), np.zeros(5000))
+    assert rig.regime[2] == 1 and rig._state[0] > 0  # turning, driven
+    rig.simulate(np.zeros(30), np.zeros(30))
+    assert rig.regime[2] == -1 and rig._state[0] < 0  # the back-emf brakes
+    for _ in range(200):  # a tenth of a second at a time, until the back-emf falls below the drop
+        rig.simulate(np.zeros(100), np.zeros(100))
+        if rig._state[1] < lab.brush_drop / lab.Ku:
+            break
+    rig.simulate(np.zeros(10), np.zeros(10))
+    assert 0 < rig._state[1] < lab.brush_drop / lab.Ku and rig.regime[2] == 0 and rig._state[0] == 0.0  # no current
+    # a drop beyond the supply: the motor never conducts, and the rig never moves
+    never = VirtualLab(replace(lab, brush_drop=30.0)).simulate(np.full(3000, 24.0), np.zeros(3000))
+    assert np.all(never == 0.0)
+    with pytest.raises(ValueError, match="brush_drop"):
+        LabParams(brush_drop=-0.1)
