@@ -137,9 +137,17 @@ def _system_binds():
     return ["--ro-bind", "/usr", "/usr"] + args
 
 
+#: The grader's variables that choose its BLAS kernels and numpy's CPU paths, which a kernel is given as they are:
+#: the grader's own process measures the student's sweeps and recordings again, and another kernel (the host's
+#: OPENBLAS_CORETYPE dropped, say) moves their last digits, which can flip an encoder count and make a genuine
+#: measurement differ from its replay. (The thread counts are set below, one per kernel.)
+NUMERIC_VARIABLES = ("OPENBLAS_", "GOTO_", "MKL_", "NPY_")
+
+
 def _environment(scratch):
     python_bin = os.path.join(os.path.realpath(sys.prefix), "bin")  # the view holds the real path only
     return {
+        **{key: value for key, value in os.environ.items() if key.startswith(NUMERIC_VARIABLES)},
         "HOME": scratch, "PATH": f"{python_bin}:/usr/bin:/bin", "LANG": "C.UTF-8", "TMPDIR": "/tmp",
         "MPLCONFIGDIR": f"{scratch}/.config/matplotlib", "IPYTHONDIR": f"{scratch}/.ipython",
         "JUPYTER_RUNTIME_DIR": f"{scratch}/.jupyter", "MPLBACKEND": "module://matplotlib_inline.backend_inline",

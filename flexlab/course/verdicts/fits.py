@@ -27,6 +27,7 @@ def encode_constants(value):
 
     from ...params import LabParams
 
+    given = "dict" if isinstance(value, dict) else None  # (a LabParams's form names no kind: it was the first)
     if isinstance(value, LabParams):
         value = {f.name: getattr(value, f.name) for f in dataclasses.fields(value)}
     if not isinstance(value, dict) or not value:
@@ -40,7 +41,7 @@ def encode_constants(value):
         if isinstance(item, (bool, np.bool_)) or not isinstance(item, numbers.Real) or not math.isfinite(item):
             return error(f"must hold numbers: {key} is {describe(item)}")
         values[key] = float(item)
-    return {"type": "constants", "values": values}
+    return {"type": "constants", "values": values, **({"given": given} if given else {})}
 
 
 # ---------------------------------------------------------------------------- judge
@@ -142,8 +143,22 @@ def judge_fitted(name, data, others, context, data_names):
     errors there are compared with those of the pack's own fit of the student's (verified) measurements: within
     :data:`.policy.FIT_FACTOR` of them on every measurement, and the stiction where a ramp finds the breakaway,
     full points; three times closer than the nominal model, half. The constants that ship with the pack earn
-    nothing: the grader's rig is another (:meth:`flexlab.LabParams.variant`).
+    nothing: the grader's rig is another (:meth:`flexlab.LabParams.variant`). Constants handed in as a dict are
+    judged alike, with a note that the notebook's later cells need a LabParams.
     """
+    from dataclasses import replace
+
+    verdict = _judge_fitted(name, data, others, context, data_names)
+    if isinstance(data, dict) and data.get("given") == "dict" and verdict.criterion != "form":
+        verdict = replace(verdict, notes=verdict.notes + (
+            f"{name} is a dict: the grader reads it (what it does not name stays where a fit starts), but the "
+            f"notebook's later cells use {name} as the rig's constants (prediction_errors, VirtualLab({name})) and "
+            f"need a LabParams: {name} = replace(starting_point(), **{name}) (from flexlab.identification import "
+            "starting_point), or fit.lab itself.",))
+    return verdict
+
+
+def _judge_fitted(name, data, others, context, data_names):
     from dataclasses import replace
 
     from ...identification import FitError, fit_rig, prediction_errors

@@ -104,6 +104,21 @@ def replayed_sweep(data, context):
         return None
 
 
+#: How close a sweep measured again must come to the one handed in, per point: this share of the point's own noise.
+#: Where the kernel computes as the grader's process does the replay is the same bit for bit; on another BLAS
+#: kernel a point's last digits move (an encoder count flipped somewhere in twelve minutes of rig time: 3e-7 of
+#: the point, a thousandth of its noise), never by the noise that tells one measurement from another.
+SAME_MEASUREMENT = 0.01
+
+
+def _same_measurement(again, response):
+    """Whether ``response`` is the sweep ``again`` measured (:data:`SAME_MEASUREMENT`), point by point."""
+    measured = np.asarray(again.response, dtype=complex)
+    noise = np.asarray(again.noise if again.noise is not None else np.zeros(measured.size), dtype=float)
+    allowed = np.maximum(SAME_MEASUREMENT * noise, 1e-9) * np.abs(measured)
+    return response.shape == measured.shape and bool(np.all(np.abs(response - measured) <= allowed))
+
+
 #: The last few sweeps measured again, by all that decides a measurement (the rig, the requested frequencies, the
 #: settings and the ripple): a sweep is verified once where its answer and task 12's fit both need it, and a
 #: notebook's second self-check does not measure it again.
@@ -129,8 +144,7 @@ def _measured_again(rig, requested, settings, ripple, omega, response, context):
         _REPLAYED[key] = again  # the newest last: the oldest goes first
         while len(_REPLAYED) > _REPLAYS_KEPT:
             del _REPLAYED[next(iter(_REPLAYED))]
-    same = np.array_equal(again.omega, omega) and np.allclose(again.response, response, rtol=1e-9, atol=0)
-    return again if same else None
+    return again if np.array_equal(again.omega, omega) and _same_measurement(again, response) else None
 
 
 def judge_frequency_response(name, data, context):

@@ -16,6 +16,20 @@ def test_a_clone_below_tmp_stays_visible(monkeypatch):
     assert "/tmp/clone/notebooks" not in argv and "--unshare-net" in argv and "--unshare-pid" in argv
 
 
+def test_the_kernel_computes_with_the_graders_blas_and_one_thread(monkeypatch):
+    """The grader measures a student's sweeps again in its own process: the kernel chooses the same BLAS kernels
+    (a sandbox that dropped OPENBLAS_CORETYPE=Haswell moved one point of a genuine sweep by 3e-7 and cost it its
+    points), and keeps one thread whatever the host says; nothing else of the host's environment passes."""
+    monkeypatch.setenv("OPENBLAS_CORETYPE", "Haswell")
+    monkeypatch.setenv("OPENBLAS_NUM_THREADS", "8")
+    monkeypatch.setenv("NPY_DISABLE_CPU_FEATURES", "AVX512F")
+    monkeypatch.setenv("SECRET_TOKEN", "x")
+    argv = kernel_argv("/tmp/s", Limits(), uid=60001)
+    given = {argv[i + 1]: argv[i + 2] for i in range(len(argv) - 2) if argv[i] == "--setenv"}
+    assert given["OPENBLAS_CORETYPE"] == "Haswell" and given["NPY_DISABLE_CPU_FEATURES"] == "AVX512F"
+    assert given["OPENBLAS_NUM_THREADS"] == "1" and "SECRET_TOKEN" not in given and "--clearenv" in argv
+
+
 def test_limits_reach_the_command():
     argv = kernel_argv("/tmp/s", Limits(memory=1 * GiB, file_size=10 * MiB, cpu_seconds=60), uid=60001)
     assert f"--as={GiB + GiB // 2}" in argv and f"--fsize={10 * MiB}" in argv and "--cpu=60:65" in argv

@@ -55,3 +55,15 @@ def test_the_margin_is_the_packs_own_estimators_scatter():
         theirs, ours = (prediction_errors(lab, sweep, recordings) for lab in (fit.lab, reference))
         worst = max(worst, *(theirs[k] / ours[k] for k in theirs))
     assert worst <= 1.1 <= FIT_FACTOR, worst
+
+
+def test_constants_handed_in_as_a_dict_count_and_say_what_the_notebook_needs():
+    """A dict of the fitted constants earns what fit.lab earns, with a note that the notebook's later cells
+    (prediction_errors, VirtualLab(fitted)) need a LabParams, and how to make one; fit.lab has no such note."""
+    from answer_corpus import FIT12, forms_of
+    from flexlab.course.verdicts.answers import evaluate
+
+    as_dict, as_lab = (next(r for r in evaluate(12, forms_of(12, {"fitted": fitted, **DATA12}))
+                            if r.answer.name == "fitted") for fitted in (FITTED12, FIT12.lab))
+    assert as_dict.score == as_lab.score > 0 and not as_lab.notes
+    assert any("is a dict" in n and "replace(starting_point(), **fitted)" in n for n in as_dict.notes), as_dict.notes

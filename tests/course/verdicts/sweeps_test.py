@@ -29,6 +29,23 @@ def test_a_sweep_is_re_measured_only_within_stated_bounds(setting, value, said):
     assert not result.correct and said in result.message and result.criterion == "not verified"
 
 
+def test_a_replay_on_another_blas_keeps_a_genuine_sweep_and_tells_a_changed_one():
+    """Measured again where the kernel's BLAS differs from the grader's, a genuine sweep's points move in their
+    last digits (seen: 3e-7 of one point of 40, a thousandth of its noise); a point moved by that much stays the
+    measurement, one moved by a tenth of its noise (a value made, not measured) does not."""
+    from flexlab.course.verdicts.sweeps import SAME_MEASUREMENT
+
+    sweep = measure_frequency_response(VirtualLab(seed=9), sweep_frequencies(16), progress=False)  # (kept apart
+    # from the other tests' sweeps: the replays are kept)
+    noise = sweep.noise[3] * abs(sweep.response[3])
+    for moved, genuine in ((3.3e-7 * abs(sweep.response[3]), True), (0.1 * noise, False)):
+        form = json.loads(json.dumps(encode("frequency_response", sweep)))
+        form["response"][3][0] += moved
+        [result] = evaluate(8, {"measured": form})
+        assert result.correct == genuine and (genuine or result.criterion == "not genuine"), (moved, result.message)
+    assert 3.3e-7 * abs(sweep.response[3]) < SAME_MEASUREMENT * noise < 0.1 * noise
+
+
 def test_a_sweep_through_standstill_is_refused_with_the_reason():
     sweep = measure_frequency_response(VirtualLab(), [1.0, 5.0, 7.0], offset=0.0, progress=False)
     [result] = evaluate(8, forms_of(8, {"measured": sweep}))
