@@ -289,9 +289,15 @@ CORPUS = [
     (12, {"fitted": {k: float(f"{getattr(LabParams(), k):.4g}") for k in FITTED12}, **DATA12}, {"fitted": 0}),
     (12, {"fitted": NO_RAMP12.lab, **DATA12}, {"fitted": 0.5}),  # everything but the stiction
     (12, {"fitted": dict(fit_frequency_response(DATA12["sweep"]).values), **DATA12}, {"fitted": 0.5}),  # no friction
+    # the fitted constants copied as notebook 12's table prints them (seven figures; at five, f moves beyond its
+    # interval and the copy earns half on the grader's rig variants)
+    (12, {"fitted": {k: float(f"{v:.7g}") for k, v in FITTED12.items()}, **DATA12}, {"fitted": 1}),
     (12, {"fitted": OWN12["floor 1e-4"], **DATA12}, {"fitted": 1}),
     (12, {"fitted": OWN12["unweighted"], **DATA12}, {"fitted": 1}),
     (12, {"fitted": NOMINAL12, **DATA12}, {"fitted": 0}),
+    # nothing fitted: the nominal model's constants and the shipped rig's frictions (a new user's walk: it had half)
+    (12, {"fitted": {**NOMINAL12, "d": LabParams().d, "Mc": LabParams().Mc, "Ms": LabParams().Ms}, **DATA12},
+     {"fitted": 0}),
     (12, {"fitted": {**FITTED12, "J1": 2 * FITTED12["J1"]}, **DATA12}, {"fitted": 0}),
     (12, {"fitted": "J1 = 0.00041", **DATA12}, {"fitted": 0}),
     (12, {"fitted": {"mass": 1.0}, **DATA12}, {"fitted": 0}),

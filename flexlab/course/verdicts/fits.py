@@ -158,6 +158,22 @@ def judge_fitted(name, data, others, context, data_names):
     return verdict
 
 
+def _nothing_fitted(values):
+    """Whether every mechanical constant the answer names (three at least) is one no fit gives: the nominal
+    model's, the shipped rig's or where the pack's fit starts (a fit of a variant never lands on one exactly)."""
+    from ...identification import starting_point
+    from ...params import VARIED, LabParams, ShaftParams
+
+    nominal = ShaftParams()
+    known = {k: [getattr(LabParams(), k), getattr(starting_point(), k)] for k in VARIED}
+    for k, value in {"J1": nominal.J, "J2": nominal.J, "f": nominal.f, "d": 0.0, "Kv1": nominal.Kv,
+                     "Kv2": nominal.Kv, "Mc": 0.0, "Ms": 0.0}.items():
+        known[k].append(value)
+    named = [k for k in VARIED if k in values]
+    return len(named) >= 3 and all(any(math.isclose(values[k], v, rel_tol=1e-9, abs_tol=0.0) for v in known[k])
+                                   for k in named)
+
+
 def _judge_fitted(name, data, others, context, data_names):
     from dataclasses import replace
 
@@ -170,6 +186,10 @@ def _judge_fitted(name, data, others, context, data_names):
         return wrong(f"{name} holds the constants that ship with the pack (data/lab_params.toml, the rig's column of "
                      "the notebook's table), not what your measurements say: the grader runs this notebook on a rig "
                      "of its own, whose constants differ. Hand in what your fit found (fit.lab).", "shipped constants")
+    if _nothing_fitted(values):
+        return wrong(f"{name} holds no constant a fit of your measurements gives: each it names is the nominal "
+                     "model's, the shipped rig's (data/lab_params.toml) or where the pack's fit starts. The grader "
+                     "runs this notebook on a rig of its own: hand in what your fit found (fit.lab).", "nothing fitted")
     measured, problem = _students_data(name, others, data_names, context)
     if problem is not None:
         return problem

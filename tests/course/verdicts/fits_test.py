@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from answer_corpus import (DATA12, FITTED12, assert_own_hint)
+from answer_corpus import (DATA12, FITTED12, NOMINAL12, assert_own_hint)
+from flexlab import LabParams
 
 
 @pytest.mark.parametrize("task, values, name, phrase, criterion", [
@@ -12,6 +13,8 @@ from answer_corpus import (DATA12, FITTED12, assert_own_hint)
      "What mends it most is J", "fit"),
     (12, {"fitted": FITTED12, **DATA12, "steps": DATA12["load_steps"]}, "fitted", "steps did not pass",
      "data not verified"),
+    (12, {"fitted": {**NOMINAL12, "d": LabParams().d, "Mc": LabParams().Mc, "Ms": LabParams().Ms}, **DATA12},
+     "fitted", "holds no constant a fit of your measurements gives", "nothing fitted"),
 ])
 def test_each_mistake_gets_its_own_hint(task, values, name, phrase, criterion, capsys):
     """Fitted constants: the mistake named, the same in the self-check and the grader, never a distance."""
