@@ -121,5 +121,6 @@ def unreadable(name, data):
     if not isinstance(data, dict):
         return wrong(f"{name} could not be read.", "form")
     if data.get("type") == "error":
-        return wrong(f"{name} {data.get('message', 'could not be read')}.".replace("..", "."), "form")
+        said = str(data.get("message", "could not be read"))
+        return wrong(f"{name} {said}" + ("" if said.endswith((".", "…")) else "."), "form")  # one stop
     return None

@@ -41,4 +41,7 @@ def test_a_value_without_a_form_is_unreadable_with_its_own_reason():
     assert unreadable("G", [1, 2]).criterion == "form" and "could not be read" in unreadable("G", [1, 2]).message
     said = unreadable("G", {"type": "error", "message": "must be a transfer function."})
     assert said.message == "G must be a transfer function." and said.criterion == "form"
+    # a value described up to an ellipsis ends there, without a stray stop after it (a new user's walk)
+    cut = unreadable("fitted", {"type": "error", "message": "must be a LabParams, got ShaftParams ShaftParams(J=4…"})
+    assert cut.message.endswith("(J=4…") and unreadable("G", {"type": "error", "message": "is odd"}).message == "G is odd."
     assert unreadable("G", {"type": "lti"}) is None
