@@ -136,7 +136,7 @@ def measured_response(lab, omega, Ts=None):
 
     Ts = lab.Ts if Ts is None else Ts
     omega = np.atleast_1d(np.asarray(omega, dtype=float))
-    A4, B4, _ = VirtualLab(lab)._matrices((1, 1, 1))  # i1, w1, w2, phi: both flywheels turning, the current flowing
+    A4, B4 = VirtualLab(lab).linear_dynamics()  # i1, w1, w2, phi: both flywheels turning, the current flowing
     A = np.zeros((5, 5))
     A[:4, :4] = A4
     A[4, 1] = 1.0  # the angle of flywheel 1, which the encoder reads

@@ -386,6 +386,15 @@ class VirtualLab(Plant):
         x[free] = modes.physical(q)
         return x
 
+    def linear_dynamics(self):
+        """The continuous ``(A, B)`` of ``i1, w1, w2, phi`` with both flywheels turning and the current flowing.
+
+        Inputs ``u`` (beyond the dead zone), ``z``, the ripple torque and a constant 1 (whose column holds the
+        Coulomb torques and the brushes' drop of that regime).
+        """
+        A, B, _ = self._matrices((1, 1, 1))
+        return A, B
+
     def linear_model(self):
         """The rig without Coulomb friction, stiction, the dead zone, quantisation and ripple, as a state-space system.
 
@@ -399,7 +408,7 @@ class VirtualLab(Plant):
         """
         import control
 
-        A4, B4, _ = self._matrices((1, 1, 1))
+        A4, B4 = self.linear_dynamics()
         T1 = self.lab.T1
         A = np.zeros((5, 5))
         A[:4, :4] = A4
