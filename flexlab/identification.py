@@ -7,7 +7,7 @@ Three measurements, fitted in turn (each stage starts from the one before and ke
    the shaft one way round (its offset), so Coulomb friction is a constant torque there and does not
    show; it shows in
 2. **a slow voltage ramp from rest**: the voltage at which the shaft breaks loose gives the stiction
-   ``Ms = Kt (u_b - dead_zone) / R`` (:func:`breakaway_ramp`, :func:`stiction_from_ramp`), and
+   ``Ms = Kt (u_b - dead_zone - brush_drop) / R`` (:func:`breakaway_ramp`, :func:`stiction_from_ramp`), and
 3. **task 9's step recordings** give the Coulomb friction Mc (:func:`fit_step_responses`, output error
    on y, simulated with the rig's own equations: :func:`simulated_speed`).
 
@@ -47,8 +47,8 @@ residual is tested against its χ² bound (for the lab's sweep, whose noise read
 to within a factor of about two, :data:`SPECTRUM_NOISE_FACTOR` times it), and where it lies above (the model does
 not explain the sweep within its noise) the fit says so in :attr:`Fit.notes` and widens the intervals by it; below
 it, the noise alone sets them. A sweep that waited a fixed time too short for the fitted model's slowest mode is
-named too: its single window per frequency carries the transient, which no residual shows. A step recording's samples are not independent (the ripple is filtered by the shaft's slow
-modes), so its intervals are Newey-West (HAC) estimates over the residual's correlation time. How well the
+named too: its single window per frequency carries the transient, which no residual shows. A step recording's
+samples are not independent (the ripple is filtered by the shaft's slow modes), so its intervals are Newey-West (HAC) estimates over the residual's correlation time. How well the
 intervals hold, over 30 seeded runs in each of six conditions on a virtual rig whose data sheet is exact, both
 ways (coverage, and scatter over stated error), is tests/identification_test.py's calibration, which says what
 it measured.
@@ -66,8 +66,8 @@ import numpy as np
 from .params import DATASHEET_TOLERANCE
 
 __all__ = ["FREQUENCY_FIT", "STEP_FIT", "IDENTIFIABLE", "FitError", "measured_response", "simulated_speed",
-           "breakaway_ramp", "breakaway_voltage", "stiction_from_ramp", "Fit", "Estimate", "starting_point", "start_from_response",
-           "point_uncertainty", "fit_frequency_response", "fit_step_responses", "fit_rig", "prediction_errors"]
+           "breakaway_ramp", "breakaway_voltage", "stiction_from_ramp", "Fit", "Estimate", "starting_point",
+           "start_from_response", "point_uncertainty", "fit_frequency_response", "fit_step_responses", "fit_rig", "prediction_errors"]
 
 #: The constants fitted to a frequency response by default.
 FREQUENCY_FIT = ("J1", "J2", "f", "d", "Kv1", "Kv2", "T1")
@@ -570,9 +570,8 @@ def _noise_read_off_the_spectrum(response, tolerance):
     """Whether every point of a sweep counts with the noise it read off its spectrum beside the excitation (the
     lab's procedure: no steady windows, no multisine, no tolerance added)."""
     metadata = getattr(response, "metadata", None) or {}
-    noise = getattr(response, "noise", None)
-    return (tolerance is None and noise is not None and np.size(noise) == np.size(response.response)
-            and not metadata.get("steady_windows") and metadata.get("experiment") != "multisine")
+    return (tolerance is None and _has_point_noise(response) and not _steady_windows(response)
+            and metadata.get("experiment") != "multisine")
 
 
 def _fixed_wait_note(response, fitted, relative_noise):
@@ -584,7 +583,7 @@ def _fixed_wait_note(response, fitted, relative_noise):
         return []
     from .plant import VirtualLab
 
-    tau = float(np.max(-1 / np.linalg.eigvals(VirtualLab(fitted).linear_model().A).real))
+    tau = float(np.max(-1 / np.linalg.eigvals(VirtualLab(fitted).linear_dynamics()[0]).real))
     left, noise = math.exp(-wait / tau), float(np.median(relative_noise))
     if left <= noise:
         return []
@@ -646,18 +645,17 @@ def point_uncertainty(response, tolerance=None):
     measured = np.asarray(response.response, dtype=complex)
     noise, spread = getattr(response, "noise", None), getattr(response, "spread", None)
     spread = np.zeros(measured.size) if spread is None else np.asarray(spread, dtype=float)
-    if noise is not None and np.size(noise) == measured.size:
+    if _has_point_noise(response):
         # a complex noise of variance s² is s²/2 in each part; what the transient left, a quarter of the last
         # windows' spread (the extrapolation takes most of it away: calibrated over seeded rigs, see the tests).
         # A multisine leaves no transient in its measured periods: their spread is the noise, counted already;
         # so do a sweep's steady windows, whose scatter is itself an estimate (below)
         metadata = getattr(response, "metadata", None) or {}
-        steady = metadata.get("steady_windows", 0)
-        steady = steady if isinstance(steady, int) else 0
-        transient = 0.0 if metadata.get("experiment") == "multisine" or steady else TRANSIENT_SHARE
+        multisine = metadata.get("experiment") == "multisine"
+        transient = 0.0 if multisine or _steady_windows(response) else TRANSIENT_SHARE
         relative = np.hypot(np.asarray(noise, dtype=float) / math.sqrt(2), transient * spread)
-        # the weight, the inverse of a variance estimated from the windows, is on average that much too large,
-        # which would make the fit's intervals too narrow by the factor's root: the weights take it out
+        # the weight, the inverse of a variance estimated from the windows, is on average too large by
+        # _weight_bias, which would make the fit's intervals too narrow by its root: the weights take it out
         relative = relative * math.sqrt(_weight_bias(response))
         if tolerance is not None:
             relative = np.hypot(relative, tolerance)
@@ -668,14 +666,24 @@ def point_uncertainty(response, tolerance=None):
     return np.maximum(relative, 1e-9) * np.abs(measured)  # a noise-free simulation: round-off
 
 
+def _has_point_noise(response):
+    """Whether the response holds a measured noise for each of its points (:attr:`FrequencyResponse.noise`)."""
+    noise = getattr(response, "noise", None)
+    return noise is not None and np.size(noise) == np.size(response.response)
+
+
+def _steady_windows(response):
+    """The steady windows a sweep's metadata name (0: none, or not a count)."""
+    steady = (getattr(response, "metadata", None) or {}).get("steady_windows", 0)
+    return steady if isinstance(steady, int) else 0
+
+
 def _weight_bias(response):
     """How much too large, on average, the inverse of each point's estimated noise variance is: ``nu / (nu - 2)``
     for a sweep's ``R >= 3`` steady windows (their scatter has ``nu = 2 (R - 1)`` real degrees of freedom), else 1
     (a noise read off the spectrum, or none)."""
-    steady = (getattr(response, "metadata", None) or {}).get("steady_windows", 0)
-    noise = getattr(response, "noise", None)
-    if (isinstance(steady, bool) or not isinstance(steady, int) or steady < 3 or noise is None
-            or np.size(noise) != np.size(response.response)):
+    steady = _steady_windows(response)
+    if steady < 3 or not _has_point_noise(response):
         return 1.0
     nu = 2 * (steady - 1)
     return nu / (nu - 2)
@@ -866,7 +874,8 @@ def fit_rig(response, recordings, ramp=None, lab=None, datasheet=DATASHEET_TOLER
         fitted = frequency.lab
         Ms, Ms_error = stiction_from_ramp(ramp, fitted)
         noise = block_diag(frequency.noise_covariance, Ms_error**2)
-        # Ms = Kt (u_b - dead zone) / R: up with Kt, down with R and the dead zone, whatever the inductance
+        # Ms = Kt (u_b - dead zone - brush drop) / R: up with Kt, down with R and the dead zone, whatever the
+        # inductance (the brushes' drop is taken as exact: no data sheet gives it here)
         by_sheet = [{"Kt": Ms, "R": -Ms, "dead_zone": -fitted.Kt * fitted.dead_zone / fitted.R}.get(n, 0.0)
                     for n in frequency.datasheet]
         held = _fit(replace(fitted, Ms=Ms, Mc=min(fitted.Mc, Ms)), frequency.names + ("Ms",),

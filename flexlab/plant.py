@@ -265,6 +265,7 @@ def _amplified(u, dead_zone):
 
 # rig state layout: [i1, w1, w2, phi]
 _I1, _W1, _W2, _PHI = range(4)
+_REGIME_OF = {_W1: 0, _W2: 1, _I1: 2}  # the entry of a regime (flywheel 1, flywheel 2, current) a state's sign is
 
 
 #: Seeds of the virtual rig's ripple: below 2**32 (one word of a random generator's seed).
@@ -512,9 +513,9 @@ class VirtualLab(Plant):
             else:
                 if crossing:  # what reached zero within the last sample stops there
                     regime = list(self.regime)
-                    for k, (target, sign) in enumerate(zip((_W1, _W2, _I1), self.regime)):
-                        if (target, sign) in self._crossings() and sign * state[target] <= 0.0:
-                            state[target], regime[k] = 0.0, 0
+                    for target, sign in self._crossings():
+                        if sign * state[target] <= 0.0:
+                            state[target], regime[_REGIME_OF[target]] = 0.0, 0
                     self.regime = tuple(regime)
                 self._state = state
                 self._set_regime(self.regime, state)
