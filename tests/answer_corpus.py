@@ -169,6 +169,8 @@ FITTED12 = {name: FIT12.values[name] for name in FIT12.names}
 NO_RAMP12 = fit_rig(DATA12["sweep"], [DATA12["steps"], DATA12["load_steps"]])  # stiction left at the fit's guess
 _N = ShaftParams()
 NOMINAL12 = {"J1": _N.J, "J2": _N.J, "f": _N.f, "Kv1": _N.Kv, "Kv2": _N.Kv, "T1": _N.T1}
+#: Nothing fitted: the nominal model's constants and the shipped rig's frictions (a new user's walk: it had half).
+NOTHING_FITTED12 = {**NOMINAL12, "d": LabParams().d, "Mc": LabParams().Mc, "Ms": LabParams().Ms}
 
 
 def _with_the_frictions(lab):
@@ -295,9 +297,7 @@ CORPUS = [
     (12, {"fitted": OWN12["floor 1e-4"], **DATA12}, {"fitted": 1}),
     (12, {"fitted": OWN12["unweighted"], **DATA12}, {"fitted": 1}),
     (12, {"fitted": NOMINAL12, **DATA12}, {"fitted": 0}),
-    # nothing fitted: the nominal model's constants and the shipped rig's frictions (a new user's walk: it had half)
-    (12, {"fitted": {**NOMINAL12, "d": LabParams().d, "Mc": LabParams().Mc, "Ms": LabParams().Ms}, **DATA12},
-     {"fitted": 0}),
+    (12, {"fitted": NOTHING_FITTED12, **DATA12}, {"fitted": 0}),
     (12, {"fitted": {**FITTED12, "J1": 2 * FITTED12["J1"]}, **DATA12}, {"fitted": 0}),
     (12, {"fitted": "J1 = 0.00041", **DATA12}, {"fitted": 0}),
     (12, {"fitted": {"mass": 1.0}, **DATA12}, {"fitted": 0}),

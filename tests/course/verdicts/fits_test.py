@@ -3,8 +3,7 @@
 import numpy as np
 import pytest
 
-from answer_corpus import (DATA12, FITTED12, NOMINAL12, assert_own_hint)
-from flexlab import LabParams
+from answer_corpus import (DATA12, FITTED12, NOTHING_FITTED12, assert_own_hint)
 
 
 @pytest.mark.parametrize("task, values, name, phrase, criterion", [
@@ -13,8 +12,8 @@ from flexlab import LabParams
      "What mends it most is J", "fit"),
     (12, {"fitted": FITTED12, **DATA12, "steps": DATA12["load_steps"]}, "fitted", "steps did not pass",
      "data not verified"),
-    (12, {"fitted": {**NOMINAL12, "d": LabParams().d, "Mc": LabParams().Mc, "Ms": LabParams().Ms}, **DATA12},
-     "fitted", "holds no constant a fit of your measurements gives", "nothing fitted"),
+    (12, {"fitted": NOTHING_FITTED12, **DATA12}, "fitted", "holds no constant a fit of your measurements gives",
+     "nothing fitted"),
 ])
 def test_each_mistake_gets_its_own_hint(task, values, name, phrase, criterion, capsys):
     """Fitted constants: the mistake named, the same in the self-check and the grader, never a distance."""
