@@ -240,8 +240,10 @@ def stiction_from_ramp(ramp, lab):
     >>> from flexlab import LabParams, VirtualLab, run_open_loop
     >>> rig = LabParams()
     >>> Ms, resolution = stiction_from_ramp(run_open_loop(VirtualLab(rig), *breakaway_ramp()), rig)
-    >>> round(Ms / rig.Ms, 2)
-    1.0
+    >>> round(Ms / rig.Ms, 2)  # a little high: the encoder's first count comes after the breakaway
+    1.02
+    >>> bool(abs(Ms - rig.Ms) <= resolution)
+    True
     """
     voltage, resolution = breakaway_voltage(ramp)
     return lab.Kt * (voltage - lab.dead_zone - lab.brush_drop) / lab.R, lab.Kt * resolution / lab.R

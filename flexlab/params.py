@@ -258,7 +258,8 @@ class LabParams:
     z_max : float
         Load-current limit: ±z_max, A (> 0).
     torque_noise : float
-        Standard deviation of the torque ripple on flywheel 1 per sample, N m (>= 0).
+        Standard deviation of the torque ripple on flywheel 1 per sample while it turns (the commutator's: a
+        flywheel at rest does not feel it), N m (>= 0).
     dead_zone : float
         The motor module's dead zone, V (>= 0): a command within it of zero puts out nothing, one beyond it that
         much less (the dead time of its bridge's switching, the same share of every pulse). A constant of the

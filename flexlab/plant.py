@@ -281,7 +281,7 @@ class VirtualLab(Plant):
     command within ``dead_zone`` of zero drives nothing, one beyond it that much
     less), the supply limit on ``u`` and the
     load-current limit on ``z`` (inputs beyond them are clipped, as the motor
-    module would, and counted in :attr:`clipped`), torque ripple (seeded), and the
+    module would, and counted in :attr:`clipped`), torque ripple while flywheel 1 turns (seeded), and the
     measurement chain of the kit: a quantised encoder angle, differenced over
     ``Ts``, then a first-order low-pass with time constant ``T1``.
 
@@ -372,11 +372,15 @@ class VirtualLab(Plant):
         return self._regimes[regime]
 
     def _torques(self, x, w):
-        """Torques on each flywheel except its own friction (arrays or scalars)."""
+        """Torques on each flywheel except its own friction (arrays or scalars), as a stuck flywheel feels them.
+
+        Without the ripple: it is the commutator's as it turns (its brushes sliding from segment to segment), so a
+        flywheel at rest does not feel it, and it does not shake a stuck flywheel loose before the stiction's torque.
+        """
         p = self.lab
         i1, w1, w2, phi = x
         spring = p.f * phi + p.d * (w1 - w2)
-        t1 = p.Kt * i1 - spring - p.Kv1 * w1 + w[2]
+        t1 = p.Kt * i1 - spring - p.Kv1 * w1
         t2 = spring - p.Kv2 * w2 - p.Kt * w[1]
         return t1, t2
 
@@ -797,7 +801,7 @@ class _RigStepper:
             if s1 == 0 or s2 == 0:  # a stuck flywheel breaks away if the torque on it exceeds Ms
                 i1, w1, w2, phi = full_state()
                 spring = f * phi + d * (w1 - w2)
-                if (s1 == 0 and abs(Kt * i1 - spring - Kv1 * w1 + ripple) > Ms) or (
+                if (s1 == 0 and abs(Kt * i1 - spring - Kv1 * w1) > Ms) or (
                         s2 == 0 and abs(spring - Kv2 * w2 - Kt * zc) > Ms):
                     return batch(u, z, standard)
             # the amplifier's dead zone: the same subtraction as the batch engine's (_amplified)

@@ -9,6 +9,7 @@ import pytest
 from scipy.linalg import expm
 
 from flexlab import LabParams, LinearPlant, Plant, ShaftParams, VirtualLab, state_space, transfer_functions
+from flexlab.identification import breakaway_ramp
 
 RNG = np.random.default_rng(20261213)
 
@@ -184,6 +185,32 @@ def test_breakaway_voltage_is_the_dead_zone_and_ms_r_over_kt():
     above = VirtualLab(replace(lab, torque_noise=0.0)).simulate(np.full(3000, 1.05 * breakaway), np.zeros(3000))
     assert np.all(below == 0.0)
     assert np.abs(above).max() > 0.0
+
+
+def _regime_after(lab, u, seed=0):
+    rig = VirtualLab(lab, seed=seed)
+    rig.simulate(u, np.zeros_like(u))
+    return rig.regime
+
+
+def test_the_ripple_does_not_shake_a_stuck_flywheel_loose():
+    # the ripple is the commutator's, as it turns: at rest it is not there, so fifty times the shipped ripple
+    # neither moves the shaft at 99 % of the breakaway voltage nor moves the breakaway of a ramp by a sample
+    lab = LabParams()
+    breakaway = lab.dead_zone + lab.Ms * lab.R / lab.Kt
+    loud = replace(lab, torque_noise=50 * lab.torque_noise)
+    for seed in range(5):
+        assert np.all(VirtualLab(loud, seed=seed).simulate(np.full(3000, 0.99 * breakaway), np.zeros(3000)) == 0.0)
+    u, z = breakaway_ramp()
+    quiet = VirtualLab(replace(lab, torque_noise=0.0))
+    breaks = next(k for k, v in enumerate(u, start=1) if quiet.step(v, 0.0) is not None and quiet.regime[0])
+    for seed in range(5):
+        assert _regime_after(loud, u[:breaks - 1], seed)[0] == 0  # still stuck one sample before ...
+        assert _regime_after(loud, u[:breaks], seed)[0] == 1  # ... and turning at the same sample
+    # ... and while it turns the ripple is there: the speed differs from the quiet rig's
+    assert not np.array_equal(VirtualLab(loud).simulate(np.full(3000, 6.0), np.zeros(3000)),
+                              VirtualLab(replace(lab, torque_noise=0.0)).simulate(np.full(3000, 6.0), np.zeros(3000)))
+
 
 
 def test_steady_state_at_6V_within_5_percent_of_the_model():
