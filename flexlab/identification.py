@@ -165,18 +165,32 @@ def simulated_speed(lab, recording):
     Returns
     -------
     numpy.ndarray
+        Sample by sample as the recording holds its speed: ``y[n]`` measured before ``u[n]`` acts
+        (:func:`flexlab.run_open_loop`).
 
     Examples
     --------
+    A quiet rig with a fine encoder is its own equations exactly:
+
+    >>> from dataclasses import replace
     >>> from flexlab import LabParams, VirtualLab, run_open_loop
-    >>> run = run_open_loop(VirtualLab(), [6.0] * 3000, [0.0] * 3000)
-    >>> float(abs(simulated_speed(LabParams(), run)[-1] - run.y[-1])) < 1.0
+    >>> quiet = replace(LabParams(), torque_noise=0.0, encoder_counts=FINE_ENCODER)
+    >>> run = run_open_loop(VirtualLab(quiet), [6.0] * 1500 + [-3.0] * 1500, [0.0] * 3000)
+    >>> bool(np.array_equal(simulated_speed(quiet, run), run.y))
     True
     """
     from .plant import VirtualLab
 
     quiet = replace(lab, torque_noise=0.0, encoder_counts=FINE_ENCODER)
-    return VirtualLab(quiet).simulate(recording.u, recording.z)
+    return _replayed(VirtualLab(quiet), recording)
+
+
+def _replayed(plant, recording):
+    """The speed ``plant`` measures for a recording's inputs, aligned with the recording's own (the inputs are
+    within the rig's limits: the recording was made on one)."""
+    from .experiment import run_open_loop
+
+    return run_open_loop(plant, recording.u, recording.z, clip=True).y
 
 
 def breakaway_ramp(Ts=1e-3, rate=0.05, top=0.5):
@@ -927,7 +941,7 @@ def prediction_errors(model, response=None, recordings=()):
         else:
             from .plant import LinearPlant
 
-            y = LinearPlant(model, Ts=recording.Ts).simulate(recording.u, recording.z)
+            y = _replayed(LinearPlant(model, Ts=recording.Ts), recording)
         name = recording.metadata.get("profile") or f"recording {k + 1}"
         errors[name] = float(np.sqrt(np.mean((y - recording.y) ** 2)))
     return errors

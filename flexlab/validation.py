@@ -11,12 +11,15 @@ ripple of its own), the model's residuals should hold nothing the model could ha
 
   - **independence** (:func:`independence_test`): the residual's cross-correlation with the past inputs. A
     residual that still follows the input is dynamics the model missed. Each lag's mean product
-    ``ε(t) u(t-τ)`` against its standard error with Newey and West's weights, valid though the residual is coloured and its
-    size depends on the operating point (it is nil at standstill), where the textbook band of independent
-    processes would reject a right model; the band holds all lags together at the test's level;
+    ``ε(t) u(t-τ)`` against its standard error with Newey and West's weights, valid whether or not the residual
+    is coloured, and though its size depends on the operating point (it is nil at standstill), where the
+    textbook band of independent processes would reject a right model; the band holds all lags together at the
+    test's level;
   - **whiteness** (:func:`whiteness_test`): the residual's autocorrelation. An output-error fit (the rig's
-    equations simulated from the input alone, as here) models no noise, and the ripple reaches the speed
-    through the shaft and the filter: its residual is coloured by construction, and this test says so. It is
+    equations simulated from the input alone, as here) models no noise; what the rig's own constants leave on
+    its recordings is mostly the encoder's quantisation, which at the test's spacing (every 20th sample, the
+    speed filter's time constant) is white, so a right model passes and a residual with a pattern in time is
+    dynamics, a delay or friction the model misses (a prediction one sample late fails it by far). It is also
     the test of a model that claims a noise model; for the frequency residuals, which are noise divided by its
     own size, it is the test of the weights.
 

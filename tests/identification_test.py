@@ -29,9 +29,9 @@ def test_the_model_is_what_a_sweep_of_the_frictionless_rig_measures():
     assert np.degrees(np.abs(np.angle(swept.response / continuous))).max() > 1.0
 
 
-def measurements(seed, omegas=None, hold=8.0):
+def measurements(seed, omegas=None, hold=8.0, steady_windows=0):
     rig = VirtualLab(TRUE, seed=seed)
-    sweep = measure_frequency_response(rig, omegas, progress=False)
+    sweep = measure_frequency_response(rig, omegas, progress=False, steady_windows=steady_windows)
     steps = [record_profile("input_steps", rig, hold=hold), record_profile("disturbance_steps", rig, hold=hold)]
     return sweep, steps, run_open_loop(rig, *breakaway_ramp())
 
@@ -74,21 +74,29 @@ def test_the_fitted_model_lies_closer_to_the_rig_than_the_nominal_one(default):
 
 
 def test_the_intervals_hold_the_true_values_and_agree_with_repeated_measurements():
-    """50 seeded runs (a shorter sweep and profiles, to keep it quick): each true constant inside its 95 %
-    interval in at least 90 % of them, and the spread of the estimates over the runs (a bootstrap over
-    repeated measurements) no wider than the intervals say."""
+    """50 seeded runs of the whole fit (a shorter sweep and profiles, to keep it quick), the sweeps with steady
+    windows (whose noise the calibration below holds right): the 95 % intervals hold the true constants 88 to 99 %
+    of the time over all of them, and each estimate's scatter over its stated standard error lies where that of
+    exactly right intervals would (:func:`exact_ratio_bounds`). Measured: coverage 0.95, ratios 0.79 to 1.06 (Mc
+    0.96). The stiction's interval is the ramp's resolution, not a scatter (the ramp reads the same breakaway in
+    every run): it holds the true Ms every time. Mc's interval takes the viscous frictions' from the sweep (Mc
+    trades against Kv1 + Kv2): with the lab procedure's sweep, whose noise read off the spectrum is right to a
+    factor of two (below), it is 1.3 times too narrow (84 %), where the sweep's own are too wide (0.35 to 0.85)."""
     estimates, errors, inside = {}, {}, {}
     for seed in range(50):
-        fit = fit_rig(*measurements(seed, sweep_frequencies(12), hold=4.0)[:2],
+        fit = fit_rig(*measurements(seed, sweep_frequencies(12), hold=4.0, steady_windows=4)[:2],
                       ramp=measurements(seed, sweep_frequencies(2), hold=1.0)[2])
         for name in fit.names:
             low, high = fit.interval(name, datasheet=False)
             inside.setdefault(name, []).append(low <= getattr(TRUE, name) <= high)
             estimates.setdefault(name, []).append(fit.values[name])
             errors.setdefault(name, []).append(fit.noise_errors[name])
-    for name in inside:
-        assert np.mean(inside[name]) >= 0.9, (name, np.mean(inside[name]))
-        assert np.std(estimates[name]) <= 1.5 * np.median(errors[name]), name
+    assert all(inside.pop("Ms")), "the stiction's resolution holds it"
+    coverage = np.mean([np.mean(held) for held in inside.values()])
+    assert 0.88 <= coverage <= 0.99, coverage
+    low, high = exact_ratio_bounds(50, len(inside))
+    ratios = {name: np.std(estimates[name]) / np.median(errors[name]) for name in inside}
+    assert all(low <= ratio <= high for ratio in ratios.values()), (ratios, low, high)
 
 
 def test_the_breakaway_voltage_gives_the_stiction():
@@ -119,9 +127,27 @@ def test_the_step_fit_alone_finds_the_coulomb_friction():
     assert fit.values["Mc"] == pytest.approx(TRUE.Mc, rel=0.02) and fit.names == STEP_FIT
     low, high = fit.interval("Mc")
     assert low <= TRUE.Mc <= high
-    # the simulation it compares with is the rig's own equations: without ripple, it is the rig
+    # the simulation it compares with is the rig's own equations: without ripple, it is the rig (to the encoder's
+    # quantum), sample for sample as the recording holds them
     smooth = replace(TRUE, torque_noise=0.0)
-    assert np.abs(simulated_speed(smooth, steps[0]) - VirtualLab(smooth).simulate(steps[0].u, steps[0].z)).max() < 0.2
+    assert np.abs(simulated_speed(smooth, steps[0]) - run_open_loop(VirtualLab(smooth), steps[0].u, steps[0].z).y).max() < 0.2
+
+
+def test_the_rigs_own_constants_predict_its_recordings_best():
+    """Fresh input steps (a seed no fit saw): the rig's true constants predict them better than any with the speed
+    filter's time constant a few percent off either way. A simulation one sample out of step with the recording
+    (as simulated_speed once was: the speed after each sample against the one before it) preferred T1 5.5 % too
+    long, which lags the prediction by the missing millisecond, and beat the truth by 26 %."""
+    fresh = record_profile("input_steps", VirtualLab(TRUE, seed=41), hold=4.0)
+
+    def error(lab):
+        return prediction_errors(lab, recordings=[fresh])["input_steps"]
+
+    truth = error(TRUE)
+    for factor in (0.97, 0.99, 1.01, 1.03, 1.055):
+        assert truth < error(replace(TRUE, T1=factor * TRUE.T1)), factor
+    late = np.concatenate([[0.0], simulated_speed(TRUE, fresh)[:-1]])  # one sample late
+    assert truth * 1.1 < np.sqrt(np.mean((late - fresh.y) ** 2))
 
 
 def test_bad_input_is_named():

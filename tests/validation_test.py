@@ -72,17 +72,18 @@ def test_the_independence_test_finds_the_input_left_in_the_residual_at_its_lag()
 
 
 def test_a_right_model_passes_on_fresh_data_and_a_wrong_friction_fails():
-    """The rig's fresh input steps (a seed no fit saw): the true constants leave a residual independent of u
-    (three seeds), Coulomb friction 10 % too high does not. The output-error residual is coloured (no noise
-    model: the ripple reaches y through the shaft and the filter), and the whiteness test says so."""
+    """The rig's fresh input steps (a seed no fit saw): the true constants leave a residual independent of u and
+    white (three seeds: what is left is the encoder's quantisation, white at the tests' 20 ms spacing), Coulomb
+    friction 10 % too high fails both. Measured: whiteness 20 to 34 against its bound 44, the wrong friction's
+    77 000."""
     for seed in (11, 12, 13):
         fresh = record_profile("input_steps", VirtualLab(TRUE, seed=seed), hold=8.0)
         independence, whiteness = residual_tests(TRUE, fresh)
         assert independence.passed, (seed, str(independence))
-        assert not whiteness.passed
+        assert whiteness.passed, (seed, str(whiteness))
         assert independence.Ts == pytest.approx(0.02) and independence.lags[-1] == 25
         high = replace(TRUE, Mc=1.1 * TRUE.Mc, Ms=max(TRUE.Ms, 1.1 * TRUE.Mc))
-        assert not residual_tests(high, fresh)[0].passed, seed
+        assert not any(test.passed for test in residual_tests(high, fresh)), seed
     assert "independence of the residual from the past inputs: passes" in str(independence)
 
 
