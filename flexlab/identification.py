@@ -67,7 +67,8 @@ from .params import DATASHEET_TOLERANCE
 
 __all__ = ["FREQUENCY_FIT", "STEP_FIT", "IDENTIFIABLE", "FitError", "measured_response", "simulated_speed",
            "breakaway_ramp", "breakaway_voltage", "stiction_from_ramp", "Fit", "Estimate", "starting_point",
-           "start_from_response", "point_uncertainty", "fit_frequency_response", "fit_step_responses", "fit_rig", "prediction_errors"]
+           "start_from_response", "point_uncertainty", "fit_frequency_response", "fit_step_responses", "fit_rig", "prediction_errors",
+           "prediction_spread"]
 
 #: The constants fitted to a frequency response by default.
 FREQUENCY_FIT = ("J1", "J2", "f", "d", "Kv1", "Kv2", "T1")
@@ -902,6 +903,47 @@ def fit_rig(response, recordings, ramp=None, lab=None, datasheet=DATASHEET_TOLER
     noise = block_diag(held.noise_covariance, steps.noise_covariance)  # the step fit's block holds what it took
     return _fit(steps.lab, names, [*held.values.values(), *steps.values.values()], {**frequency.rms, **steps.rms},
                 noise, frequency.notes + steps.notes, held.datasheet, np.vstack([held.sensitivity, steps.sensitivity]))
+
+
+def prediction_spread(fit, omega):
+    """How far the response a fit predicts would scatter over repeated measurements of one rig, at ``omega``.
+
+    The fit's constants scatter as its noise covariance says (:attr:`Fit.noise_covariance`: calibrated, issue
+    31.1); to first order (the delta method) the predicted ``measured_response`` scatters with the standard
+    deviation ``sqrt(j C j^H)`` at each frequency, ``j`` its derivatives by the constants. The yardstick of a
+    prediction that is as good as the fit's: constants from an estimator that scatters more than this fit's lie
+    further out, constants that are wrong much further.
+
+    Parameters
+    ----------
+    fit : Fit
+        Of (at least) the sweep's constants.
+    omega : array_like
+        Frequencies, rad/s.
+
+    Returns
+    -------
+    numpy.ndarray
+        The standard deviation of the predicted complex response at each frequency, rad/s per V.
+
+    Examples
+    --------
+    >>> from flexlab import LabParams
+    >>> lab = LabParams()
+    >>> fit = Fit(lab, ("J1",), {"J1": lab.J1}, {"J1": 1e-3 * lab.J1}, {}, np.array([[(1e-3 * lab.J1) ** 2]]))
+    >>> slope = (measured_response(replace(lab, J1=lab.J1 * (1 + 1e-6)), [8.0]) - measured_response(lab, [8.0])) / 1e-6
+    >>> bool(np.isclose(prediction_spread(fit, [8.0])[0], 1e-3 * abs(slope[0]), rtol=1e-4))
+    True
+    """
+    omega = np.atleast_1d(np.asarray(omega, dtype=float))
+    base = measured_response(fit.lab, omega)
+    steps = {name: 1e-6 * (abs(fit.values[name]) or 1.0) for name in fit.names}
+    jac = np.column_stack([(measured_response(replace(fit.lab, **{name: fit.values[name] + h}), omega) - base) / h
+                           for name, h in steps.items()])
+    covariance = np.asarray(fit.noise_covariance, dtype=float)
+    variance = (np.einsum("ij,jk,ik->i", jac.real, covariance, jac.real)
+                + np.einsum("ij,jk,ik->i", jac.imag, covariance, jac.imag))
+    return np.sqrt(np.maximum(variance, 0.0))
 
 
 def prediction_errors(model, response=None, recordings=()):

@@ -198,11 +198,15 @@ def _own_sweep_fit(weight):
     return _with_the_frictions(lab_at(solution.x))
 
 
-#: Valid estimators besides the notebook's, which predict fresh data of every rig variant as well as it (the
-#: fresh sweep's RMS error 0.5 to 1.3 times the reference's over 20 variants): the pack's fit with its points'
-#: noise floored lower (``tolerance=1e-4``), and a student's own least squares of the complex error, unweighted
+#: Valid estimators besides the notebook's, which predict fresh data of every rig variant as well as it (on the
+#: fresh sweep within a few times the scatter of the pack's own prediction: policy.SCATTER_FACTOR): the pack's
+#: fit with its points' noise floored lower (``tolerance=1e-4``), and a student's own least squares of the
+#: complex error, unweighted, weighted by each point's spread (which measures the settling transient more than
+#: the noise) or by 1/|G| (a relative error)
 OWN12 = {"floor 1e-4": _with_the_frictions(fit_frequency_response(DATA12["sweep"], tolerance=1e-4).lab),
-         "unweighted": _own_sweep_fit(1.0)}
+         "unweighted": _own_sweep_fit(1.0),
+         "spread-weighted": _own_sweep_fit(np.maximum(DATA12["sweep"].spread, 1e-6) * np.abs(DATA12["sweep"].response)),
+         "relative": _own_sweep_fit(np.abs(DATA12["sweep"].response))}
 FASTEST = fastest_design()
 SLOW = PI(0.001, 0.01)
 
@@ -296,6 +300,10 @@ CORPUS = [
     (12, {"fitted": {k: float(f"{v:.7g}") for k, v in FITTED12.items()}, **DATA12}, {"fitted": 1}),
     (12, {"fitted": OWN12["floor 1e-4"], **DATA12}, {"fitted": 1}),
     (12, {"fitted": OWN12["unweighted"], **DATA12}, {"fitted": 1}),
+    (12, {"fitted": OWN12["spread-weighted"], **DATA12}, {"fitted": 1}),
+    (12, {"fitted": OWN12["relative"], **DATA12}, {"fitted": 1}),
+    # a viscous friction 20 % off: far beyond the scatter of any valid estimator, still far closer than nominal
+    (12, {"fitted": {**FITTED12, "Kv1": 1.2 * FITTED12["Kv1"]}, **DATA12}, {"fitted": 0.5}),
     (12, {"fitted": NOMINAL12, **DATA12}, {"fitted": 0}),
     (12, {"fitted": NOTHING_FITTED12, **DATA12}, {"fitted": 0}),
     (12, {"fitted": {**FITTED12, "J1": 2 * FITTED12["J1"]}, **DATA12}, {"fitted": 0}),

@@ -550,3 +550,18 @@ def test_the_data_sheet_widens_the_intervals_and_moves_nothing_else():
 def test_bad_data_sheet_tolerances_are_named(sweep16, datasheet, said):
     with pytest.raises(ValueError, match=said):
         fit_frequency_response(sweep16, datasheet=datasheet)
+
+
+def test_the_prediction_spread_is_what_the_constants_scatter_makes_of_the_response():
+    """A second opinion by Monte Carlo: 2000 sets of constants drawn from the fit's noise covariance, their
+    responses' standard deviation at each frequency against the delta method's (2000 draws tell it to 1.6 %)."""
+    from flexlab.identification import prediction_spread
+
+    omegas = sweep_frequencies(12)
+    fit = fit_frequency_response(measure_frequency_response(VirtualLab(TRUE, seed=4), omegas, progress=False),
+                                 datasheet=None)
+    draws = np.random.default_rng(0).multivariate_normal([fit.values[n] for n in fit.names], fit.noise_covariance,
+                                                         2000)
+    responses = np.array([measured_response(replace(fit.lab, **dict(zip(fit.names, d))), omegas) for d in draws])
+    scatter = np.sqrt(np.mean(np.abs(responses - responses.mean(axis=0)) ** 2, axis=0))
+    assert prediction_spread(fit, omegas) == pytest.approx(scatter, rel=0.06)

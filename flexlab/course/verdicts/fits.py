@@ -11,7 +11,7 @@ import numpy as np
 
 from ..text import quoted
 from .encoding import describe, error
-from .policy import FIT_FACTOR, FIT_SAMPLES
+from .policy import FIT_FACTOR, FIT_SAMPLES, SCATTER_FACTOR
 from .recordings import decode_recording
 from .sweeps import decode_sweep, replayed_sweep
 from .verdict import Verdict, right, unreadable, wrong
@@ -141,8 +141,9 @@ def judge_fitted(name, data, others, context, data_names):
 
     The rig is measured anew (:func:`fresh_measurements`: data no fit has seen); the answer's prediction
     errors there are compared with those of the pack's own fit of the student's (verified) measurements: within
-    :data:`.policy.FIT_FACTOR` of them on every measurement, and the stiction where a ramp finds the breakaway,
-    full points; three times closer than the nominal model, half. The constants that ship with the pack earn
+    :data:`.policy.FIT_FACTOR` of them on every measurement (on the sweep, or within :data:`.policy.SCATTER_FACTOR`
+    times the scatter of the pack's own prediction beyond them: the margin of an estimator less efficient than
+    the pack's), and the stiction where a ramp finds the breakaway, full points; three times closer than the nominal model, half. The constants that ship with the pack earn
     nothing: the grader's rig is another (:meth:`flexlab.LabParams.variant`). Constants handed in as a dict are
     judged alike, with a note that the notebook's later cells need a LabParams.
     """
@@ -177,7 +178,7 @@ def _nothing_fitted(values):
 def _judge_fitted(name, data, others, context, data_names):
     from dataclasses import replace
 
-    from ...identification import FitError, fit_rig, prediction_errors
+    from ...identification import FitError, fit_rig, prediction_errors, prediction_spread
 
     lab, values = _read_constants(name, data)
     if lab is None:
@@ -207,12 +208,17 @@ def _judge_fitted(name, data, others, context, data_names):
         return prediction_errors(candidate, sweep, recordings)
 
     theirs, ours, nominal = errors(lab), errors(pack.lab), errors(context.params)
-    shown = ", ".join(f"{k} {theirs[k]:.3g} (the pack's fit {ours[k]:.3g})" for k in theirs)
-    worse = [k for k in theirs if not theirs[k] <= FIT_FACTOR * ours[k]]
+    allowed = {k: FIT_FACTOR * ours[k] for k in ours}
+    scatter = math.sqrt(float(np.mean(prediction_spread(pack, sweep.omega) ** 2)))
+    allowed["frequency"] = max(allowed["frequency"], math.hypot(ours["frequency"], SCATTER_FACTOR * scatter))
+    margin = (f"at most {FIT_FACTOR:g} times its errors, on the sweep {SCATTER_FACTOR:g} times the scatter of its own "
+              "prediction beyond them")
+    shown = ", ".join(f"{k} {theirs[k]:.3g} (the pack's fit {ours[k]:.3g}, at most {allowed[k]:.3g})" for k in theirs)
+    worse = [k for k in theirs if not theirs[k] <= allowed[k]]
     if not worse and _breaks_away_where_the_rig_does(lab, ramp):
         return right(f"{name} predicts fresh measurements of the rig (a new sweep, both step profiles and a "
                      f"breakaway ramp, which no fit has seen) as well as the pack's own fit of your data (RMS errors: "
-                     f"{shown}; at most {FIT_FACTOR:g}x).")
+                     f"{shown}; {margin}).")
     if not worse:
         return Verdict(False, f"{name} predicts fresh measurements of the rig as well as the pack's own fit of your "
                               "data, but its stiction Ms does not put the breakaway where the rig breaks loose from "
@@ -234,14 +240,14 @@ def _judge_fitted(name, data, others, context, data_names):
         return abs(getattr(lab, key) - pack.values[key]) > 3 * max(pack.noise_errors.get(key, 0.0),
                                                                     1e-6 * abs(pack.values[key]))
 
-    def badness(candidate):  # how many times the pack's errors, summed over the measurements it misses
-        return sum(errors(candidate)[k] / ours[k] for k in worse)
+    def badness(candidate):  # how many times what is allowed, summed over the measurements it misses
+        return sum(errors(candidate)[k] / allowed[k] for k in worse)
 
     suspects = [k for k in pack.names if differs(k)] or list(pack.names)
     culprit = min(suspects, key=lambda k: badness(with_the_packs(k)))
     high = getattr(lab, culprit) > pack.values[culprit]
     said = (f"{name} predicts fresh measurements of the rig ({', '.join(worse)}) less well than the pack's own fit of "
-            f"your data (at most {FIT_FACTOR:g} times its errors). What mends it most is {culprit}: yours is "
+            f"your data ({margin}). What mends it most is {culprit}: yours is "
             f"{'above' if high else 'below'} what your data say")
     if all(theirs[k] * 3 <= nominal[k] for k in theirs):
         return Verdict(False, said + " (still three times closer than the nominal model: half the points).", 0.5,

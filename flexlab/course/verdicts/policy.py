@@ -50,7 +50,7 @@ import math
 from ...pi import FAST_DESIGN_SHARE, FIGURE_PRECISION  # the design criteria's own precision: re-exported here
 
 __all__ = ["MAGNITUDE_TOLERANCE", "PHASE_TOLERANCE", "EXTRA_DAMPING", "BAND", "VERIFY_BUDGET", "REPLAY_BOUNDS",
-           "MAX_STATES", "PARAMETER_SETS", "ROUND_OFF_ROOT", "REAL_RIG_TOLERANCE", "FIT_FACTOR", "FIT_SAMPLES",
+           "MAX_STATES", "PARAMETER_SETS", "ROUND_OFF_ROOT", "REAL_RIG_TOLERANCE", "FIT_FACTOR", "SCATTER_FACTOR", "FIT_SAMPLES",
            "RECORDING_SAMPLES", "FAST_DESIGN_SHARE", "FIGURE_PRECISION", "figures_close", "same_figures"]
 
 
@@ -101,6 +101,14 @@ REAL_RIG_TOLERANCE = 0.3
 #: the notebook does, each on measurements of their own, all earn full points, and the worst of them uses more
 #: than half of this margin.
 FIT_FACTOR = 1.5
+
+#: Task 12, on the fresh sweep, whose noise is so small that the pack's fit predicts it to the noise: fitted
+#: constants are right as well when their error lies within this many times the scatter of the pack's own
+#: prediction (:func:`flexlab.identification.prediction_spread`, from its calibrated covariance) beyond the
+#: pack's error. A valid estimator that uses the data less efficiently (the points unweighted, or weighted by
+#: their spread or by 1/|G|) predicts up to four times that scatter away over ten rig variants; constants 5 % off
+#: on a viscous friction lie 14 to 38 times away, 1 % off on an inertia or the spring 160 to 440 times.
+SCATTER_FACTOR = 10.0
 
 #: The most recorded samples the grader fits (every step of a fit simulates them all): three times the default
 #: profiles' 104 000.

@@ -11,7 +11,7 @@ import pytest
 
 from flexlab.course.verdicts import policy
 from flexlab.course.verdicts.policy import (BAND, EXTRA_DAMPING, FAST_DESIGN_SHARE, FIT_FACTOR, MAGNITUDE_TOLERANCE,
-                                            PHASE_TOLERANCE, REAL_RIG_TOLERANCE, RECORDING_SAMPLES, REPLAY_BOUNDS,
+                                            PHASE_TOLERANCE, REAL_RIG_TOLERANCE, SCATTER_FACTOR, RECORDING_SAMPLES, REPLAY_BOUNDS,
                                             VERIFY_BUDGET, same_figures)
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -60,7 +60,8 @@ def test_the_design_share_the_budget_and_the_replay_bounds_are_stated_as_the_con
 def test_the_real_rig_and_fit_margins_are_stated_as_the_constants_are():
     readme = _readme()
     assert f"within {_percent(REAL_RIG_TOLERANCE)} RMS of the model's prediction" in readme
-    assert f"(within {FIT_FACTOR:g}x, the stiction" in readme
+    assert f"within {FIT_FACTOR:g} times its errors, and on the sweep" in readme
+    assert f"within {SCATTER_FACTOR:g} times the scatter of the pack's own prediction" in readme
 
 
 def test_the_rig_variants_spread_is_stated_as_the_constant_is():
