@@ -74,6 +74,10 @@ __all__ = ["FREQUENCY_FIT", "STEP_FIT", "IDENTIFIABLE", "FitError", "measured_re
 FREQUENCY_FIT = ("J1", "J2", "f", "d", "Kv1", "Kv2", "T1")
 #: The constants fitted to step recordings by default.
 STEP_FIT = ("Mc",)
+#: Where the step fit stops: a relative change of its constants this small (a hundredth of Mc's standard error,
+#: about 6e-4): each of its steps simulates every recording, and scipy's 1e-8 took twice as many for digits
+#: that mean nothing.
+STEP_TOLERANCE = 1e-5
 #: A weighted residual this many times its expected size (1 when the model explains the data) is a model that
 #: does not fit: the wrong data, or a wrong minimum.
 MISFIT = 3.0
@@ -456,7 +460,7 @@ def _check_names(names):
 _BOUNDS = (1e-3, 1e3)  # each constant between a thousandth and a thousand times its start
 
 
-def _solve(residual, names, start, smooth=False):
+def _solve(residual, names, start, smooth=False, tolerance=1e-8):
     """least_squares on the constants scaled by their starting values (so every unknown is about 1).
 
     Returns the solution, the constants and the residual's Jacobian at them (in the scaled unknowns).
@@ -472,7 +476,8 @@ def _solve(residual, names, start, smooth=False):
     """
     from scipy.optimize import least_squares
 
-    solution = least_squares(residual, np.ones(len(names)), x_scale="jac", bounds=_BOUNDS, diff_step=1e-3)
+    solution = least_squares(residual, np.ones(len(names)), x_scale="jac", bounds=_BOUNDS, diff_step=1e-3,
+                             xtol=tolerance, ftol=tolerance)
     pinned = [n for n, x in zip(names, solution.x) if not _BOUNDS[0] * 1.001 < x < _BOUNDS[1] / 1.001]
     if pinned:
         raise FitError(f"the fit ended with {', '.join(pinned)} at the edge of its range (a thousandth or a "
@@ -809,7 +814,8 @@ def fit_step_responses(recordings, lab, names=STEP_FIT, every=20, correlation_ti
     def speeds_error(fitted):
         return np.concatenate([(simulated_speed(fitted, r) - r.y)[::every] for r in recordings])
 
-    solution, values, jac = _solve(lambda scale: speeds_error(candidate(zip(names, scale * start))), names, start)
+    solution, values, jac = _solve(lambda scale: speeds_error(candidate(zip(names, scale * start))), names, start,
+                                   tolerance=STEP_TOLERANCE)
     fitted = candidate(zip(names, values))
     jac = jac / start  # per unit of each constant
     lags = int(math.ceil(correlation_time / (every * lab.Ts)))
@@ -851,7 +857,7 @@ def _check_recording(k, recording, lab):
                        "from rest, as record_profile and run_open_loop record")
 
 
-def fit_rig(response, recordings, ramp=None, lab=None, datasheet=DATASHEET_TOLERANCE):
+def fit_rig(response, recordings, ramp=None, lab=None, datasheet=DATASHEET_TOLERANCE, carry=True):
     """Fit the rig in turn: the frequency response, the breakaway (if a ramp is given), the step recordings.
 
     Parameters
@@ -867,6 +873,10 @@ def fit_rig(response, recordings, ramp=None, lab=None, datasheet=DATASHEET_TOLER
         The starting point; default :func:`starting_point`.
     datasheet : dict or None
         The data sheet's tolerances carried into the intervals (:func:`fit_frequency_response`).
+    carry : bool
+        Carry the uncertainty of the constants the steps take from the sweep (and the ramp) into the steps'
+        intervals (default). False leaves those intervals the steps' own noise, a simulation per constant
+        cheaper: for whoever needs the estimates only.
 
     Returns
     -------
@@ -898,7 +908,8 @@ def fit_rig(response, recordings, ramp=None, lab=None, datasheet=DATASHEET_TOLER
         held = _fit(replace(fitted, Ms=Ms, Mc=min(fitted.Mc, Ms)), frequency.names + ("Ms",),
                     [*frequency.values.values(), Ms], frequency.rms, noise, frequency.notes, frequency.datasheet,
                     np.vstack([frequency.sensitivity, by_sheet]))
-    steps = fit_step_responses(recordings, held.lab, given=held)
+    steps = fit_step_responses(recordings, held.lab, given=held) if carry else fit_step_responses(
+        recordings, held.lab, datasheet=held.datasheet or None)
     names = held.names + steps.names
     noise = block_diag(held.noise_covariance, steps.noise_covariance)  # the step fit's block holds what it took
     return _fit(steps.lab, names, [*held.values.values(), *steps.values.values()], {**frequency.rms, **steps.rms},

@@ -565,3 +565,14 @@ def test_the_prediction_spread_is_what_the_constants_scatter_makes_of_the_respon
     responses = np.array([measured_response(replace(fit.lab, **dict(zip(fit.names, d))), omegas) for d in draws])
     scatter = np.sqrt(np.mean(np.abs(responses - responses.mean(axis=0)) ** 2, axis=0))
     assert prediction_spread(fit, omegas) == pytest.approx(scatter, rel=0.06)
+
+
+def test_a_fit_that_does_not_carry_the_sweeps_uncertainty_gives_the_same_estimates(default):
+    """carry=False (the grader's, which needs the estimates only): the same constants, the sweep's intervals
+    the same, and the steps' own noise alone in Mc's, which carrying the viscous frictions' can only widen."""
+    sweep, steps, ramp, fit = default
+    bare = fit_rig(sweep, steps, ramp=ramp, carry=False)
+    assert bare.names == fit.names and bare.values == fit.values
+    for name in FREQUENCY_FIT:
+        assert bare.noise_errors[name] == fit.noise_errors[name], name
+    assert 0 < bare.noise_errors["Mc"] < fit.noise_errors["Mc"]

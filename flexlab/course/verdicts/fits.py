@@ -195,9 +195,9 @@ def _judge_fitted(name, data, others, context, data_names):
     if problem is not None:
         return problem
     context.charge()
-    try:  # without the data sheet: it leaves the values and noise errors read here as they are, and its
-        # intervals' columns would cost a simulation each
-        pack = fit_rig(*measured, datasheet=None)
+    try:  # without the data sheet and what the sweep's uncertainty does to the steps': they leave the values
+        # and the sweep's noise errors read here as they are, and would cost a simulation per constant
+        pack = fit_rig(*measured, datasheet=None, carry=False)
     except FitError as exc:  # genuine data (verified above) the pack cannot fit: say why, never guess
         return wrong(f"{name} cannot be judged: the pack's own fit of your measurements refuses them ({exc}). "
                      "Measure with the defaults.", "data not fittable")
