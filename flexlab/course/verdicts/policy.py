@@ -98,8 +98,8 @@ REAL_RIG_TOLERANCE = 0.3
 #: Task 12: fitted constants are right when they predict every measurement within this factor of the RMS error
 #: of the pack's own fit of the same data (half the points when they still beat the nominal model threefold).
 #: Held against the scatter it must allow (tests/course/verdicts/fits_test.py): students who measure and fit as
-#: the notebook does, each on measurements of their own, all earn full points, and the worst of them uses more
-#: than half of this margin.
+#: the notebook does, each on measurements of their own, all earn full points, their errors within 1.1 times the
+#: reference's (which fits the same data). On the sweep the margin is the pack's own scatter (SCATTER_FACTOR).
 FIT_FACTOR = 1.5
 
 #: Task 12, on the fresh sweep, whose noise is so small that the pack's fit predicts it to the noise: fitted
