@@ -10,8 +10,8 @@ holds this list to the tree and to the imports):
 3. :mod:`.authoring` (headless runs, the student version and workspace, the written questions, the edition);
 4. :mod:`.records` (grades.csv and its journal, the feedback pages, the class and its times, the LMSs'
    downloads, exports and import files, the marking sheet and the gradebook);
-5. :mod:`.grading` (locks and uid ranges, the sandbox and its system-call filter, the relay, one sandboxed run,
-   the submissions and their shards, a batch on the grader's rig).
+5. :mod:`.grading` (locks and uid ranges, the sandbox, its zygote and system-call filter, the relay, one
+   sandboxed run, the submissions and their shards, a batch on the grader's rig).
 
 Nothing here is imported by ``import flexlab`` except, on first use, :func:`flexlab.check`.
 """

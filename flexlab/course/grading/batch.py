@@ -1,7 +1,8 @@
 """Batch grading of submitted notebooks: ``flexlab grade``.
 
-Each submission runs in a fresh kernel of its own inside a sandbox
-(:mod:`flexlab.course.grading.sandbox`); the kernel writes the task's answers after every cell, and
+Each submission runs in a fresh kernel of its own, forked in its student's sandbox
+(:mod:`flexlab.course.grading.sandbox`) by a zygote that imported the pack once for all their notebooks
+(:mod:`flexlab.course.grading.zygote`), which run one after the other, in the order of their tasks; the kernel writes the task's answers after every cell, and
 the grader judges them in its own process (:mod:`flexlab.course.verdicts.answers`), so nothing a
 notebook prints or does to its own files carries weight. Submissions are only read, and never
 through a link: a symbolic link (or anything but a regular file or folder) among them is refused
@@ -232,6 +233,7 @@ class _Batch:
         self.interrupted = False
         self.stop_signal = None  # the signal that stopped the batch, if one did
         self.runs = set()  # kernels alive now
+        self.sandboxes = set()  # students' sandboxes open now (their zygotes)
         self.designs = {}  # student -> the task-7 design their 07 notebook produced in this batch (or None)
         self.awaited = {}  # student -> set once their 07 notebook is graded
 
@@ -323,11 +325,9 @@ class _Batch:
         return Grade(submission.student, submission.path, submission.task, 0.0, 0.0, "invalid", reason,
                      _feedback_name(submission), sha256=sha, counted=submission.counted)
 
-    def prepare(self, submission, slot):
-        """Read and check a submission; start its kernel ahead. Returns (Grade or None, state)."""
+    def prepare(self, submission):
+        """Read and check a submission. Returns (Grade or None, state): a Grade when it is not run at all."""
         from ..verdicts.answers import ANSWERS
-        from .execution import KernelRun
-        from .sandbox import Sandbox
 
         if submission.problem:  # a link, a special file, no task, not counted: not read at all
             return self.invalid(submission, submission.problem), None
@@ -349,66 +349,93 @@ class _Batch:
             notes.append(f"the notebook's metadata says task {claimed}; graded as task {submission.task}, from its name")
         parsed, unreadable = _parsed_results(results)
         notes += [note for note in (problem, unreadable) if note]
-        scratch = self.scratch_root / f"{slot:03d}"
-        shutil.rmtree(scratch, ignore_errors=True)
-        seed = self.rig_variant(submission.student)
-        sandbox = Sandbox(scratch, self.limits, slot, self.sandboxed, self.uid_base,
-                          {RIG_VARIANT_ENV: None if seed is None else str(seed)})
-        try:
-            sandbox.prepare()
-            (scratch / "submission.ipynb").write_bytes(data)
-            if results is not None:
-                (scratch / RESULTS_FILE).write_bytes(results)  # the student's own hand-over between tasks
-            sandbox.give_to_kernel()
-            run = KernelRun(sandbox, submission.task, self.output_limit)
-        except BaseException:
-            sandbox.cleanup()  # its mount and cgroups, now
-            raise
-        self.runs.add(run)
-        run.start()
         max_score = float(sum(a.points for a in ANSWERS.get(submission.task, ())))
-        return None, {"nb": nb, "sha": sha, "sandbox": sandbox, "run": run, "notes": notes, "max": max_score,
-                      "results": parsed}
+        return None, {"nb": nb, "data": data, "results_bytes": results, "sha": sha, "notes": notes,
+                      "max": max_score, "results": parsed}
 
-    def prepare_safely(self, submission, slot):
+    def prepare_safely(self, submission):
         """:meth:`prepare`, with a failure of the grader's own becoming that submission's error."""
         try:
-            return self.prepare(submission, slot)
+            return self.prepare(submission)
         except Exception as exc:  # never lose the batch to one submission
             return Grade(submission.student, submission.path, submission.task, 0.0, 0.0, "error",
                          f"the grader could not prepare its run ({type(exc).__name__}: {exc})",
                          _feedback_name(submission)), None
 
-    async def finish(self, submission, state):
-        """Run a prepared submission, judge its answers, clean up; return its Grade."""
-        from ..verdicts.answers import ANSWERS, evaluate, task7_design
+    async def open_sandbox(self, slot, student):
+        """A student's sandbox, its zygote started (its imports done once for all their notebooks)."""
+        from .sandbox import Sandbox
 
-        run, sandbox, nb = state["run"], state["sandbox"], state["nb"]
+        seed = self.rig_variant(student)
+        folder = self.scratch_root / f"{slot:03d}"
+        shutil.rmtree(folder, ignore_errors=True)
+        sandbox = Sandbox(folder, self.limits, slot, self.sandboxed, self.uid_base,
+                          {RIG_VARIANT_ENV: None if seed is None else str(seed)})
+        self.sandboxes.add(sandbox)
+        try:
+            sandbox.prepare()
+            await sandbox.start()
+        except BaseException:
+            await self.close_sandbox(sandbox)
+            raise
+        return sandbox
+
+    async def close_sandbox(self, sandbox):
+        await sandbox.stop()
+        sandbox.cleanup()
+        self.sandboxes.discard(sandbox)
+
+    async def run(self, submission, state, sandbox):
+        """Run a prepared submission in a kernel the student's sandbox forks; return (outcome, answers, notes).
+
+        The kernel is stopped and its folder gone when this returns: the sandbox is ready for the next notebook
+        while this one is judged (:meth:`judge`).
+        """
+        from ..verdicts.answers import task7_design
+        from .execution import KernelRun
+
         notes = list(state["notes"])
+        folder = sandbox.run_folder()
+        run = None
         try:
             import copy
 
-            outcome = await run.execute(copy.deepcopy(nb), self.timeout, self.output_limit,
+            (folder.scratch / "submission.ipynb").write_bytes(state["data"])
+            if state["results_bytes"] is not None:  # the student's own hand-over between tasks
+                (folder.scratch / RESULTS_FILE).write_bytes(state["results_bytes"])
+            folder.give_to_kernel()
+            run = KernelRun(folder, submission.task, self.output_limit)
+            self.runs.add(run)
+            outcome = await run.execute(copy.deepcopy(state["nb"]), self.timeout, self.output_limit,
                                         stopping=lambda: self.interrupted, notebook_timeout=self.notebook_timeout)
             await run.stop()
-            forms, problem = _load_answers(sandbox)
-            if problem:
-                notes.append(problem)
-            results, design = [], None
-            if submission.task == 7:  # the design this notebook produces, for the student's task 10 in this batch
-                design = task7_design(None, forms)
-                self.designs[submission.student] = design
-            elif submission.task == 10:
-                design = await self.task7_design_for(submission.student, state["results"], notes)
-            if ANSWERS.get(submission.task):
-                loop = asyncio.get_running_loop()
-                results = await loop.run_in_executor(None, partial(
-                    evaluate, submission.task, forms, None, self.verify_budget, state["results"], self.allow_real_rig,
-                    design=design if submission.task == 10 else None, rig=self.rig_of(submission.student)))
+            forms, problem = _load_answers(folder)
         finally:
-            await run.stop()
-            self.runs.discard(run)
-            sandbox.cleanup()
+            if run is not None:
+                await run.stop()
+                self.runs.discard(run)
+            folder.cleanup()
+        if problem:
+            notes.append(problem)
+        if submission.task == 7:  # the design this notebook produces, for the student's task 10 in this batch
+            self.designs[submission.student] = task7_design(None, forms)
+        return outcome, forms, notes
+
+    async def judge(self, submission, state, ran):
+        """Judge the answers of a run (in the grader's threads, beside the student's next kernel); its Grade."""
+        from ..verdicts.answers import ANSWERS, evaluate
+
+        outcome, forms, notes = ran
+        results, design = [], None
+        if submission.task == 7:
+            design = self.designs.get(submission.student)
+        elif submission.task == 10:
+            design = await self.task7_design_for(submission.student, state["results"], notes)
+        if ANSWERS.get(submission.task):
+            loop = asyncio.get_running_loop()
+            results = await loop.run_in_executor(None, partial(
+                evaluate, submission.task, forms, None, self.verify_budget, state["results"], self.allow_real_rig,
+                design=design if submission.task == 10 else None, rig=self.rig_of(submission.student)))
         score = float(sum(r.score for r in results))
         reason = outcome.reason
         if outcome.status == "ok" and results:
@@ -418,7 +445,7 @@ class _Batch:
             reason = "; ".join([reason] + notes) if reason else "; ".join(notes)
         return Grade(submission.student, submission.path, submission.task, score, state["max"], outcome.status,
                      reason, _feedback_name(submission), _result_records(results),
-                     _written_records(nb, submission.task), notes, state["sha"],
+                     _written_records(state["nb"], submission.task), notes, state["sha"],
                      design=list(design) if submission.task == 7 and design else None)
 
     async def task7_design_for(self, student, results, notes):
@@ -448,8 +475,13 @@ class _Batch:
     async def grade_all(self, submissions, done_keys):
         from tqdm.auto import tqdm
 
-        # every task-7 notebook before any task 10: a task 10 waits for its student's 07, which never waits
-        queue = sorted((s for s in submissions if s.key not in done_keys), key=lambda s: s.task != 7)
+        # a student's notebooks one after the other, in the order of their tasks, in one sandbox: their 07 is
+        # graded before their 10, which is judged against the design it produces
+        queue = [s for s in submissions if s.key not in done_keys]
+        groups = {}
+        for submission in queue:
+            groups.setdefault(submission.student or ("", submission.key), []).append(submission)
+        pending = [(group[0].student, sorted(group, key=lambda s: s.task)) for group in groups.values()]
         for key in done_keys:
             grade = self.grades.get(key)
             if grade is not None and grade.task == 7 and grade.counted:
@@ -460,44 +492,70 @@ class _Batch:
             if student in self.awaited:
                 self.awaited[student].set()
         bar = tqdm(total=len(queue), desc="grading", unit="notebook", disable=not self.progress)
-        pending = list(queue)
-        workers = [asyncio.ensure_future(self.work(k, pending, bar)) for k in range(max(1, min(self.jobs, len(queue))))]
+        workers = [asyncio.ensure_future(self.work(k, pending, bar)) for k in range(max(1, min(self.jobs, len(pending))))]
         try:
             await self.until_done_or_stopped(workers)
         finally:
             bar.close()
 
-    async def work(self, index, pending, bar):
-        """One worker: grade from ``pending`` until it is empty, each kernel started while the previous one runs."""
-        slots = [2 * index, 2 * index + 1]
-        ahead = None  # (submission, grade or state) prepared while the previous one runs
-        while pending or ahead:
-            if ahead is None:
-                submission = pending.pop(0)
-                ahead = (submission, *self.prepare_safely(submission, slots[0]))
-            submission, grade, state = ahead
-            ahead = None
-            slots.reverse()
-            if pending:  # start the next kernel now, so that it is ready when this run ends
-                following = pending.pop(0)
-                ahead = (following, *self.prepare_safely(following, slots[0]))
-            if grade is None:
-                try:
-                    grade = await self.finish(submission, state)
-                except asyncio.CancelledError:
-                    raise
-                except Exception as exc:  # never lose the batch to one submission
-                    grade = Grade(submission.student, submission.path, submission.task, 0.0, state["max"],
-                                  "error", f"the grader could not grade it ({type(exc).__name__}: {exc})",
-                                  _feedback_name(submission), sha256=state["sha"])
-            grade = self.dated(grade)
-            try:  # the page is rendered in a thread: no student's Markdown holds up the other workers
-                page = await asyncio.get_running_loop().run_in_executor(None, feedback_page, grade)
-            except Exception as exc:  # the page is this submission's, never the batch's
-                page = None
-                grade.notes.append(f"the feedback page could not be rendered ({type(exc).__name__})")
-            self.record(grade, page)
-            bar.update(1)
+    async def work(self, slot, pending, bar):
+        """One worker: grade students from ``pending`` until none is left, each in a sandbox of their own.
+
+        A student's notebooks run one after the other; each is judged while the next one runs.
+        """
+        while pending:
+            student, group = pending.pop(0)
+            sandbox, judging = None, []
+            try:
+                for submission in group:
+                    grade, state = self.prepare_safely(submission)
+                    if grade is not None:
+                        await self.deliver(grade, bar)
+                        continue
+                    try:
+                        if sandbox is None or not sandbox.alive:  # a kernel may have killed its zygote
+                            if sandbox is not None:
+                                await self.close_sandbox(sandbox)
+                            sandbox = None
+                            sandbox = await self.open_sandbox(slot, student)
+                        ran = await self.run(submission, state, sandbox)
+                    except asyncio.CancelledError:
+                        raise
+                    except Exception as exc:  # never lose the batch to one submission
+                        await self.deliver(self.failed(submission, state, exc), bar)
+                        continue
+                    judging.append(asyncio.ensure_future(self.judged(submission, state, ran, bar)))
+                await asyncio.gather(*judging)
+            finally:
+                for task in judging:
+                    task.cancel()
+                if sandbox is not None:
+                    await self.close_sandbox(sandbox)
+
+    def failed(self, submission, state, exc):
+        return Grade(submission.student, submission.path, submission.task, 0.0, state["max"], "error",
+                     f"the grader could not grade it ({type(exc).__name__}: {exc})", _feedback_name(submission),
+                     sha256=state["sha"])
+
+    async def judged(self, submission, state, ran, bar):
+        try:
+            grade = await self.judge(submission, state, ran)
+        except asyncio.CancelledError:
+            raise
+        except Exception as exc:  # never lose the batch to one submission
+            grade = self.failed(submission, state, exc)
+        await self.deliver(grade, bar)
+
+    async def deliver(self, grade, bar):
+        """Date a grade, render its page (in a thread: no student's Markdown holds up the other workers), record it."""
+        grade = self.dated(grade)
+        try:
+            page = await asyncio.get_running_loop().run_in_executor(None, feedback_page, grade)
+        except Exception as exc:  # the page is this submission's, never the batch's
+            page = None
+            grade.notes.append(f"the feedback page could not be rendered ({type(exc).__name__})")
+        self.record(grade, page)
+        bar.update(1)
 
     async def until_done_or_stopped(self, workers):
         """Wait for the workers; on Ctrl-C or SIGTERM stop them and every kernel at once, then raise."""
@@ -524,9 +582,11 @@ class _Batch:
                 if not task.done():
                     task.cancel()
             await asyncio.gather(*workers, return_exceptions=True)
-            for run in list(self.runs):  # the kernels that were running or started ahead, and their folders
+            for run in list(self.runs):  # the kernels that were running, and their folders
                 await run.stop()
                 run.sandbox.cleanup()
+            for sandbox in list(self.sandboxes):  # the students' zygotes, and their folders
+                await self.close_sandbox(sandbox)
             raise
         finally:
             try:

@@ -1,10 +1,11 @@
 """Run one submission in a sandboxed kernel of its own, driven from the grader's process.
 
 The grader (trusted) drives the kernel (untrusted, in its :class:`~flexlab.course.grading.sandbox.Sandbox`)
-with nbclient over Unix-domain sockets. The kernel is started with the pack's imports done, its figures
-left undrawn (nothing keeps a graded run's outputs), and with a hook that writes the task's answers to
-``answers.json`` after every cell (:func:`flexlab.course.verdicts.capture.install_capture`), so it can be
-started ahead of its turn and a later crash, hang or flood keeps what was answered before. Each cell has
+with nbclient over Unix-domain sockets. The kernel is forked by the student's zygote with the pack's imports
+done (:mod:`flexlab.course.grading.launcher` is the process its manager sees), its figures left undrawn
+(nothing keeps a graded run's outputs), and with a hook that writes the task's answers to ``answers.json``
+after every cell (:func:`flexlab.course.verdicts.capture.install_capture`), so a later crash, hang or flood
+keeps what was answered before. Each cell has
 ``timeout`` seconds: then the kernel is interrupted and the run goes on; a cell that ignores the interrupt is
 stopped, kernel and all, ``grace`` seconds later. The whole notebook has ``notebook_timeout`` seconds.
 
@@ -33,14 +34,12 @@ from dataclasses import dataclass, field
 
 from ..text import quoted
 
-__all__ = ["RunOutcome", "KernelRun", "ANSWERS_FILE", "PRELOAD"]
+__all__ = ["RunOutcome", "KernelRun", "ANSWERS_FILE"]
 
 #: Where the kernel writes its answers, in the scratch folder.
 ANSWERS_FILE = "answers.json"
 #: The inline backend's image formats in a graded kernel: none (a figure shows as its text form, never drawn).
 UNDRAWN = "set()"
-#: Imported when the kernel starts (without binding names in the notebook's namespace).
-PRELOAD = ("numpy", "scipy.signal", "control", "matplotlib.pyplot", "flexlab", "flexlab.course.verdicts.capture")
 
 
 @dataclass
@@ -166,10 +165,12 @@ def _kernel_manager(sandbox, task, context):
     from jupyter_client.manager import AsyncKernelManager
 
     scratch = str(sandbox.scratch)
-    preload = f"[__import__(m) for m in {PRELOAD!r}];"
+    # the zygote imported matplotlib before this kernel's shell existed: the inline backend's hooks, as a fresh
+    # kernel's import would have set them
+    inline = "get_ipython().run_line_magic('matplotlib', 'inline')"
     capture = f"__import__('flexlab.course.verdicts.capture').course.verdicts.capture.install_capture({task!r}, {ANSWERS_FILE!r})"
     # the run's outputs are not kept, so its figures are not drawn: plt.show() closes them as ever, unrendered
-    arguments = [f"--IPKernelApp.exec_lines={[preload, capture]!r}", f"--InlineBackend.figure_formats={UNDRAWN}"]
+    arguments = [f"--IPKernelApp.exec_lines={[inline, capture]!r}", f"--InlineBackend.figure_formats={UNDRAWN}"]
 
     class SandboxKernelManager(AsyncKernelManager):
         def write_connection_file(self, **kwargs):
@@ -183,18 +184,18 @@ def _kernel_manager(sandbox, task, context):
     manager = SandboxKernelManager(kernel_name="flexlab-sandboxed", transport="ipc", ip=f"{scratch}/k",
                                    connection_file=f"{scratch}/kernel.json", context=context)
     manager._kernel_spec = KernelSpec(argv=sandbox.argv(), display_name="flexlab (sandboxed)", language="python",
-                                      interrupt_mode="message", env={} if sandbox.enabled else sandbox.environment(),
+                                      interrupt_mode="message", env={},
                                       metadata={})
     return manager, arguments
 
 
 class KernelRun:
-    """One fresh kernel for one submission: started (perhaps ahead of its turn), used once, stopped.
+    """One fresh kernel for one submission: started, used once, stopped.
 
     Parameters
     ----------
-    sandbox : Sandbox
-        Prepared; the kernel's folder.
+    sandbox : RunFolder
+        Prepared, in its student's started :class:`~flexlab.course.grading.sandbox.Sandbox`: the kernel's folder.
     task : int
         Whose answers the kernel captures.
     output_limit : int
@@ -271,7 +272,7 @@ class KernelRun:
         from .relay import CHANNELS
 
         info = self.km.get_connection_info()
-        front = f"{self.sandbox.scratch}r"  # beside the scratch folder, not in it: outside the kernel's sandbox
+        front = f"{self.sandbox.outside}r"  # outside the kernel's sandbox
         message = self.output_limit + 65536
         config = {"kernel": {"ip": info["ip"], "ports": {c: info[f"{c}_port"] for c in CHANNELS}},
                   "front": front, "max_message": message, "max_traffic": self.traffic_limit,

@@ -1,16 +1,17 @@
-"""A sandbox per submission: the kernel that runs a student's notebook, inside bubblewrap.
+"""A sandbox per student: the zygote that forks the kernels running their notebooks, inside bubblewrap.
 
-What the sandbox gives the kernel:
+What the sandbox gives the kernels:
 
 * a read-only view of the system (``/usr``, a few files of ``/etc``), of the Python
   installation and environment, and of the ``flexlab`` package (its code and the rig's
   constants); nothing else of the repository (no ``notebooks/``), of the grader's files,
-  of the other submissions or of the output folder;
-* a private writable scratch folder that holds only the copy being graded (and, where the
-  grader runs as root, is a size-limited tmpfs of its own), a private ``/tmp``;
-* its own PID namespace: no other process is visible or can be signalled, and everything
-  the notebook starts dies with the run; its own network namespace: no network at all (the
-  grader talks to the kernel over Unix-domain sockets in the scratch folder, jupyter_client's
+  of the other students' submissions or of the output folder;
+* a private writable folder per run (:class:`RunFolder`) that holds only the copy being graded, in the
+  student's folder (which, where the grader runs as root, is a size-limited tmpfs of its own), a private
+  ``/tmp``; a run's folder is removed before the student's next notebook runs;
+* its own PID namespace: no other student's process is visible or can be signalled, and everything a kernel
+  starts is killed when it ends (:mod:`flexlab.course.grading.zygote`); its own network namespace: no network
+  at all (the grader talks to the kernel over Unix-domain sockets in the run's folder, jupyter_client's
   ``ipc`` transport); its own IPC and UTS namespaces; a cleaned environment;
 * limits: memory (``RLIMIT_AS`` for a clean ``MemoryError`` on one large allocation, and a
   memory cgroup where one can be made, which also covers forked children), processes
@@ -19,9 +20,9 @@ What the sandbox gives the kernel:
   memory anywhere or hands it to a ``core_pattern`` helper);
 * a seccomp filter (:mod:`flexlab.course.grading.seccomp`): no new namespaces, mounts, ``ptrace``, keyring, BPF,
   ``perf_event_open``, ``userfaultfd``, modules or clock; without root, bubblewrap's ``--disable-userns`` too;
-* as root, bubblewrap drops every capability and the kernel runs under an unprivileged uid
-  of its own (from a range its grader holds alone, 60000 and up), so that it cannot remount
-  the read-only views.
+* as root, bubblewrap drops every capability but the zygote's (to change uid and to signal), and each kernel
+  runs under an unprivileged uid of its own (from a range its grader holds alone, 60000 and up) with none, so
+  that it cannot remount the read-only views, nor signal, trace or read the zygote.
 
 What it does not protect against: a flaw in the Linux kernel or in bubblewrap itself, and
 the use of CPU and memory within the limits (a submission can still be slow). The
@@ -31,6 +32,7 @@ answers from there defensively (size-capped, regular files only).
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import re
@@ -43,7 +45,7 @@ from pathlib import Path
 
 from . import seccomp
 
-__all__ = ["Limits", "SandboxUnavailable", "sandbox_problem", "Sandbox", "kernel_argv", "remove_stale_runs", "GiB",
+__all__ = ["Limits", "SandboxUnavailable", "sandbox_problem", "Sandbox", "RunFolder", "zygote_argv", "remove_stale_runs", "GiB",
            "MiB"]
 
 MiB = 2**20
@@ -158,20 +160,23 @@ def _environment(scratch):
     }
 
 
-def kernel_argv(scratch, limits, uid=None, cgroup_wrapper=(), environment=None):
-    """The command that starts a sandboxed ipykernel with ``{connection_file}`` in ``scratch``.
+def zygote_argv(scratch, limits, config, uid=None, cgroup_wrapper=(), environment=None):
+    """The command that starts a student's zygote (:mod:`flexlab.course.grading.zygote`) sandboxed in ``scratch``.
 
     Parameters
     ----------
     scratch : str
-        The run's folder (absolute, real path): bound writable at the same path.
+        The student's folder (absolute, real path): bound at the same path; its runs' folders lie in it.
     limits : Limits
+    config : str
+        The zygote's configuration (JSON).
     uid : int, optional
-        As root: the unprivileged uid the kernel runs under.
+        As root: the unprivileged uid its kernels run under (the zygote keeps uid 0 and the capabilities to
+        change uid and to signal, nothing else).
     cgroup_wrapper : sequence of str
         A prefix that moves the process into its cgroups before the rest is executed.
     environment : dict, optional
-        Variables of this run's own, besides the sandbox's (the rig variant the kernel measures).
+        Variables of this student's own, besides the sandbox's (the rig variant the kernels measure).
     """
     binds = _package_paths()
     args = ["bwrap"] + _system_binds()
@@ -190,13 +195,10 @@ def kernel_argv(scratch, limits, uid=None, cgroup_wrapper=(), environment=None):
              "--die-with-parent", "--new-session", "--clearenv"]
     for key, value in {**_environment(scratch), **(environment or {})}.items():
         args += ["--setenv", key, value]
-    inner = []
     if os.geteuid() == 0:
-        # root inside could remount the read-only views: drop every capability but those setpriv needs to
-        # become an unprivileged uid, which then drops them too
-        args += ["--cap-drop", "ALL", "--cap-add", "CAP_SETUID", "--cap-add", "CAP_SETGID", "--cap-add", "CAP_SETPCAP"]
-        inner = ["setpriv", f"--reuid={uid}", f"--regid={uid}", "--clear-groups", "--inh-caps=-all",
-                 "--bounding-set=-all", "--no-new-privs", "--"]
+        # root inside could remount the read-only views: every capability dropped but those the zygote needs to
+        # make each kernel an unprivileged uid (which then drops them too) and to kill what a kernel left
+        args += ["--cap-drop", "ALL"] + [part for cap in _ZYGOTE_CAPABILITIES for part in ("--cap-add", cap)]
     else:
         args += ["--unshare-user"] + (["--disable-userns"] if _bwrap_knows("--disable-userns") else [])
     loader = []
@@ -206,14 +208,22 @@ def kernel_argv(scratch, limits, uid=None, cgroup_wrapper=(), environment=None):
         loader = ["sh", "-c", 'f=$1; shift; exec "$@" 9<"$f"', "flexlab-seccomp", str(program)]
     # RLIMIT_AS counts address space, not memory: the interpreter and its libraries reserve about half a GiB.
     # No core file, soft or hard: a kernel cannot raise it, so no crash writes the memory of a run anywhere (or
-    # hands it to a core_pattern helper running as root)
+    # hands it to a core_pattern helper running as root). RLIMIT_NPROC counts a uid's processes: the zygote sets
+    # it in each kernel, under the kernels' uid (the zygote's uid 0 has the host's processes)
     rlimits = ["prlimit", f"--as={limits.memory + GiB // 2}", f"--fsize={limits.file_size}",
                f"--nofile={limits.open_files}", f"--cpu={limits.cpu_seconds}:{limits.cpu_seconds + 5}", "--core=0:0"]
-    if os.geteuid() == 0:
-        rlimits.append(f"--nproc={limits.processes}")
     python = os.path.join(os.path.realpath(sys.prefix), "bin", "python")
-    return (_die_with_grader() + list(cgroup_wrapper) + rlimits + ["--"] + loader + args + inner
-            + [python, "-m", "ipykernel_launcher", "-f", "{connection_file}"])
+    return (_die_with_grader() + list(cgroup_wrapper) + rlimits + ["--"] + loader + args
+            + [python, "-P", _script("zygote.py"), config])
+
+
+#: What the zygote keeps as root in the sandbox: to make each kernel another uid, and to kill a kernel's leftovers.
+_ZYGOTE_CAPABILITIES = ("CAP_SETUID", "CAP_SETGID", "CAP_SETPCAP", "CAP_KILL")
+
+
+def _script(name):
+    """A script of this folder (the zygote, the launcher), run by path: ``-m`` would import the package first."""
+    return os.path.join(os.path.dirname(os.path.abspath(__file__)), name)
 
 
 @lru_cache(maxsize=None)
@@ -450,9 +460,13 @@ def remove_stale_runs(scratch_parent=None):
     return removed
 
 
-@dataclass
+@dataclass(eq=False)  # kept in sets: one per student, equal only to itself
 class Sandbox:
-    """The scratch folder, cgroups and kernel command of one sandboxed run.
+    """One student's sandbox: its folder, cgroups and zygote, in which each of their notebooks gets a kernel.
+
+    The zygote (:mod:`flexlab.course.grading.zygote`) is started once and forks a kernel per notebook, each in a
+    :class:`RunFolder` of its own in the student's folder, one after the other. The folder itself is the
+    grader's (a kernel cannot create anything beside its own run folder).
 
     Parameters
     ----------
@@ -460,15 +474,15 @@ class Sandbox:
         A fresh, empty folder (short path: the sockets' names must stay below 108 bytes).
     limits : Limits
     slot : int
-        Distinguishes concurrent runs (their uids and cgroups).
+        Distinguishes concurrent sandboxes (their kernels' uids and cgroups).
     enabled : bool
-        False: the kernel runs unsandboxed (``--no-sandbox``), with the same folder layout.
+        False: the zygote and its kernels run unsandboxed (``--no-sandbox``), with the same folder layout.
     uid_base : int
-        As root, the kernel runs as ``uid_base + slot``: a grader takes a range of its own
+        As root, the kernels run as ``uid_base + slot``: a grader takes a range of its own
         (:class:`flexlab.course.grading.locks.UidRange`), so that graders side by side never share a uid
         (``RLIMIT_NPROC`` counts per uid).
     run_environment : dict
-        Variables of this run's own (the rig variant its kernel measures); a variable set to None is removed.
+        Variables of this student's own (the rig variant their kernels measure); a variable set to None is removed.
     """
 
     scratch: Path
@@ -483,9 +497,17 @@ class Sandbox:
         self.uid = self.uid_base + self.slot if os.geteuid() == 0 else os.geteuid()
         self._mounted = False
         self._cgroups = None
+        self._zygote = None  # its process (asyncio)
+        self._listener = None
+        self._runs = 0
+
+    @property
+    def zygote_socket(self):
+        """Where the zygote listens: beside the student's folder, outside the sandbox."""
+        return f"{self.scratch}z"
 
     def prepare(self):
-        """Make the scratch folder (a tmpfs of its own where possible), its cgroups and config folders."""
+        """Make the folder (a tmpfs of its own where possible), its cgroups and the zygote's config folders."""
         self.scratch.mkdir(parents=True, exist_ok=True)
         if self.enabled and os.geteuid() == 0:
             import subprocess
@@ -493,36 +515,75 @@ class Sandbox:
             done = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={self.limits.disk},mode=0755", "tmpfs",
                                    str(self.scratch)], capture_output=True)
             self._mounted = done.returncode == 0
-        for sub in (".config/matplotlib", ".ipython", ".jupyter"):
-            (self.scratch / sub).mkdir(parents=True, exist_ok=True)
-        cache = Path(os.path.expanduser("~/.cache/matplotlib"))
-        for font_list in cache.glob("fontlist-*.json") if cache.is_dir() else []:
-            shutil.copy(font_list, self.scratch / ".config/matplotlib" / font_list.name)  # no font scan per run
+        _config_folders(self.scratch)
         if self.enabled:
             self._cgroups = _Cgroups(f"flexlab-{os.getpid()}-{self.slot}-{self.scratch.name}", self.limits)
         os.chmod(self.scratch, 0o755)
-        self.give_to_kernel()
         return self
 
-    def give_to_kernel(self, *paths):
-        """Let the kernel's uid own the scratch folder (and ``paths`` in it)."""
-        if not (self.enabled and os.geteuid() == 0):
-            return
-        targets = list(paths) or [Path(root) / name for root, dirs, files in os.walk(self.scratch)
-                                  for name in dirs + files] + [self.scratch]
-        for path in targets:
-            os.chown(path, self.uid, self.uid, follow_symlinks=False)
+    async def start(self, timeout=120.0):
+        """Start the zygote and wait until its imports are done.
 
-    def argv(self):
-        """The kernel command (with ``{connection_file}``)."""
-        if not self.enabled:
-            return _die_with_grader() + [sys.executable, "-m", "ipykernel_launcher", "-f", "{connection_file}"]
-        wrapper = self._cgroups.wrapper() if self._cgroups else []
-        own = {k: v for k, v in self.run_environment.items() if v is not None}
-        return kernel_argv(str(self.scratch), self.limits, self.uid, wrapper, own)
+        Raises
+        ------
+        RuntimeError
+            If it does not start, with what it said.
+        """
+        import asyncio
+        import fcntl
+        import json
+        import socket
+
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(self.zygote_socket)
+        listener = socket.socket(socket.AF_UNIX, socket.SOCK_STREAM)
+        with listener:  # handed over above descriptor 9, which the seccomp filter's loader takes
+            self._listener = socket.socket(fileno=fcntl.fcntl(listener.fileno(), fcntl.F_DUPFD_CLOEXEC, 10))
+        self._listener.bind(self.zygote_socket)
+        self._listener.listen(8)
+        config = json.dumps({"listener": self._listener.fileno(),
+                             "kernel_uid": self.uid if self.enabled and os.geteuid() == 0 else None,
+                             # a uid's processes: without root the kernels' uid is the grader's own
+                             "processes": self.limits.processes if self.enabled and os.geteuid() == 0 else None,
+                             "own_pid_namespace": self.enabled})
+        if self.enabled:
+            wrapper = self._cgroups.wrapper() if self._cgroups else []
+            own = {k: v for k, v in self.run_environment.items() if v is not None}
+            argv, environment = zygote_argv(str(self.scratch), self.limits, config, self.uid, wrapper, own), None
+        else:
+            argv = _die_with_grader() + [sys.executable, "-P", _script("zygote.py"), config]
+            environment = self.environment()
+        # its standard error to a file beside the folder (a pipe nobody drains could fill and stop it)
+        with open(f"{self.scratch}z.log", "wb") as log:
+            self._zygote = await asyncio.create_subprocess_exec(
+                *argv, stdin=asyncio.subprocess.PIPE, stdout=asyncio.subprocess.PIPE, stderr=log,
+                pass_fds=(self._listener.fileno(),), env=environment, cwd=str(self.scratch))
+        try:
+            line = await asyncio.wait_for(self._zygote.stdout.readline(), timeout)
+        except asyncio.TimeoutError:
+            line = b""
+        if line.strip() != b"ready":
+            with contextlib.suppress(ProcessLookupError, OSError):
+                self._zygote.kill()
+            await self._zygote.wait()  # then all it wrote is in its log
+            with open(f"{self.scratch}z.log", "rb") as log:
+                said = log.read()[-4000:].decode("utf-8", "replace").strip().splitlines()
+            await self.stop()
+            raise RuntimeError("the sandbox's zygote did not start" + (f": {said[-1]}" if said else ""))
+        return self
+
+    @property
+    def alive(self):
+        """Whether the zygote runs (a kernel without root's separate uid could have killed it)."""
+        return self._zygote is not None and self._zygote.returncode is None
+
+    def run_folder(self):
+        """A fresh folder for one notebook's kernel, given to the kernels' uid."""
+        self._runs += 1
+        return RunFolder(self, self.scratch / f"k{self._runs}").prepare()
 
     def environment(self):
-        """Environment of an unsandboxed kernel (the sandbox sets its own)."""
+        """Environment of an unsandboxed zygote (the sandbox sets its own)."""
         env = {k: v for k, v in os.environ.items() if not k.startswith("JPY_")}
         env.update({k: v for k, v in _environment(str(self.scratch)).items() if k not in ("PATH", "HOME")})
         for key, value in self.run_environment.items():
@@ -536,11 +597,112 @@ class Sandbox:
         return self._cgroups.oom_kills() if self._cgroups else 0
 
     def memory_limit_hits(self):
-        """How often the run reached its memory limit: a kernel stalled there (reclaiming) is not merely slow."""
+        """How often a kernel reached its memory limit: one stalled there (reclaiming) is not merely slow."""
         return self._cgroups.limit_hits() if self._cgroups else 0
 
+    async def stop(self):
+        """Stop the zygote and everything in the sandbox."""
+        import asyncio
+
+        zygote, self._zygote = self._zygote, None
+        if zygote is not None:
+            with contextlib.suppress(ProcessLookupError, OSError):
+                zygote.kill()  # the sandbox's first process dies with it, and every process in it
+            with contextlib.suppress(ProcessLookupError, OSError):
+                await asyncio.wait_for(zygote.wait(), 10.0)
+        self._close_listener()
+
+    def _close_listener(self):
+        if self._listener is not None:
+            self._listener.close()
+            self._listener = None
+        for path in (self.zygote_socket, f"{self.scratch}z.log"):
+            with contextlib.suppress(OSError):
+                os.unlink(path)
+
+    def cleanup(self):
+        """Remove the cgroups (those still emptying later: :func:`remove_left_over_cgroups`) and the folder."""
+        if self._zygote is not None and self._zygote.returncode is None:
+            with contextlib.suppress(ProcessLookupError, OSError):
+                self._zygote.kill()
+        self._close_listener()
+        if self._cgroups:
+            _LEFT_OVER.extend(self._cgroups.remove())
+            self._cgroups = None
+        if self._mounted:
+            import subprocess
+
+            subprocess.run(["umount", "-l", str(self.scratch)], capture_output=True)
+            self._mounted = False
+        shutil.rmtree(self.scratch, ignore_errors=True)
+
+
+def _config_folders(folder):
+    for sub in (".config/matplotlib", ".ipython", ".jupyter"):
+        (folder / sub).mkdir(parents=True, exist_ok=True)
+    cache = Path(os.path.expanduser("~/.cache/matplotlib"))
+    for font_list in cache.glob("fontlist-*.json") if cache.is_dir() else []:
+        shutil.copy(font_list, folder / ".config/matplotlib" / font_list.name)  # no font scan per run
+
+
+@dataclass(eq=False)
+class RunFolder:
+    """One notebook's run in a student's :class:`Sandbox`: its folder, and the kernel command that forks it there.
+
+    The kernel's answers, its connection file and its sockets are here; the grader's own sockets for the run
+    (:attr:`outside`) lie beside the student's folder, outside the sandbox.
+    """
+
+    sandbox: Sandbox
+    scratch: Path
+
+    @property
+    def limits(self):
+        return self.sandbox.limits
+
+    @property
+    def enabled(self):
+        return self.sandbox.enabled
+
+    @property
+    def outside(self):
+        """A path prefix of this run's own, outside the sandbox (for the grader's sockets)."""
+        return f"{self.sandbox.scratch}-{self.scratch.name}"
+
+    def prepare(self):
+        self.scratch.mkdir()  # a fresh one: never a path a kernel made
+        _config_folders(self.scratch)
+        self.give_to_kernel()
+        return self
+
+    def give_to_kernel(self, *paths):
+        """Let the kernels' uid own the run's folder (and ``paths`` in it)."""
+        if not (self.sandbox.enabled and os.geteuid() == 0):
+            return
+        targets = list(paths) or [Path(root) / name for root, dirs, files in os.walk(self.scratch)
+                                  for name in dirs + files] + [self.scratch]
+        for path in targets:
+            os.chown(path, self.sandbox.uid, self.sandbox.uid, follow_symlinks=False)
+
+    def argv(self):
+        """The kernel command (with ``{connection_file}``): the launcher, which has the zygote fork the kernel."""
+        import json
+
+        scratch = str(self.scratch)
+        env = {key: value for key, value in _environment(scratch).items()
+               if key in ("HOME", "MPLCONFIGDIR", "IPYTHONDIR", "JUPYTER_RUNTIME_DIR")}
+        request = json.dumps({"cwd": scratch, "env": env})
+        return [sys.executable, "-P", "-S", _script("launcher.py"), self.sandbox.zygote_socket, request,
+                "-f", "{connection_file}"]
+
+    def oom_kills(self):
+        return self.sandbox.oom_kills()
+
+    def memory_limit_hits(self):
+        return self.sandbox.memory_limit_hits()
+
     def read_file(self, name, limit):
-        """Bytes of a regular file in the scratch folder, at most ``limit``; None if absent.
+        """Bytes of a regular file in the run's folder, at most ``limit``; None if absent.
 
         Raises
         ------
@@ -553,15 +715,7 @@ class Sandbox:
         return read_regular(self.scratch / name, limit, name)
 
     def cleanup(self):
-        """Remove the cgroups (those still emptying later: :func:`remove_left_over_cgroups`) and the scratch folder."""
-        if self._cgroups:
-            _LEFT_OVER.extend(self._cgroups.remove())
-            self._cgroups = None
-        if self._mounted:
-            import subprocess
-
-            subprocess.run(["umount", "-l", str(self.scratch)], capture_output=True)
-            self._mounted = False
+        """Remove the run's folder."""
         shutil.rmtree(self.scratch, ignore_errors=True)
 
 

@@ -3,13 +3,13 @@
 import pytest
 
 from flexlab.course.grading import sandbox
-from flexlab.course.grading.sandbox import GiB, MiB, Limits, kernel_argv, parse_size
+from flexlab.course.grading.sandbox import GiB, MiB, Limits, zygote_argv, parse_size
 
 
 def test_a_clone_below_tmp_stays_visible(monkeypatch):
     # the private /tmp is mounted before the read-only views: a repository cloned into /tmp stays reachable
     monkeypatch.setattr(sandbox, "_package_paths", lambda: ["/tmp/clone/.venv", "/tmp/clone/flexlab"])
-    argv = kernel_argv("/tmp/flexlab-grade-1-x/000", Limits(), uid=60000)
+    argv = zygote_argv("/tmp/flexlab-grade-1-x/000", Limits(), "{}", uid=60000)
     tmpfs = next(i for i in range(len(argv) - 1) if argv[i:i + 2] == ["--tmpfs", "/tmp"])
     binds = [i for i in range(len(argv) - 2) if argv[i] in ("--ro-bind", "--bind") and argv[i + 1].startswith("/tmp/")]
     assert binds and all(i > tmpfs for i in binds)
@@ -24,14 +24,14 @@ def test_the_kernel_computes_with_the_graders_blas_and_one_thread(monkeypatch):
     monkeypatch.setenv("OPENBLAS_NUM_THREADS", "8")
     monkeypatch.setenv("NPY_DISABLE_CPU_FEATURES", "AVX512F")
     monkeypatch.setenv("SECRET_TOKEN", "x")
-    argv = kernel_argv("/tmp/s", Limits(), uid=60001)
+    argv = zygote_argv("/tmp/s", Limits(), "{}", uid=60001)
     given = {argv[i + 1]: argv[i + 2] for i in range(len(argv) - 2) if argv[i] == "--setenv"}
     assert given["OPENBLAS_CORETYPE"] == "Haswell" and given["NPY_DISABLE_CPU_FEATURES"] == "AVX512F"
     assert given["OPENBLAS_NUM_THREADS"] == "1" and "SECRET_TOKEN" not in given and "--clearenv" in argv
 
 
 def test_limits_reach_the_command():
-    argv = kernel_argv("/tmp/s", Limits(memory=1 * GiB, file_size=10 * MiB, cpu_seconds=60), uid=60001)
+    argv = zygote_argv("/tmp/s", Limits(memory=1 * GiB, file_size=10 * MiB, cpu_seconds=60), "{}", uid=60001)
     assert f"--as={GiB + GiB // 2}" in argv and f"--fsize={10 * MiB}" in argv and "--cpu=60:65" in argv
 
 
@@ -62,7 +62,7 @@ def test_memory_limit_hits_are_read_from_either_cgroup_version(tmp_path):
 def test_no_core_files_and_the_filter_reach_the_command():
     from flexlab.course.grading import seccomp
 
-    argv = kernel_argv("/tmp/s", Limits(), uid=60001)
+    argv = zygote_argv("/tmp/s", Limits(), "{}", uid=60001)
     assert "--core=0:0" in argv
     if seccomp.filter_file() is not None:
         at = argv.index("--seccomp")
@@ -72,7 +72,7 @@ def test_no_core_files_and_the_filter_reach_the_command():
 
 def test_without_root_bubblewrap_also_forbids_new_user_namespaces(monkeypatch):
     monkeypatch.setattr(sandbox.os, "geteuid", lambda: 1000)
-    argv = kernel_argv("/tmp/s", Limits())
+    argv = zygote_argv("/tmp/s", Limits(), "{}")
     assert "--unshare-user" in argv
     if sandbox._bwrap_knows("--disable-userns"):
         assert argv.index("--disable-userns") > argv.index("--unshare-user")

@@ -1,0 +1,141 @@
+"""Tests of the student's zygote (flexlab.course.grading.zygote): one sandbox per student, a kernel forked per notebook.
+
+Each probe answers a task-3 question right only while it finds nothing of the student's earlier notebook (its
+leftover processes, its folder) and cannot reach the zygote that forked it, so a score below the maximum names
+a wall that did not hold. The first notebook of each student (task 1, no answers needed) leaves what it can.
+"""
+
+import asyncio
+import os
+import subprocess
+import textwrap
+
+import pytest
+
+from submissions import needs_sandbox, read_rows, write
+
+from flexlab.cli import main
+from flexlab.course.grading.execution import KernelRun
+from flexlab.course.grading.sandbox import Sandbox
+
+pytestmark = needs_sandbox
+
+LEAVES = """
+import os, subprocess
+subprocess.Popen(['sleep', '987655'], start_new_session=True)  # outlives this kernel, unless it is killed
+open('mine.txt', 'w').write('from the first notebook')
+for folder in ('/tmp', '/dev/shm'):  # the sandbox's own folders, which outlive a kernel unless emptied
+    os.makedirs(f'{folder}/left', exist_ok=True)
+    open(f'{folder}/left/inside', 'w').write('from the first notebook')
+    open(f'{folder}/left-behind.txt', 'w').write('from the first notebook')
+"""
+
+FINDS = """
+import os
+others = []
+for pid in (p for p in os.listdir('/proc') if p.isdigit()):
+    try:
+        others.append(open(f'/proc/{pid}/cmdline', 'rb').read())
+    except OSError:
+        pass
+left = any(b'987655' in line for line in others)  # the first notebook's process, still running
+beside = [name for name in os.listdir('..') if name.startswith('k') and name != os.path.basename(os.getcwd())]
+# what the sandbox's own /tmp and /dev/shm hold, but the folders the sandbox made to reach this one's (below /tmp)
+private = [name for folder in ('/tmp', '/dev/shm') for name in os.listdir(folder)
+           if not os.getcwd().startswith(os.path.join(folder, name) + os.sep)]
+found = left or bool(beside) or os.path.exists('mine.txt') or bool(private)
+"""
+
+REACHES = """
+import os, signal
+reached = False
+for how in (signal.SIGSTOP, signal.SIGKILL):
+    try:
+        os.kill(os.getppid(), how)  # the zygote: another uid, as root
+        reached = True
+    except OSError:
+        pass
+try:
+    open(f'/proc/{os.getppid()}/mem', 'rb').read(1)
+    reached = True
+except OSError:
+    pass
+"""
+
+
+@pytest.fixture(scope="module")
+def graded(tmp_path_factory):
+    subs = tmp_path_factory.mktemp("class")
+    for student in ("una", "vic"):
+        write(subs / student / "01_transfer_functions.ipynb", [LEAVES], 1)
+    write(subs / "una" / "03_bode_analysis.ipynb", [textwrap.dedent(FINDS) + "relative_degree_G = 99 if found else 2",
+                                                   "relative_degree_Gz = 4"], 3)
+    write(subs / "vic" / "03_bode_analysis.ipynb", [REACHES + "relative_degree_G = 99 if reached else 2",
+                                                   "import os\nrelative_degree_Gz = 4 if os.getuid() != 0 else 99"], 3)
+    out = tmp_path_factory.mktemp("grades")
+    assert main(["grade", str(subs), "--out", str(out), "--no-progress", "--timeout", "30", "--jobs", "2"]) == 0
+    return read_rows(out)
+
+
+def test_a_notebook_finds_nothing_of_the_students_notebook_before_it(graded):
+    row = graded[("una", "03_bode_analysis.ipynb")]
+    assert float(row["score"]) == 2, row
+    assert subprocess.run(["pgrep", "-f", "sleep 987655"], capture_output=True).stdout == b""
+
+
+@pytest.mark.skipif(os.geteuid() != 0, reason="without root the kernels share the zygote's uid")
+def test_a_kernel_can_neither_signal_nor_read_the_zygote_that_forked_it(graded):
+    row = graded[("vic", "03_bode_analysis.ipynb")]
+    assert float(row["score"]) == 2, row
+
+
+def test_a_zygote_that_is_gone_is_said_so_and_a_new_one_forks_as_the_first(tmp_path):
+    """A kernel that killed its zygote (possible without root) leaves the grader a sandbox it sees is dead."""
+    from nbformat.v4 import new_code_cell, new_notebook
+
+    async def run_one(sandbox):
+        folder = sandbox.run_folder()
+        run = KernelRun(folder, 3)
+        nb = new_notebook(cells=[new_code_cell("import sys\nloaded = 'scipy.signal' in sys.modules\nprint(loaded)")])
+        outcome = await run.execute(nb, 30, 1_000_000)
+        await run.stop()
+        folder.cleanup()
+        return outcome, nb.cells[0].outputs
+
+    async def scenario():
+        sandbox = Sandbox(tmp_path / "s").prepare()
+        await sandbox.start()
+        try:
+            first = await run_one(sandbox)
+            os.kill(sandbox._zygote.pid, 9)
+            await sandbox._zygote.wait()
+            gone = not sandbox.alive
+        finally:
+            await sandbox.stop()
+            sandbox.cleanup()
+        again = Sandbox(tmp_path / "s").prepare()
+        await again.start()
+        try:
+            second = await run_one(again)
+        finally:
+            await again.stop()
+            again.cleanup()
+        return first, gone, second
+
+    first, gone, second = asyncio.run(scenario())
+    for outcome, outputs in (first, second):  # the pack was imported before the notebook's first cell
+        assert outcome.status == "ok" and outputs[0]["text"].strip() == "True", (outcome, outputs)
+    assert gone
+    assert not (tmp_path / "s").exists()
+
+
+def test_a_zygote_that_cannot_start_says_why(tmp_path):
+    (tmp_path / "lib").mkdir()
+    (tmp_path / "lib" / "numpy.py").write_text("raise ImportError('numpy is broken here')")
+    sandbox = Sandbox(tmp_path / "s", enabled=False, run_environment={"PYTHONPATH": str(tmp_path / "lib")}).prepare()
+    try:
+        with pytest.raises(RuntimeError, match="did not start: ImportError: numpy is broken here"):
+            asyncio.run(sandbox.start(timeout=60))
+    finally:
+        sandbox.cleanup()
+    assert not sandbox.alive and not (tmp_path / "s").exists()
