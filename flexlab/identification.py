@@ -66,7 +66,7 @@ import numpy as np
 from .params import DATASHEET_TOLERANCE
 
 __all__ = ["FREQUENCY_FIT", "STEP_FIT", "IDENTIFIABLE", "FitError", "measured_response", "simulated_speed",
-           "breakaway_ramp", "breakaway_voltage", "stiction_from_ramp", "Fit", "Estimate", "starting_point",
+           "breakaway_ramp", "breakaway_voltage", "stiction_from_ramp", "coulomb_from_steps", "Fit", "Estimate", "starting_point",
            "start_from_response", "point_uncertainty", "fit_frequency_response", "fit_step_responses", "fit_rig", "prediction_errors",
            "prediction_spread"]
 
@@ -266,6 +266,53 @@ def stiction_from_ramp(ramp, lab):
     """
     voltage, resolution = breakaway_voltage(ramp)
     return lab.Kt * (voltage - lab.dead_zone - lab.brush_drop) / lab.R, lab.Kt * resolution / lab.R
+
+
+def coulomb_from_steps(recordings, lab):
+    """The Coulomb friction the steady speeds of step recordings say, given the other constants of ``lab``, N m.
+
+    In steady motion a Coulomb torque ``Mc`` on each flywheel lowers the speed by ``2 Mc / D``, with
+    ``D = Kt Ku / R + Kv1 + Kv2`` the rig's steady damping (the motor's back EMF through its resistance and both
+    flywheels' viscous friction). The recordings are simulated once with ``lab``; each stretch of constant input
+    whose speed at its end is clearly turning then says how far ``lab.Mc`` is off:
+    ``Mc = lab.Mc - sign(w) (w_measured - w_simulated) D / 2``. The median of them is returned: a start for the
+    output-error fit (:func:`fit_step_responses`), which from there needs about half the simulations of a guess.
+
+    Parameters
+    ----------
+    recordings : sequence of Recording
+        Open-loop steps of u or of z from rest (task 9's profiles).
+    lab : LabParams
+        The other constants (from :func:`fit_frequency_response`) and the friction simulated.
+
+    Returns
+    -------
+    float or None
+        None if no stretch turns steadily, or if what they say is not a positive torque.
+
+    Examples
+    --------
+    >>> from dataclasses import replace
+    >>> from flexlab import LabParams, VirtualLab, record_profile
+    >>> rig = LabParams()
+    >>> steps = record_profile("input_steps", VirtualLab(rig), hold=8.0)
+    >>> round(coulomb_from_steps([steps], replace(rig, Mc=1.5 * rig.Mc)) / rig.Mc, 2)
+    1.0
+    """
+    from .experiment import plateaus
+
+    damping = lab.Kt * lab.Ku / lab.R + lab.Kv1 + lab.Kv2
+    values = []
+    for recording in recordings:
+        column = "u" if np.ptp(np.asarray(recording.u, dtype=float)) > 0 else "z"
+        fastest = float(np.max(np.abs(recording.y))) if len(recording.y) else 0.0
+        simulated = replace(recording, y=simulated_speed(lab, recording))
+        for measured, model in zip(plateaus(recording, column), plateaus(simulated, column)):
+            w = measured["y_end"]
+            if abs(w) > 0.1 * fastest > 0 and np.sign(model["y_end"]) == np.sign(w):  # turning, not stuck
+                values.append(lab.Mc - np.sign(w) * (w - model["y_end"]) * damping / 2)
+    value = float(np.median(values)) if values else math.nan
+    return value if math.isfinite(value) and value > 0 else None
 
 
 class Estimate(NamedTuple):
@@ -908,8 +955,13 @@ def fit_rig(response, recordings, ramp=None, lab=None, datasheet=DATASHEET_TOLER
         held = _fit(replace(fitted, Ms=Ms, Mc=min(fitted.Mc, Ms)), frequency.names + ("Ms",),
                     [*frequency.values.values(), Ms], frequency.rms, noise, frequency.notes, frequency.datasheet,
                     np.vstack([frequency.sensitivity, by_sheet]))
-    steps = fit_step_responses(recordings, held.lab, given=held) if carry else fit_step_responses(
-        recordings, held.lab, datasheet=held.datasheet or None)
+    start = held.lab
+    Mc = coulomb_from_steps(recordings, start) if lab is None else None  # a start from the data, not a guess
+    if Mc is not None:
+        start = replace(start, Mc=min(Mc, start.Ms)) if ramp is not None else replace(start, Mc=Mc,
+                                                                                         Ms=max(start.Ms, Mc))
+    steps = fit_step_responses(recordings, start, given=held) if carry else fit_step_responses(
+        recordings, start, datasheet=held.datasheet or None)
     names = held.names + steps.names
     noise = block_diag(held.noise_covariance, steps.noise_covariance)  # the step fit's block holds what it took
     return _fit(steps.lab, names, [*held.values.values(), *steps.values.values()], {**frequency.rms, **steps.rms},

@@ -9,7 +9,8 @@ import pytest
 from flexlab import (LabParams, ShaftParams, VirtualLab, measure_frequency_response, record_profile, run_open_loop,
                      sweep_frequencies, transfer_functions)
 from flexlab.identification import (FREQUENCY_FIT, IDENTIFIABLE, STEP_FIT, _with_datasheet, breakaway_ramp,
-                                    breakaway_voltage, fit_frequency_response, fit_rig, fit_step_responses,
+                                    breakaway_voltage, coulomb_from_steps, fit_frequency_response, fit_rig,
+                                    fit_step_responses,
                                     measured_response, prediction_errors, simulated_speed, start_from_response,
                                     stiction_from_ramp)
 from flexlab.params import DATASHEET_TOLERANCE
@@ -131,6 +132,32 @@ def test_the_step_fit_alone_finds_the_coulomb_friction():
     # quantum), sample for sample as the recording holds them
     smooth = replace(TRUE, torque_noise=0.0)
     assert np.abs(simulated_speed(smooth, steps[0]) - run_open_loop(VirtualLab(smooth), steps[0].u, steps[0].z).y).max() < 0.2
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_steady_speeds_start_the_step_fit_where_it_ends_and_it_needs_fewer_simulations(seed, monkeypatch):
+    """coulomb_from_steps, from the frequency fit's constants and the guess, lands within 0.5 % of the rig's Mc
+    (the speed filter's lag and the ripple); fit_rig starts the step fit there and ends where the step fit from
+    the guess ends (within a tenth of Mc's standard error from the noise), with fewer simulations of the recordings."""
+    import flexlab.identification as identification
+
+    rig = VirtualLab(TRUE, seed=seed)
+    sweep = measure_frequency_response(rig, sweep_frequencies(12), progress=False)
+    steps = [record_profile("input_steps", rig, hold=8.0), record_profile("disturbance_steps", rig, hold=8.0)]
+    frequency = fit_frequency_response(sweep)
+    assert frequency.lab.Mc == pytest.approx(1e-3)  # the guess, 25 % off: the sweep cannot see Coulomb friction
+    assert coulomb_from_steps(steps, frequency.lab) == pytest.approx(TRUE.Mc, rel=5e-3)
+    simulations = []
+    real = identification.simulated_speed
+    monkeypatch.setattr(identification, "simulated_speed", lambda *a: simulations.append(1) or real(*a))
+    from_guess = fit_step_responses(steps, frequency.lab, datasheet=None)
+    guessed, simulations[:] = len(simulations), []
+    started = fit_rig(sweep, steps, datasheet=None, carry=False)
+    assert started.values["Mc"] == pytest.approx(from_guess.values["Mc"], abs=0.1 * from_guess.noise_errors["Mc"])
+    assert len(simulations) < guessed
+    # no turning stretch (a recording at rest throughout) says nothing
+    still = record_profile("input_steps", rig, hold=8.0, levels=(0.0, 0.0))
+    assert coulomb_from_steps([still], frequency.lab) is None
 
 
 def test_the_rigs_own_constants_predict_its_recordings_best():

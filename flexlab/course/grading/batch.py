@@ -579,7 +579,8 @@ class _Batch:
         except BaseException:
             self.interrupted = True
             for task in workers:
-                if not task.done():
+                # once: a worker cancelled again while it closes its sandbox would leave its zygote half-stopped
+                if not task.done() and not task.cancelling():
                     task.cancel()
             await asyncio.gather(*workers, return_exceptions=True)
             for run in list(self.runs):  # the kernels that were running, and their folders

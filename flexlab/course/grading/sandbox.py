@@ -605,12 +605,17 @@ class Sandbox:
         import asyncio
 
         zygote, self._zygote = self._zygote, None
-        if zygote is not None:
-            with contextlib.suppress(ProcessLookupError, OSError):
-                zygote.kill()  # the sandbox's first process dies with it, and every process in it
-            with contextlib.suppress(ProcessLookupError, OSError):
-                await asyncio.wait_for(zygote.wait(), 10.0)
-        self._close_listener()
+        try:
+            if zygote is not None:
+                with contextlib.suppress(ProcessLookupError, OSError):
+                    zygote.kill()  # the sandbox's first process dies with it, and every process in it
+                try:
+                    await _reaped(zygote)
+                except asyncio.CancelledError:  # cancelled again while it stops: finish (a moment), then go on
+                    await _reaped(zygote)  # else its pipes outlive the event loop and fail on the closed loop
+                    raise
+        finally:
+            self._close_listener()
 
     def _close_listener(self):
         if self._listener is not None:
@@ -635,6 +640,14 @@ class Sandbox:
             subprocess.run(["umount", "-l", str(self.scratch)], capture_output=True)
             self._mounted = False
         shutil.rmtree(self.scratch, ignore_errors=True)
+
+
+async def _reaped(process):
+    """Wait until an asyncio subprocess has exited and its pipes are closed (at most 10 s)."""
+    import asyncio
+
+    with contextlib.suppress(ProcessLookupError, OSError, asyncio.TimeoutError):
+        await asyncio.wait_for(process.communicate(), 10.0)
 
 
 def _config_folders(folder):

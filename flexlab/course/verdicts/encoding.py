@@ -50,7 +50,8 @@ def describe(value):
 def pack_array(values):
     """A float array as compressed base64 text (exact, NaN kept): recordings are megabytes as JSON numbers."""
     array = np.ascontiguousarray(np.asarray(values, dtype="<f8").reshape(-1))
-    return {"n": int(array.size), "zlib": base64.b64encode(zlib.compress(array.tobytes(), 6)).decode("ascii")}
+    # level 1: measured floats (their low bits are noise) shrink as little at 6, which takes two to four times as long
+    return {"n": int(array.size), "zlib": base64.b64encode(zlib.compress(array.tobytes(), 1)).decode("ascii")}
 
 
 def unpack_array(packed, limit=10_000_000):

@@ -6,8 +6,10 @@ a wall that did not hold. The first notebook of each student (task 1, no answers
 """
 
 import asyncio
+import contextlib
 import os
 import subprocess
+import sys
 import textwrap
 
 import pytest
@@ -139,3 +141,37 @@ def test_a_zygote_that_cannot_start_says_why(tmp_path):
     finally:
         sandbox.cleanup()
     assert not sandbox.alive and not (tmp_path / "s").exists()
+
+
+def test_a_stop_cancelled_midway_leaves_no_pipe_to_a_closed_event_loop(tmp_path):
+    """A second SIGTERM (or a second cancellation) while a worker closes its sandbox: the zygote is killed and
+    its pipes closed all the same, so nothing of it is closed on a closed loop as the grader exits."""
+    import gc
+
+    sandbox = Sandbox(tmp_path / "s", enabled=False).prepare()
+    said = []
+    hook, sys.unraisablehook = sys.unraisablehook, lambda raised: said.append(repr(raised.exc_value))
+
+    async def scenario():
+        await sandbox.start(timeout=60)
+        zygote = sandbox._zygote
+        stopping = asyncio.ensure_future(sandbox.stop())
+        await asyncio.sleep(0)  # it has killed the zygote and waits for it
+        stopping.cancel()
+        with contextlib.suppress(asyncio.CancelledError):
+            await stopping
+        assert zygote.returncode is not None and zygote.stdout.at_eof()  # reaped, its pipe read to the end
+        return zygote.pid, stopping
+
+    loop = asyncio.new_event_loop()  # closed as soon as the stop returns, as a grader that exits on SIGTERM does
+    try:
+        pid, kept = loop.run_until_complete(scenario())
+        loop.close()
+        del kept  # the cancelled task, and the process it held
+        gc.collect()
+    finally:
+        sys.unraisablehook = hook
+        sandbox.cleanup()
+    assert not said, said
+    with pytest.raises(ProcessLookupError):
+        os.kill(pid, 0)
