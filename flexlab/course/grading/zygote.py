@@ -56,7 +56,9 @@ def _prctl(libc, option, value):
 
 def _become_kernel(libc, config):
     """In the child: the kernels' uid, no capability, no way back (before any of the notebook's code runs)."""
-    with open("/proc/self/oom_score_adj", "w") as adj:  # under memory pressure a kernel goes first, not the zygote
+    # under memory pressure a kernel goes first, not the zygote; as root (before the uid changes) only: without root
+    # the undumpable zygote's /proc entries, which a child inherits, belong to the namespace's outside owner
+    with contextlib.suppress(OSError), open("/proc/self/oom_score_adj", "w") as adj:
         adj.write("500")
     processes = config.get("processes")
     if processes:
