@@ -726,8 +726,8 @@ def _command_response(params, Ts):
     Exact for the linear loop, so exact for the clamped one as long as the clamp never acts, which is
     all that deciding ``peak <= u_max`` needs. The PI is ``xc[k+1] = xc[k] + e[k]``,
     ``u = Kp Ki Ts xc + Kp (1 + Ki Ts / 2) e`` (the Tustin form); the closed loop from r to u is run
-    in modal coordinates, one first-order ``lfilter`` per pole: a polynomial form would lose digits
-    to the poles clustered near z = 1.
+    in modal coordinates, one first-order ``lfilter`` per real pole and per conjugate pair (whose two terms are
+    conjugate): a polynomial form would lose digits to the poles clustered near z = 1.
     """
     from scipy.signal import lfilter
 
@@ -745,13 +745,14 @@ def _command_response(params, Ts):
         B = np.concatenate([direct * Bp[:, 0], [1.0]])
         C = np.concatenate([-direct * Cp[0], [gain]])
         lam, V = np.linalg.eig(A)
-        b = np.linalg.solve(V, B)
-        c = C @ V
+        gains = np.linalg.solve(V, B) * (C @ V)  # b c of each mode: u[k] += b c q[k], q[k+1] = lam q[k] + r[k]
         u = direct * r
         with np.errstate(over="ignore", invalid="ignore"):  # an unstable loop grows without bound: inf, not a warning
-            for j in range(lam.size):  # q[k+1] = lam q[k] + b r[k], u[k] += c q[k]
-                if c[j] != 0:
-                    u = u + (c[j] * lfilter([0.0, 1.0], [1.0, -lam[j]], b[j] * r)).real
+            for j in np.flatnonzero((lam.imag >= 0) & (gains != 0)):  # a real A's complex modes come in conjugate
+                if lam[j].imag == 0:  # pairs, whose terms are conjugate: one of each, twice its real part
+                    u = u + gains[j].real * lfilter([0.0, 1.0], [1.0, -lam[j].real], r)
+                else:
+                    u = u + 2 * (gains[j] * lfilter([0.0, 1.0], [1.0, -lam[j]], r)).real
         return u
 
     return command

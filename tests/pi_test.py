@@ -227,3 +227,18 @@ def test_a_check_without_the_grade_has_the_same_criteria_and_no_grade():
     _fastest_design.cache_clear()
     check_design(PI(0.12, 1.5), ShaftParams(J=500e-6), grade=False)
     assert _fastest_design.cache_info().misses == 0  # the search is what grade=False leaves out
+
+
+@pytest.mark.parametrize("Kp, Ki", [(0.2563, 2.115), (0.3036, 3.906), (0.05, 0.0)])
+def test_the_fast_command_is_the_digital_loops_command_on_the_reference(Kp, Ki):
+    """check_design's (and fastest_design's) peak command, from the loop's modes one per real pole or conjugate pair,
+    against python-control's simulation of the same digital loop from r to u (Tustin PI, ZOH plant)."""
+    from flexlab.pi import _command_response, _sampled_plant
+
+    params, Ts = ShaftParams(), DesignSpec().Ts
+    r, _ = reference_steps()
+    ours = _command_response(params, Ts)(Kp, Ki, r)
+    Gr = control.ss(PI(Kp, Ki).tf_discrete(Ts))
+    loop = control.feedback(Gr, _sampled_plant(params, Ts))  # r -> u: Gr / (1 + Gr G)
+    theirs = control.forced_response(loop, T=np.arange(r.size) * Ts, U=r).outputs
+    assert np.max(np.abs(ours - theirs)) <= 1e-9 * np.max(np.abs(theirs))
