@@ -190,7 +190,9 @@ def zygote_argv(scratch, limits, config, uid=None, cgroup_wrapper=(), environmen
         args += ["--perms", "0755", "--dir", folder]
     for path in binds:
         args += ["--ro-bind", path, path]
-    args += ["--bind", scratch, scratch, "--chdir", scratch,
+    # the sandbox's own root (a tmpfs holding the mount points) read-only once they are made: without root the kernels
+    # own it (root of their user namespace), and what they wrote there would outlast their run in the student's sandbox
+    args += ["--bind", scratch, scratch, "--remount-ro", "/", "--chdir", scratch,
              "--unshare-pid", "--unshare-net", "--unshare-ipc", "--unshare-uts", "--unshare-cgroup-try",
              "--die-with-parent", "--new-session", "--clearenv"]
     for key, value in {**_environment(scratch), **(environment or {})}.items():

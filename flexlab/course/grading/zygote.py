@@ -7,7 +7,8 @@ started once in the student's sandbox (:mod:`flexlab.course.grading.sandbox`), i
 the grader made outside the sandbox and handed it as a descriptor. For each notebook the grader's launcher
 (:mod:`flexlab.course.grading.launcher`, the process jupyter_client manages) connects, sends the run's folder,
 environment and ipykernel arguments with its standard input, output and error as descriptors; the zygote
-forks, and the child becomes that notebook's kernel. The zygote tells the launcher the child's exit status,
+forks, and the child becomes that notebook's kernel: one at a time (a request while a kernel lives ends that
+kernel and removes its leftovers first). The zygote tells the launcher the child's exit status,
 and kills the child when the launcher's connection closes (the grader killed the kernel).
 
 The walls: as root, the zygote keeps only the capabilities to change uid and to signal, and each child gives
@@ -182,6 +183,13 @@ class _Zygote:
             connection.close()
             return
         request, descriptors = read
+        for previous in list(self.kernels):  # one kernel at a time: the grader has moved on from the one before, and
+            self._kill(previous)  # its leftovers go before the next notebook starts (its launcher's end may come later)
+            try:
+                _, status = os.waitpid(previous, 0)
+            except ChildProcessError:
+                status = None
+            self.ended(previous, status)
         pid = os.fork()
         if pid == 0:
             _kernel(self.libc, self.config, request, descriptors)

@@ -175,3 +175,36 @@ def test_a_stop_cancelled_midway_leaves_no_pipe_to_a_closed_event_loop(tmp_path)
     assert not said, said
     with pytest.raises(ProcessLookupError):
         os.kill(pid, 0)
+
+
+@needs_sandbox
+def test_a_kernel_asked_for_while_the_last_still_runs_finds_nothing_of_it(tmp_path):
+    """The grader moves on to a student's next notebook as soon as it has stopped the last kernel's launcher; the
+    zygote may hear the new request before that launcher's end. It ends the last kernel and removes its leftovers
+    first: here the first notebook is still running (asleep) when the second is asked for."""
+    from nbformat.v4 import new_code_cell, new_notebook
+
+    async def scenario():
+        sandbox = Sandbox(tmp_path / "s").prepare()
+        await sandbox.start()
+        first_folder, second_folder = sandbox.run_folder(), sandbox.run_folder()
+        first, second = KernelRun(first_folder, 3), KernelRun(second_folder, 3)
+        try:
+            leaving = new_notebook(cells=[new_code_cell(textwrap.dedent(LEAVES)), new_code_cell("import time\ntime.sleep(60)")])
+            running = asyncio.ensure_future(first.execute(leaving, 90, 1_000_000))
+            while not (first_folder.scratch / "mine.txt").exists():
+                await asyncio.sleep(0.2)
+            await asyncio.sleep(1.0)  # the first kernel is in its second cell
+            first_folder.cleanup()  # as the grader does before a student's next notebook
+            finding = new_notebook(cells=[new_code_cell(textwrap.dedent(FINDS) + "print(found, left, private)")])
+            outcome = await second.execute(finding, 30, 1_000_000)
+            await running
+            return outcome, finding.cells[0].outputs
+        finally:
+            for run in (first, second):
+                await run.stop()
+            await sandbox.stop()
+            sandbox.cleanup()
+
+    outcome, outputs = asyncio.run(scenario())
+    assert outcome.status == "ok" and outputs[0]["text"].startswith("False"), (outcome, outputs)
