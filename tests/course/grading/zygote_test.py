@@ -42,9 +42,11 @@ for pid in (p for p in os.listdir('/proc') if p.isdigit()):
         pass
 left = any(b'987655' in line for line in others)  # the first notebook's process, still running
 beside = [name for name in os.listdir('..') if name.startswith('k') and name != os.path.basename(os.getcwd())]
-# what the sandbox's own /tmp and /dev/shm hold, but the folders the sandbox made to reach this one's (below /tmp)
+# what the sandbox's own /tmp and /dev/shm hold, but the folders the sandbox made to reach its mounts below them
+# (this run's folder, the environment and the package, where the grader's or the clone's folder is below /tmp)
+mounts = [line.split()[4] for line in open('/proc/self/mountinfo')]
 private = [name for folder in ('/tmp', '/dev/shm') for name in os.listdir(folder)
-           if not os.getcwd().startswith(os.path.join(folder, name) + os.sep)]
+           if not any(m.startswith(os.path.join(folder, name) + os.sep) for m in mounts)]
 found = left or bool(beside) or os.path.exists('mine.txt') or bool(private)
 """
 
