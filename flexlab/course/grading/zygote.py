@@ -184,12 +184,7 @@ class _Zygote:
             return
         request, descriptors = read
         for previous in list(self.kernels):  # one kernel at a time: the grader has moved on from the one before, and
-            self._kill(previous)  # its leftovers go before the next notebook starts (its launcher's end may come later)
-            try:
-                _, status = os.waitpid(previous, 0)
-            except ChildProcessError:
-                status = None
-            self.ended(previous, status)
+            self.end_kernel(previous)  # its leftovers go before the next notebook starts (its launcher's end may come later)
         pid = os.fork()
         if pid == 0:
             _kernel(self.libc, self.config, request, descriptors)
@@ -211,8 +206,11 @@ class _Zygote:
             data = b""
         if data:
             return
-        pid = key.data
         self.selector.unregister(key.fileobj)
+        self.end_kernel(key.data)
+
+    def end_kernel(self, pid):
+        """Kill a kernel now, reap it and end it (:meth:`ended`)."""
         self._kill(pid)
         try:
             _, status = os.waitpid(pid, 0)
