@@ -1,11 +1,14 @@
 """Benchmark: Run All as a student meets it, and a class of 200 graded on two cores.
 
-    python benchmarks/runall_benchmark.py [--students 4]
+    python benchmarks/runall_benchmark.py [--students 4] [--repeats 3]
 
 Every released notebook, its required answers filled in (the instructor's solutions, the optional cells left as
 released), runs in the released order in one workspace that shares its results file, as a student's Run All
 does it: the kernel is started, then every cell executed, each cell timed. The kernels run with
-``PYTHONDONTWRITEBYTECODE=1`` (containers and some hubs set it): what the set-up compiled is all they have.
+``PYTHONDONTWRITEBYTECODE=1`` (containers and some hubs set it): what the set-up compiled is all they have. Each
+notebook runs REPEATS times in a row, each time in a kernel of its own, and its figures are the medians (as every
+benchmark's are): one Run All of the same notebook on the same machine varies by a quarter from one minute to
+the next, the slowest and the fastest are printed beside the median.
 
 Then STUDENTS copies of that workspace (its notebooks and its results file, as a student hands them in) are
 graded by ``flexlab grade --jobs 2`` (sandboxed, from the command's start), and the class of 200 is extrapolated
@@ -115,7 +118,18 @@ def grade(folder, out, jobs=2):
         return seconds, sum(row["status"] == "ok" for row in csv.DictReader(table))
 
 
-def main(students=4, only=None):
+def median_run(runs):
+    """Of repeated :func:`run_all` results of one notebook, the median of each figure (the slowest cell the median
+    run's), and the range of its Run All."""
+    import statistics
+
+    by_runall = sorted(runs, key=lambda run: run[2])
+    middle = by_runall[(len(runs) - 1) // 2]
+    start, imports, runall = (statistics.median(run[k] for run in runs) for k in range(3))
+    return (start, imports, runall, middle[3]), (by_runall[0][2], by_runall[-1][2])
+
+
+def main(students=4, only=None, repeats=3):
     """The figures; ``only`` (task numbers as two-digit strings) runs a few notebooks, as the tests do."""
     from flexlab.results import DEFAULT_RESULTS_FILE
 
@@ -125,9 +139,9 @@ def main(students=4, only=None):
     reference = machine_speed()
     try:
         order = [p for p in answered_workspace(scratch / "work") if only is None or p.stem[:2] in only]
-        notebooks = {}
+        notebooks, ranges = {}, {}
         for path in order:
-            notebooks[path.stem[:2]] = run_all(path)
+            notebooks[path.stem[:2]], ranges[path.stem[:2]] = median_run([run_all(path) for _ in range(repeats)])
         for k in range(students):
             target = scratch / "class" / f"student{k:02d}"
             target.mkdir(parents=True)
@@ -147,7 +161,7 @@ def main(students=4, only=None):
     student_cost = sum(start + runall for start, _, runall, _ in notebooks.values())
     per_notebook = 2 * seconds / graded
     return {
-        "notebooks": notebooks, "students": students, "grade_seconds": seconds, "graded_ok": graded_ok,
+        "notebooks": notebooks, "runall_ranges": ranges, "repeats": repeats, "students": students, "grade_seconds": seconds, "graded_ok": graded_ok,
         "reference_import_seconds": reference[0], "reference_loop_seconds": reference[1],
         "runall_max_seconds": max(runall for _, _, runall, _ in notebooks.values()),
         "import_cell_max_seconds": max(imports for _, imports, _, _ in notebooks.values()),
@@ -160,9 +174,12 @@ def main(students=4, only=None):
 def lines(f):
     out = [f"  this machine now: a fresh interpreter imports scipy.signal in {f['reference_import_seconds']:.2f} s, "
            f"a closed loop on the virtual rig (task 10's reference profile) takes {f['reference_loop_seconds']:.3f} s",
-           "  notebook  kernel start  import cell  Run All  slowest cell after the imports"]
+           f"  medians of {f['repeats']} runs each",
+           "  notebook  kernel start  import cell  Run All (fastest to slowest)  slowest cell after the imports"]
     for name, (start, imports, runall, (slowest, cell)) in f["notebooks"].items():
-        out.append(f"  {name}        {start:9.2f}  {imports:11.2f}  {runall:7.2f}  {slowest:.2f} in cell {cell}")
+        low, high = f["runall_ranges"][name]
+        out.append(f"  {name}        {start:9.2f}  {imports:11.2f}  {runall:7.2f} ({low:.2f} to {high:.2f})"
+                   f"        {slowest:.2f} in cell {cell}")
     out.append(f"  {f['students']} students x {len(f['notebooks'])} notebooks graded (--jobs 2, sandboxed; "
                f"{f['graded_ok']} ran through) in "
                f"{f['grade_seconds']:.0f} s: a class of {CLASS} in {f['class_hours']:.2f} h; the grader's worker-"
@@ -173,5 +190,7 @@ def lines(f):
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--students", type=int, default=4)
-    figures = main(parser.parse_args().students)
+    parser.add_argument("--repeats", type=int, default=3, help="Run Alls of each notebook, whose medians count")
+    arguments = parser.parse_args()
+    figures = main(arguments.students, repeats=arguments.repeats)
     sys.exit(1 if _common.report("runall", figures, lines(figures)) else 0)

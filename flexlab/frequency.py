@@ -27,7 +27,9 @@ input and output over that window gives ``H(jω) = Y/U``.
 
 from __future__ import annotations
 
+import copy
 import math
+import threading
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -43,6 +45,7 @@ __all__ = [
     "snap_frequency",
     "settling_time",
     "measure_frequency_response",
+    "remembered_sweep",
     "measure_disturbance_response",
     "replay_settings",
 ]
@@ -363,9 +366,61 @@ def _sweep(plant, excited, omegas, offset, amplitude, constant, progress, settle
                 "max_settle": max_settle, "settle_time": settle_time, "min_periods": int(min_periods),
                 "min_duration": min_duration, **({"steady_windows": steady_windows} if steady_windows else {}),
                 **plant.metadata()}
-    return FrequencyResponse(np.array(used), np.array(responses), total * Ts, np.array(omegas, dtype=float),
-                             excited, metadata, np.array(spreads), np.array(phase_spreads), np.array(settles),
-                             np.array(noises))
+    measured = FrequencyResponse(np.array(used), np.array(responses), total * Ts, np.array(omegas, dtype=float),
+                                 excited, metadata, np.array(spreads), np.array(phase_spreads), np.array(settles),
+                                 np.array(noises))
+    _remember(plant, measured)
+    return measured
+
+
+#: The last few sweeps of G this process measured on the virtual rig, by all that decides one
+#: (:func:`remembered_sweep`): a self-check that verifies a notebook's sweep by measuring it again finds the sweep the
+#: notebook just measured instead of spending its rig time twice. Copies, so that what a notebook does to its own
+#: sweep afterwards changes nothing here; a grader's process has only the sweeps it measured itself.
+_MEASURED = {}
+_MEASURED_KEPT = 4
+_MEASURED_LOCK = threading.Lock()  # a grader judges in threads of its own
+
+
+def _measured_key(lab, seed, measurement, requested, settings):
+    return (lab, int(seed), int(measurement), np.asarray(requested, dtype=float).tobytes(),
+            tuple(sorted(settings.items())))
+
+
+def _remember(plant, measured):
+    from .plant import VirtualLab
+
+    settings = replay_settings(measured.metadata)
+    if type(plant) is not VirtualLab or measured.input != "u" or settings is None:  # a subclass may act otherwise
+        return
+    key = _measured_key(plant.lab, plant.seed, plant.measurement, measured.requested, settings)
+    with _MEASURED_LOCK:
+        _MEASURED.pop(key, None)
+        _MEASURED[key] = copy.deepcopy(measured)  # the newest last: the oldest goes first
+        while len(_MEASURED) > _MEASURED_KEPT:
+            del _MEASURED[next(iter(_MEASURED))]
+
+
+def remembered_sweep(lab, seed, measurement, requested, settings):
+    """A sweep of G this process measured on ``VirtualLab(lab, seed=seed, measurement=measurement)`` at the
+    frequencies ``requested`` with the keyword arguments ``settings`` (:func:`replay_settings`' form), if it is one
+    of the last few; else None.
+
+    Measuring it again would give the same samples bit for bit (the virtual rig is deterministic from its reset),
+    so a replay may take this one: a copy, as the measurement returned it.
+
+    Examples
+    --------
+    >>> from flexlab import VirtualLab
+    >>> sweep = measure_frequency_response(VirtualLab(seed=7), [2.0, 5.0], progress=False)
+    >>> again = remembered_sweep(VirtualLab().lab, 7, 0, sweep.requested, replay_settings(sweep.metadata))
+    >>> bool(np.array_equal(again.response, sweep.response)), again is sweep
+    (True, False)
+    """
+    key = _measured_key(lab, seed, measurement, requested, settings)
+    with _MEASURED_LOCK:
+        measured = _MEASURED.get(key)
+    return copy.deepcopy(measured) if measured is not None else None
 
 
 #: The DFT lines on either side of the excitation's that estimate the noise (Pintelon & Schoukens' non-excited

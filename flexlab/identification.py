@@ -135,7 +135,7 @@ def measured_response(lab, omega, Ts=None):
     >>> round(float(abs(response[0])), 2)
     10.57
     """
-    import control
+    from scipy.signal import cont2discrete
 
     from .plant import VirtualLab
 
@@ -149,8 +149,9 @@ def measured_response(lab, omega, Ts=None):
     B[:4, 0] = B4[:, 0]
     C = np.zeros((1, 5))
     C[0, 4] = 1.0
-    sampled = control.sample_system(control.ss(A, B, C, 0), Ts, method="zoh")
-    Ad, Bd, Cd = (np.asarray(m, dtype=float) for m in (sampled.A, sampled.B, sampled.C))
+    # what control.sample_system computes (it calls cont2discrete), without building two StateSpace objects: a fit
+    # evaluates this hundreds of times
+    Ad, Bd, Cd, _, _ = cont2discrete((A, B, C, np.zeros((1, 1))), Ts, method="zoh")
     z = np.exp(1j * omega * Ts)
     angle = (Cd @ np.linalg.solve(z[:, None, None] * np.eye(5) - Ad, np.broadcast_to(Bd, (z.size, 5, 1))))[:, 0, 0]
     alpha = math.exp(-Ts / lab.T1)

@@ -83,9 +83,11 @@ def test_run_benchmark_runs_the_same_notebooks_both_ways(tmp_path):
 @pytest.mark.skipif(__import__("flexlab.course.grading.sandbox", fromlist=["x"]).sandbox_problem() is not None,
                     reason="no sandbox here")
 def test_runall_benchmark_times_every_cell_and_grades_what_it_ran():
-    f = load("runall_benchmark").main(students=1, only=("07", "10"))
+    f = load("runall_benchmark").main(students=1, only=("07", "10"), repeats=2)
     # both graded through: task 10 reads the design task 7 saved, so the results file is handed in with them
     assert list(f["notebooks"]) == ["07", "10"] and f["graded_ok"] == 2
-    for start, imports, runall, (slowest, cell) in f["notebooks"].values():
+    for name, (start, imports, runall, (slowest, cell)) in f["notebooks"].items():
         assert 0 < imports <= runall and slowest <= runall and cell > 1 and start > 0
+        low, high = f["runall_ranges"][name]  # the median of two runs lies between them
+        assert low <= runall <= high
     assert f["reference_import_seconds"] > 0 and f["reference_loop_seconds"] > 0  # the machine's speed, printed

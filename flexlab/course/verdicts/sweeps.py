@@ -130,12 +130,14 @@ _REPLAYED_LOCK = threading.Lock()  # the grader judges submissions in threads of
 def _measured_again(rig, requested, settings, ripple, omega, response, context):
     """The sweep measured again on the virtual rig ``rig`` with its settings and ripple, if that gives the same
     frequencies and responses; else None."""
-    from ...frequency import measure_frequency_response
+    from ...frequency import measure_frequency_response, remembered_sweep
     from ...plant import VirtualLab
 
     key = (rig, requested.tobytes(), tuple(sorted(settings.items())), ripple["seed"], ripple["measurement"])
     with _REPLAYED_LOCK:
         again = _REPLAYED.get(key)
+    if again is None:  # a self-check's: the notebook's process measured it a moment ago
+        again = remembered_sweep(rig, ripple["seed"], ripple["measurement"], requested, settings)
     if again is None:  # measured outside the lock: two threads may both measure it, never wait for each other
         again = measure_frequency_response(BudgetedPlant(VirtualLab(rig, **ripple), context), requested,
                                            progress=False, **settings)

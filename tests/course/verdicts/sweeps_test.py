@@ -102,6 +102,7 @@ def test_a_sweep_is_measured_again_once_for_every_verdict_that_needs_it(monkeypa
     import flexlab.frequency
 
     sweep = measure_frequency_response(VirtualLab(seed=5), sweep_frequencies(16), progress=False)
+    monkeypatch.setattr(flexlab.frequency, "_MEASURED", {})  # as in a grader: the sweep came from another process
     measured = []
     real = flexlab.frequency.measure_frequency_response
     monkeypatch.setattr(flexlab.frequency, "measure_frequency_response",
@@ -113,8 +114,49 @@ def test_a_sweep_is_measured_again_once_for_every_verdict_that_needs_it(monkeypa
     [told] = evaluate(8, {"measured": altered})
     assert len(measured) == 1 and told.score == 0 and told.criterion == "not genuine", told.message
     other = measure_frequency_response(VirtualLab(seed=6), sweep_frequencies(16), progress=False)
+    flexlab.frequency._MEASURED.clear()
     [result] = evaluate(8, forms_of(8, {"measured": other}))
     assert len(measured) == 2 and result.correct, result.message
+
+
+def test_a_self_check_takes_the_sweep_its_notebook_just_measured_and_still_tells_an_altered_one(monkeypatch):
+    """In the notebook's own process the self-check verifies a sweep without measuring it again: the sweep the
+    notebook measured is remembered (a copy), and the replay takes it. The verdicts are those of a grader that
+    measures again; an altered copy is still not genuine, and what the notebook does to its own sweep afterwards
+    does not change what was remembered."""
+    import flexlab.frequency
+    from flexlab.frequency import remembered_sweep, replay_settings
+
+    sweep = measure_frequency_response(VirtualLab(seed=11), sweep_frequencies(16), progress=False)
+    form = forms_of(8, {"measured": sweep})
+    measured = []
+    real = flexlab.frequency.measure_frequency_response
+    monkeypatch.setattr(flexlab.frequency, "measure_frequency_response",
+                        lambda *args, **kwargs: measured.append(args[1]) or real(*args, **kwargs))
+    [mine] = evaluate(8, form)
+    assert measured == [] and mine.correct, mine.message
+    sweep.response[2] *= 1.01  # the notebook's own object, changed after the measurement
+    kept = remembered_sweep(VirtualLab().lab, 11, 0, sweep.requested, replay_settings(sweep.metadata))
+    assert kept is not None and not np.array_equal(kept.response, sweep.response)
+    [told] = evaluate(8, forms_of(8, {"measured": sweep}))
+    assert measured == [] and told.score == 0 and told.criterion == "not genuine", told.message
+    monkeypatch.setattr(flexlab.frequency, "_MEASURED", {})
+    sweeps_module = __import__("flexlab.course.verdicts.sweeps", fromlist=["_REPLAYED"])
+    monkeypatch.setattr(sweeps_module, "_REPLAYED", {})
+    [graded] = evaluate(8, form)  # a grader's process: it measures again, with the same verdict
+    assert len(measured) == 1 and (graded.score, graded.message) == (mine.score, mine.message)
+    # another seed, other settings, a subclass of the rig: not remembered
+    other = measure_frequency_response(VirtualLab(seed=12), sweep_frequencies(16), progress=False, settle_tolerance=2e-3)
+    settings = replay_settings(other.metadata)
+    assert remembered_sweep(VirtualLab().lab, 12, 0, other.requested, settings) is not None
+    assert remembered_sweep(VirtualLab().lab, 12, 1, other.requested, settings) is None
+    assert remembered_sweep(VirtualLab().lab, 12, 0, other.requested, {**settings, "settle_tolerance": 1e-3}) is None
+
+    class Louder(VirtualLab):
+        pass
+
+    loud = measure_frequency_response(Louder(seed=13), sweep_frequencies(16), progress=False)
+    assert remembered_sweep(VirtualLab().lab, 13, 0, loud.requested, replay_settings(loud.metadata)) is None
 
 
 def test_the_kept_replays_serve_submissions_judged_at_once():
