@@ -20,8 +20,8 @@ def format_number(x, digits=4):
     --------
     >>> format_number(-0.0)
     '0'
-    >>> format_number(7.030619)
-    '7.031'
+    >>> format_number(3.14159265)
+    '3.142'
     """
     x = float(x)
     text = f"{x:.{digits}g}"
@@ -60,12 +60,12 @@ def format_complex(z, digits=4, decimals=None):
 
     Examples
     --------
-    >>> format_complex(-0.2722637 + 7.0306191j)
-    '-0.2723 + 7.031j'
+    >>> format_complex(-1.2345678 + 2.7182818j)
+    '-1.235 + 2.718j'
     >>> format_complex(-50 + 1e-15j)
     '-50'
-    >>> format_complex(-0.27226 - 7.03062j, decimals=4)
-    '-0.2723 - 7.0306j'
+    >>> format_complex(-1.23456 - 2.71828j, decimals=4)
+    '-1.2346 - 2.7183j'
     """
     z = complex(z)
     # a part below the printed precision of |z| is round-off: -50 + 1e-15j is -50

@@ -595,6 +595,7 @@ def fit_frequency_response(response, lab=None, names=FREQUENCY_FIT, tolerance=No
     lab = start_from_response(response) if lab is None else lab
     _check_sample_time(response, lab)
     start = np.array([float(getattr(lab, n)) for n in names])
+    _check_point_noise(response, omega)
     sigma = point_uncertainty(response, tolerance)
 
     def residual(scale, base=lab):
@@ -681,6 +682,19 @@ def _check_sweep(omega, measured, count):
     if 2 * distinct <= count:
         raise FitError(f"response has {distinct} distinct frequencies ({omega.size} points): too few for {count} "
                        "constants (each frequency tells two numbers, a magnitude and a phase)")
+
+
+def _check_point_noise(response, omega):
+    """FitError naming a point whose noise or spread (the fit's weights) is not a finite number >= 0."""
+    for attribute in ("noise", "spread"):
+        values = getattr(response, attribute, None)
+        if values is None or np.size(values) != omega.size:
+            continue
+        for k, value in enumerate(np.asarray(values, dtype=float).reshape(-1)):
+            if not (math.isfinite(value) and value >= 0):
+                raise FitError(f"response point {k + 1} (omega = {omega[k]:g} rad/s) has the {attribute} {value}: a "
+                               f"fit weights each point by it, which must be a finite number >= 0 (measure it again, "
+                               "or leave it out)")
 
 
 def _check_sample_time(response, lab):

@@ -369,9 +369,14 @@ def antiresonance_frequency(G):
 
     Examples
     --------
-    >>> G, _ = transfer_functions()
-    >>> round(antiresonance_frequency(G), 2)
-    4.99
+    Below the antiresonance the motor drives both flywheels; at it, flywheel 2 swings against the spring alone
+    (the examples show relations, not the figures the tasks ask for):
+
+    >>> import math
+    >>> params = ShaftParams()
+    >>> G, _ = transfer_functions(params)
+    >>> math.isclose(antiresonance_frequency(G), math.sqrt(params.f / params.J), rel_tol=0.01)
+    True
     """
     G = _as_siso(G, "G")
     return float(_least_damped_pair(zeros(G), "zero", "antiresonance").imag)
@@ -400,9 +405,13 @@ def resonance_frequency(G):
 
     Examples
     --------
-    >>> G, _ = transfer_functions()
-    >>> round(resonance_frequency(G), 2)
-    7.03
+    Both flywheels swing against each other on the spring, so it lies near ``sqrt(2 f / J)`` for equal inertias:
+
+    >>> import math
+    >>> params = ShaftParams()
+    >>> G, _ = transfer_functions(params)
+    >>> math.isclose(resonance_frequency(G), math.sqrt(2 * params.f / params.J), rel_tol=0.01)
+    True
     """
     G = _as_siso(G, "G")
     return float(_least_damped_pair(poles(G), "pole", "resonance").imag)
@@ -496,8 +505,8 @@ def notch_frequency(G):
     Examples
     --------
     >>> G, _ = transfer_functions()
-    >>> round(notch_frequency(G), 3)
-    4.987
+    >>> abs(notch_frequency(G) - antiresonance_frequency(G)) < 0.01  # a lightly damped zero pair: close together
+    True
     """
     return _extremum(_as_siso(G, "G"), antiresonance_frequency(G), +1)
 
@@ -511,7 +520,7 @@ def peak_frequency(G):
     Examples
     --------
     >>> G, _ = transfer_functions()
-    >>> round(peak_frequency(G), 3), round(resonance_frequency(G), 3)
-    (7.057, 7.031)
+    >>> resonance_frequency(G) < peak_frequency(G) < 1.01 * resonance_frequency(G)
+    True
     """
     return _extremum(_as_siso(G, "G"), resonance_frequency(G), -1)

@@ -387,10 +387,24 @@ class DesignSpec:
         return reference_steps(Ts=self.Ts, levels=self.reference_levels, hold=self.reference_hold)
 
 
-#: The precision of each figure the design report prints, and so the precision at which a criterion is met:
-#: half a unit of the last digit printed (a phase margin of 44.99998° is the 45.0° the report prints, and meets
-#: 45°; one of 44.94° prints as 44.9° and fails). The report never prints a failing figure as a passing one.
-FIGURE_PRECISION = {"crossover": 0.0005, "phase margin": 0.05, "command": 0.005}
+#: The decimals each figure of the design report is printed with, and so the precision at which a criterion is
+#: met: a criterion is judged on the figure as printed (a phase margin of 44.99998° is the 45.0° the report prints,
+#: and meets 45°; one of 44.94° prints as 44.9° and fails), so the report never prints a failing figure as a
+#: passing one, nor a passing one beyond its limit. The tuner and the loop diagram print the margin alike.
+FIGURE_DECIMALS = {"crossover": 3, "phase margin": 1, "command": 2}
+#: Half a unit of each figure's last printed digit: how far a figure may lie beyond its limit and still meet it.
+FIGURE_PRECISION = {name: 0.5 * 10.0**-decimals for name, decimals in FIGURE_DECIMALS.items()}
+
+
+def as_printed(value, figure):
+    """``value`` as the design report prints it (:data:`FIGURE_DECIMALS`), the figure a criterion is judged on.
+
+    Examples
+    --------
+    >>> as_printed(44.99998, "phase margin"), as_printed(44.94, "phase margin")
+    (45.0, 44.9)
+    """
+    return float(f"{value:.{FIGURE_DECIMALS[figure]}f}")
 
 
 @dataclass
@@ -656,15 +670,17 @@ def _check_specification(controller, params, spec):
     criteria, notes = [], []
 
     first = margins.first_crossover
-    below = bool(first < limit + FIGURE_PRECISION["crossover"])
+    # below as printed: the same three decimals either side (equal there is not above)
+    below = bool(math.isfinite(first) and as_printed(first, "crossover") <= as_printed(limit, "crossover"))
+    relation = ("<" if as_printed(first, "crossover") < as_printed(limit, "crossover") else "=") if below else ">"
     criteria.append(Criterion(
         "crossover below the antiresonance", below, first, limit,
-        (f"first gain crossover {first:.3f} rad/s {'<' if below else '>='} {limit_name} {limit:.3f} rad/s"
+        (f"first gain crossover {first:.3f} rad/s {relation} {limit_name} {limit:.3f} rad/s"
          if math.isfinite(first) else "|L| never crosses 0 dB")))
 
     pms = margins.phase_margins
     worst = float(pms.min()) if pms.size else math.nan
-    ok = bool(pms.size) and bool(np.all(pms >= spec.min_phase_margin - FIGURE_PRECISION["phase margin"]))
+    ok = bool(pms.size) and all(as_printed(m, "phase margin") >= spec.min_phase_margin for m in pms)
     listing = ", ".join(f"{m:.1f}° at {w:.2f} rad/s" for w, m in zip(margins.crossovers, pms)) or "no crossover"
     criteria.append(Criterion(f"phase margin >= {spec.min_phase_margin:g}° at every crossover", ok, worst,
                               spec.min_phase_margin, listing))
@@ -690,7 +706,7 @@ def _check_specification(controller, params, spec):
     if not peak <= spec.u_max:  # (also for inf or NaN, from an unstable loop)
         recording = simulate()
         peak = recording.metadata["peak_unclamped"]
-    within = bool(peak <= spec.u_max + FIGURE_PRECISION["command"])
+    within = bool(math.isfinite(peak) and as_printed(peak, "command") <= spec.u_max)
     criteria.append(Criterion(f"command within ±{spec.u_max:g} V before the clamp", within, peak,
                               spec.u_max, f"peak |u| = {peak:.2f} V on the reference profile "
                               f"({'within' if within else 'beyond'} ±{spec.u_max:g} V)"))

@@ -160,7 +160,7 @@ def mark_margins(axes, margins, antiresonance=None):
             where = 0.5 * (angle + edge)
         else:  # -180° lies off the chart: label the crossover at the curve
             where = angle
-        phase.text(wc * 1.06, where, f"PM {pm:.0f}°", color="crimson", fontsize=8, va="center")
+        phase.text(wc * 1.06, where, f"PM {pm:.1f}°", color="crimson", fontsize=8, va="center")  # as the report prints it
     if antiresonance is not None:
         for ax in (magnitude, phase):
             ax.axvline(antiresonance, color="0.4", linestyle="--", linewidth=0.8)

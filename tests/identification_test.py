@@ -274,6 +274,18 @@ def test_a_bad_point_is_named(sweep16):
         fit_frequency_response(replace(sweep16, response=broken))
 
 
+@pytest.mark.parametrize("attribute, value", [("noise", np.nan), ("noise", -1e-4), ("spread", np.inf)])
+def test_a_point_whose_weight_is_not_a_number_is_named(sweep16, attribute, value):
+    """The noise and the spread weight each point: one that is NaN, infinite or negative is named, not handed to
+    least_squares (which said only that its "residuals are not finite in the initial point")."""
+    from flexlab.identification import FitError
+
+    broken = np.asarray(getattr(sweep16, attribute), dtype=float).copy()
+    broken[3] = value
+    with pytest.raises(FitError, match=rf"response point 4 \(omega = [0-9.]+ rad/s\) has the {attribute} "):
+        fit_frequency_response(replace(sweep16, **{attribute: broken}))
+
+
 def test_one_frequency_repeated_is_too_few_distinct_frequencies():
     from flexlab.identification import FitError
 

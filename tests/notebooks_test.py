@@ -393,7 +393,11 @@ def test_run_names_a_failing_notebook_with_its_cell_and_error(tmp_path, capsys):
     nbformat.write(source, folder / "03_bode_analysis.ipynb")
     assert main(["run", "--notebooks", str(folder), "--out", str(tmp_path / "out"), "--no-progress"]) == 1
     out = capsys.readouterr()
-    assert "FAILED 03_bode_analysis.ipynb: cell" in out.out and "RuntimeError: a broken cell" in out.out
+    # the cell as JupyterLab numbers it after a Run All (papermill's injected parameters cell not counted), with
+    # its first line
+    number = sum(cell.cell_type == "code" for cell in source.cells[:4])
+    assert (f"FAILED 03_bode_analysis.ipynb: cell [{number}] (\"raise RuntimeError('a broken cell')\"): "
+            "RuntimeError: a broken cell") in out.out, out.out
     assert "Traceback" not in out.out + out.err
 
 
@@ -425,19 +429,21 @@ def shown_secrets(text, secrets):
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=IDS)
 def test_no_graded_answer_in_the_help_or_the_widgets_of_a_notebook(path):
-    """help() of every name a notebook imports, and the readouts of its widgets, show no graded value of its task."""
+    """help() of every name a notebook imports, and the readouts of its widgets, show no graded value of its task;
+    help() shows none of a later task's either (notebook 02's names once showed 4.987 and 7.031, task 4's roots)."""
     import pydoc
 
     import flexlab
 
     task = int(path.name[:2])
     secrets = secrets_of(task)
+    later = set().union(*(secrets_of(other) for other in range(task, LAST_TASK + 1)))
     nb = load(path)
     names = imported_names(nb)
     assert names, f"{path.name} imports nothing from flexlab"
     for name in sorted(names):
         text = pydoc.render_doc(getattr(flexlab, name), renderer=pydoc.plaintext)
-        assert not shown_secrets(text, secrets), f"help({name}) in {path.name} shows {shown_secrets(text, secrets)}"
+        assert not shown_secrets(text, later), f"help({name}) in {path.name} shows {shown_secrets(text, later)}"
     J = float(re.search(r"^J: float = ([0-9.e-]+)", next(
         c.source for c in code_cells(nb) if "parameters" in c.metadata.get("tags", [])) + "\nJ: float = 402e-6",
         re.M).group(1))

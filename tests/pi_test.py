@@ -218,6 +218,24 @@ def test_a_criterion_is_met_at_the_precision_the_report_prints():
     assert not margin.passed and "45.0°" not in margin.reason.split(" at ")[0] and "44.9" in margin.reason
 
 
+def test_the_crossover_criterion_is_judged_on_the_figures_it_prints():
+    """A first crossover that prints as 3.000 rad/s is not below a maximum that prints as 2.999 rad/s, however
+    little beyond it lies; one that prints as the maximum itself is not above it (issue 29.2: a report never
+    prints a passing figure beyond its limit, nor a failing one as passing)."""
+    from flexlab import DesignSpec, PI, check_design, design_pi, loop_margins, transfer_functions
+
+    G, _ = transfer_functions()
+    design = design_pi(G, 2.9997, 60.0)
+    first = loop_margins(G, PI(design.Kp, design.Ki)).first_crossover
+    assert f"{first:.3f}" == "3.000"
+    beyond = next(c for c in check_design(design, spec=DesignSpec(max_crossover=2.99949)).criteria
+                  if c.name.startswith("crossover"))
+    assert not beyond.passed and "3.000 rad/s > the specified maximum 2.999 rad/s" in beyond.reason, beyond.reason
+    at = next(c for c in check_design(design, spec=DesignSpec(max_crossover=2.9996)).criteria
+              if c.name.startswith("crossover"))
+    assert at.passed and "3.000 rad/s = the specified maximum 3.000 rad/s" in at.reason, at.reason
+
+
 def test_a_check_without_the_grade_has_the_same_criteria_and_no_grade():
     from flexlab.pi import _fastest_design
 

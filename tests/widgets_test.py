@@ -86,9 +86,22 @@ def test_tuner_readout_follows_the_kp_slider():
     assert not tuner.report.passed and "FAILED" in tuner.readout.value
     want = loop_margins(G, PI(1.0, tuner.ki_slider.value))
     np.testing.assert_allclose(tuner.margins.crossovers, want.crossovers)
-    assert f"{want.crossovers[0]:.2f} rad/s (PM {want.phase_margins[0]:.0f}°)" in tuner.readout.value
+    assert f"{want.crossovers[0]:.2f} rad/s (PM {want.phase_margins[0]:.1f}°)" in tuner.readout.value
     assert png(tuner) != before
     assert tuner.report.peak_command == pytest.approx(check_design(PI(1.0, tuner.ki_slider.value)).peak_command)
+
+
+def test_the_tuner_prints_a_failing_margin_as_the_report_does():
+    """A margin of 44.6° fails 45°: the tuner's readout says 44.6°, as the report does, never the 45° a whole
+    degree would round it to (issue 29.2)."""
+    from flexlab import DesignSpec, PITuner, design_pi, loop_margins, transfer_functions
+
+    G, _ = transfer_functions()
+    design = design_pi(G, 3.0, 44.6)
+    tuner = PITuner(design.Kp, design.Ki, spec=DesignSpec(min_phase_margin=45.0))
+    margin = loop_margins(G, design).phase_margins[0]
+    assert 44.55 < margin < 44.65 and not tuner.report.passed
+    assert "(PM 44.6°)" in tuner.readout.value and "(PM 45°)" not in tuner.readout.value
 
 
 def test_tuner_ki_and_j_sliders():

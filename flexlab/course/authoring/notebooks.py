@@ -91,6 +91,25 @@ def ipc_kernel_manager(base=None):
     return IpcKernelManager
 
 
+def _prompt(target, exc):
+    """The prompt JupyterLab shows beside the failed cell after a Run All of the notebook as the student has it:
+    its code cells counted, without the parameters cell papermill injected into the run (``exec_count`` counts it)."""
+    import nbformat
+
+    try:
+        cells = nbformat.read(target, as_version=4).cells
+    except Exception:  # no output notebook to count in: papermill's own count
+        return exc.exec_count
+    number = 0  # (the output holds papermill's own error banners too, markdown cells, so it is counted, not indexed)
+    for cell in cells:
+        if cell.cell_type != "code" or "injected-parameters" in cell.get("metadata", {}).get("tags", []):
+            continue
+        number += 1
+        if cell.get("metadata", {}).get("papermill", {}).get("exception"):
+            return number
+    return exc.exec_count
+
+
 def _run_one(path, target, params, kernel_manager):
     import papermill
 
@@ -102,8 +121,7 @@ def _run_one(path, target, params, kernel_manager):
                                    resources={"metadata": {"path": str(path.parent)}})
     except papermill.PapermillExecutionError as exc:
         first = (str(exc.source).strip().splitlines() or [""])[0][:80]
-        # [n] is the prompt JupyterLab shows beside the cell after a Run All
-        return NotebookRun(path, target, False, f"cell [{exc.exec_count}] ({first!r}): {exc.ename}: {exc.evalue}")
+        return NotebookRun(path, target, False, f"cell [{_prompt(target, exc)}] ({first!r}): {exc.ename}: {exc.evalue}")
     except Exception as exc:  # a kernel that died, a corrupt file: report it, go on
         return NotebookRun(path, target if target.exists() else None, False, f"{type(exc).__name__}: {exc}")
     finally:

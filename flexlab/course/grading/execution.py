@@ -63,6 +63,7 @@ class _CellRun:
     client: object
     cell: object
     index: int
+    number: int  # the prompt JupyterLab shows beside the cell after a Run All: [number], code cells counted
     timeout: float  # the per-cell timeout of the run (client.timeout is less when the notebook's time runs out)
     whole: str  # how the notebook's own time limit is said ("" when it has none)
     hits_before: int  # the sandbox's memory-limit hits before the cell: a cell stalled there is not merely slow
@@ -129,8 +130,9 @@ def _client_class():
         def output(self, outs, msg, display_id, cell_index):
             self.produced += len(json.dumps(msg.get("content", {})))
             if self.produced > self.output_limit:
+                number = sum(cell.cell_type == "code" for cell in self.nb.cells[:cell_index + 1])  # JupyterLab's
                 raise _OutputLimitExceeded(f"the output limit of {self.output_limit / 1e6:g} MB was exceeded in "
-                                           f"cell {cell_index + 1}")
+                                           f"cell [{number}]")
             return super().output(outs, msg, display_id, cell_index)
 
     return LimitedClient
@@ -289,7 +291,7 @@ class KernelRun:
             raise RuntimeError(f"the relay to the kernel did not start: {said or 'no reason given'}")
         return front
 
-    async def _relay_reason(self, index):
+    async def _relay_reason(self, number):
         """Why the relay ended, as the run's reason; "" while it runs or if it ended for no bound of its own."""
         if self.relay is None:
             return ""
@@ -302,12 +304,12 @@ class KernelRun:
         size = rest.split(":")[0]
         if kind == "traffic":
             return (f"the kernel sent more than {self.traffic_limit / 1e6:g} MB of messages in all by cell "
-                    f"{index + 1} (the traffic limit): the run was stopped")
+                    f"[{number}] (the traffic limit): the run was stopped")
         if kind == "message":
-            return (f"the kernel sent a message of {int(size) / 1e6:.3g} MB in cell {index + 1}, larger than the "
+            return (f"the kernel sent a message of {int(size) / 1e6:.3g} MB in cell [{number}], larger than the "
                     f"output limit of {self.output_limit / 1e6:g} MB: it was refused, and the run was stopped")
         if kind == "memory" or self.relay.returncode < 0:  # the relay's memory limit (an allocation failed)
-            return (f"the kernel sent more in cell {index + 1} than the grader's relay may hold at once "
+            return (f"the kernel sent more in cell [{number}] than the grader's relay may hold at once "
                     f"({(self.traffic_limit + 2 * self.output_limit) / 1e6:g} MB): the run was stopped")
         return ""
 
@@ -364,15 +366,17 @@ class KernelRun:
         kills_before = self.sandbox.oom_kills()
         deadline = None if notebook_timeout is None else time.monotonic() + notebook_timeout
         whole = f"the notebook ran longer than {notebook_timeout:g} s in all" if notebook_timeout else ""
+        number = 0  # the cells are named to the student by JupyterLab's prompt, [number]
         for index, cell in enumerate(nb.cells):
             if cell.cell_type != "code":
                 continue
+            number += 1
             left = math.inf if deadline is None else deadline - time.monotonic()
             if left <= 0:
-                return RunOutcome("timeout", f"{whole}: stopped before cell {index + 1}", outcome.cells_run)
+                return RunOutcome("timeout", f"{whole}: stopped before cell [{number}]", outcome.cells_run)
             cell_timeout = min(timeout, left)
             client.timeout = max(1, math.ceil(cell_timeout)) if cell_timeout < timeout else timeout
-            cell_run = _CellRun(client, cell, index, timeout, whole, self.sandbox.memory_limit_hits())
+            cell_run = _CellRun(client, cell, index, number, timeout, whole, self.sandbox.memory_limit_hits())
             ended = await self._run_cell(cell_run, grace, stopping, kills_before)
             if ended is not None:
                 ended.cells_run = outcome.cells_run
@@ -384,14 +388,14 @@ class KernelRun:
         return outcome
 
     def _stalled(self, run, how):
-        return (f"cell {run.index + 1} ran into the memory limit of {self.sandbox.limits.memory / 2**30:g} GiB "
+        return (f"cell [{run.number}] ran into the memory limit of {self.sandbox.limits.memory / 2**30:g} GiB "
                 f"and stalled there for more than {run.client.timeout:g} s: {how}")
 
     async def _run_cell(self, run, grace, stopping, kills_before):
         """Run one cell under its watchdog; None if it ran to its end, else the outcome that ends the notebook."""
         from nbclient.exceptions import DeadKernelError
 
-        client, index, timeout = run.client, run.index, run.timeout
+        client, index, number, timeout = run.client, run.index, run.number, run.timeout
         # nbclient turns any cancellation of a cell into DeadKernelError: so at the deadline the kernel is
         # killed, and the flag tells that death from the others
         overdue = {"hit": False}
@@ -425,49 +429,49 @@ class KernelRun:
             if overdue["hit"]:
                 if self.sandbox.memory_limit_hits() > run.hits_before:
                     return RunOutcome("error", self._stalled(run, "the kernel was stopped"))
-                said = (f"{run.whole}: cell {index + 1}" if client.timeout < timeout
-                        else f"cell {index + 1} ran longer than {timeout:g} s and")
+                said = (f"{run.whole}: cell [{number}]" if client.timeout < timeout
+                        else f"cell [{number}] ran longer than {timeout:g} s and")
                 return RunOutcome("timeout", f"{said} ignored the interrupt: the kernel was stopped")
-            return RunOutcome("error", await self._death(index, kills_before))
+            return RunOutcome("error", await self._death(number, kills_before))
         finally:
             watchdog.cancel()
         return None
 
     def _read_errors(self, run, outcome):
         """Note the first error a cell showed in ``outcome``; the outcome that ends the notebook, if its time is up."""
-        index, timeout = run.index, run.timeout
+        number, timeout = run.number, run.timeout
         errors = [o for o in run.cell.get("outputs", []) if o.get("output_type") == "error"]
         interrupted = any(o.get("ename") == "KeyboardInterrupt" for o in errors)
         if interrupted and run.client.timeout < timeout:  # the notebook's time is up: no cell after this one
-            return RunOutcome("timeout", f"{run.whole}: cell {index + 1} was interrupted", outcome.cells_run)
+            return RunOutcome("timeout", f"{run.whole}: cell [{number}] was interrupted", outcome.cells_run)
         if errors and outcome.status == "ok":
             name, value = str(errors[0].get("ename", "an error")), str(errors[0].get("evalue", ""))
             if interrupted and self.sandbox.memory_limit_hits() > run.hits_before:
                 outcome.status, outcome.reason = "error", self._stalled(run, "it was interrupted")
             elif interrupted:  # interrupted at the timeout; the cells after it still run
-                outcome.status, outcome.reason = "timeout", f"cell {index + 1} ran longer than {timeout:g} s"
+                outcome.status, outcome.reason = "timeout", f"cell [{number}] ran longer than {timeout:g} s"
             else:
                 outcome.status = "error"
                 first = (run.cell.source.strip().splitlines() or [""])[0]
-                outcome.reason = f"cell {index + 1} ({quoted(first, 60)}) raised {quoted(name, 60)}: {quoted(value)}"
+                outcome.reason = f"cell [{number}] ({quoted(first, 60)}) raised {quoted(name, 60)}: {quoted(value)}"
                 if name == "MemoryError":
                     outcome.reason += f" (the memory limit is {self.sandbox.limits.memory / 2**30:g} GiB)"
         return None
 
-    async def _death(self, index, kills_before):
+    async def _death(self, number, kills_before):
         code = await self.km.provisioner.poll() if self.km and self.km.provisioner else None
         limits = self.sandbox.limits
         if self.sandbox.oom_kills() > kills_before:
-            return f"the kernel was killed in cell {index + 1}: it exceeded the memory limit of {limits.memory / 2**30:g} GiB"
+            return f"the kernel was killed in cell [{number}]: it exceeded the memory limit of {limits.memory / 2**30:g} GiB"
         if code in (152, -24):  # SIGXCPU
-            return f"the kernel was stopped in cell {index + 1}: it used up its {limits.cpu_seconds} s of CPU time"
+            return f"the kernel was stopped in cell [{number}]: it used up its {limits.cpu_seconds} s of CPU time"
         if self.log is not None and self.log.flooded:
-            return self._flood_reason(f"in cell {index + 1}")
+            return self._flood_reason(f"in cell [{number}]")
         if self.oversized:
-            said = await self._relay_reason(index)
+            said = await self._relay_reason(number)
             return said or (f"the kernel sent a message larger than the output limit of {self.output_limit / 1e6:g} MB "
-                            f"in cell {index + 1}: it was refused unread, and the run was stopped")
-        return f"the kernel died in cell {index + 1}" + (f" (exit code {code})" if code is not None else "")
+                            f"in cell [{number}]: it was refused unread, and the run was stopped")
+        return f"the kernel died in cell [{number}]" + (f" (exit code {code})" if code is not None else "")
 
     async def _stop_relay(self):
         relay, self.relay = self.relay, None

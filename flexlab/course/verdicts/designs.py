@@ -58,10 +58,14 @@ def _design_form(Kp, Ki, report, context):
                                 "Ki = 1/Ti.", "Ti for Ki"))
         forms.append((Ki / Kp, "Ki looks like the integral gain of the parallel form Kp + Ki'/s: the pack's PI is "
                                "Kp (1 + Ki/s), so its Ki is Ki'/Kp.", "parallel form"))
+    readings = []
     for other, message, criterion in forms:
         try:
             if check_design(PI(Kp, other), context.params, context.spec).grade == "full":
-                return message, criterion
+                readings.append((message, criterion))
         except (TypeError, ValueError):
             continue
-    return None
+    if len(readings) == 2:  # both make a full-points design of it: which one was meant, the numbers cannot tell
+        return ("Ki looks like the integral time Ti (in s) or the integral gain Ki' of the parallel form Kp + Ki'/s: "
+                "the pack's PI is Kp (1 + Ki/s), so Ki = 1/Ti, or Ki'/Kp.", "Ti or parallel form")
+    return readings[0] if readings else None

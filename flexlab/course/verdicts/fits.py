@@ -67,13 +67,21 @@ def fresh_measurements(rig):
     return sweep, steps, run_open_loop(plant, *breakaway_ramp())
 
 
+#: How close to a shipped constant an answer's is taken for that constant (a fit's own scatter is 40 times this
+#: for the best-known constants, the inertias: no fit lands within it on three constants at once).
+SHIPPED_CLOSE = 1e-6
+
+
 def _is_shipped(values):
-    """Whether the answer holds the rig's shipped constants (data/lab_params.toml) where it names the mechanics."""
+    """Whether the answer holds the rig's shipped constants (data/lab_params.toml) for most of the mechanics it
+    names, three at least: that set was not fitted, whatever the others are (one nudged by a part in ten thousand
+    is still the shipped set; a few shipped among the nominal model's are :func:`_nothing_fitted`'s)."""
     from ...params import VARIED, LabParams
 
     shipped = LabParams()
     named = [k for k in VARIED if k in values]
-    return len(named) >= 3 and all(math.isclose(values[k], getattr(shipped, k), rel_tol=1e-9) for k in named)
+    same = [k for k in named if math.isclose(values[k], getattr(shipped, k), rel_tol=SHIPPED_CLOSE)]
+    return len(same) >= 3 and 2 * len(same) > len(named)
 
 
 def _breaks_away_where_the_rig_does(lab, ramp):
@@ -179,6 +187,7 @@ def _judge_fitted(name, data, others, context, data_names):
     from dataclasses import replace
 
     from ...identification import FitError, fit_rig, prediction_errors, prediction_spread
+    from ...params import LabParams
 
     lab, values = _read_constants(name, data)
     if lab is None:
@@ -249,7 +258,15 @@ def _judge_fitted(name, data, others, context, data_names):
     said = (f"{name} predicts fresh measurements of the rig ({', '.join(worse)}) less well than the pack's own fit of "
             f"your data ({margin}). What mends it most is {culprit}: yours is "
             f"{'above' if high else 'below'} what your data say")
-    if all(theirs[k] * 3 <= nominal[k] for k in theirs):
+    # half the points for a fit that identified something: three times closer than the nominal model, and (on a
+    # rig that is not the shipped one) three times closer on the sweep than the shipped constants, which every
+    # variant lies near enough for them to pass the first bar without identifying anything
+    shipped = LabParams()
+    beyond_the_shipped = context.rig == shipped or theirs["frequency"] * 3 <= errors(shipped)["frequency"]
+    if all(theirs[k] * 3 <= nominal[k] for k in theirs) and beyond_the_shipped:
         return Verdict(False, said + " (still three times closer than the nominal model: half the points).", 0.5,
                        "fit")
+    if not beyond_the_shipped:
+        return wrong(said + " (no closer on the sweep than the constants that ship with the pack, which the "
+                     "grader's rig is not).", "fit")
     return wrong(said + ".", "fit")

@@ -15,7 +15,7 @@ import numpy as np
 from ..text import quoted
 from .encoding import describe, error, jsonable_metadata, pack_array, unpack_array
 from .policy import REAL_RIG_TOLERANCE, RECORDING_SAMPLES, same_figures
-from .references import inertia_text, ripple_of, ripple_text, shipped_rig_message
+from .references import inertia_text, judged_inertia_text, ripple_of, ripple_text, shipped_rig_message
 from .verdict import Verdict, right, unreadable, wrong
 
 __all__ = ["encode_recording", "decode_recording", "judge_recording", "longest_profile"]
@@ -197,8 +197,8 @@ def judge_recording(name, data, context, profile, plant, closed):
             J = metadata.get("J")
             if isinstance(J, float) and J > 0 and not math.isclose(J, context.params.J) and _same(
                     _replay("simulator", columns, metadata, context, replace(context.params, J=J)), y):
-                return wrong(f"{name} was simulated with {inertia_text(J)}; this notebook runs with "
-                              f"{inertia_text(context.params.J)}.", "J")
+                return wrong(f"{name} was simulated with {inertia_text(J)}; it is judged for "
+                              f"{judged_inertia_text(context.params)}.", "J")
             return wrong(f"{name} is not the simulator's response to its own inputs: replayed on the simulator, the "
                           "speeds differ.", "not genuine")
     else:
@@ -273,8 +273,9 @@ def _judge_design_on_rig(name, columns, metadata, context, profile):
                       "Kp and Ki in the results file), or name Kp and Ki in this notebook.", "no design")
     Kp, Ki = metadata.get("Kp"), metadata.get("Ki")
     if not all(same_figures(v, w) for v, w in ((Kp, design[0]), (Ki, design[1]))):  # as notebook 07 prints it
-        return wrong(f"{name} was run with Kp = {Kp:g}, Ki = {Ki:g}: not your task-7 design (the one in your results "
-                      "file, or named in this notebook). Task 10 verifies your own controller.", "another design")
+        # both named (the design is the student's own, from their 07 notebook or results file: the notes say which)
+        return wrong(f"{name} was run with Kp = {Kp:g}, Ki = {Ki:g}: not your task-7 design, Kp = {design[0]:.4g}, "
+                      f"Ki = {design[1]:.4g}. Task 10 verifies your own controller.", "another design")
     spec = context.spec
     if metadata.get("anti_windup", True) is not True or not math.isclose(float(metadata.get("u_max", spec.u_max)),
                                                                          spec.u_max):

@@ -7,7 +7,7 @@ import numpy as np
 
 from .encoding import describe, error
 from .policy import ROUND_OFF_ROOT, figures_close
-from .references import inertia_text, model_transfer_functions, other_inertia
+from .references import inertia_text, judged_inertia_text, model_transfer_functions, other_inertia
 from .verdict import right, unreadable, wrong
 
 __all__ = ["encode_roots", "judge_roots", "same_roots"]
@@ -113,8 +113,8 @@ def judge_roots(name, data, context, reference):
             return wrong(message, criterion)
     other = other_inertia(context.params)
     if _match_roots(got, _roots_reference(name, reference, other)):
-        return wrong(f"{name} holds the values for {inertia_text(other.J)}; this notebook runs with "
-                      f"{inertia_text(context.params.J)}.", "J")
+        return wrong(f"{name} holds the values for {inertia_text(other.J)}; it is judged for "
+                      f"{judged_inertia_text(context.params)}.", "J")
     filter_pole = -1.0 / context.params.T1
     if got.size + 1 == want.size and _match_roots(np.append(got, filter_pole), want):
         return wrong(f"{name} lacks the pole of the measurement low-pass.", "filter pole missing")

@@ -264,7 +264,7 @@ def test_printed_claims_carry_no_weight(batch):
 def test_hangs_time_out_and_keep_the_answers_around_them(batch):
     rows = read_rows(batch["out"])
     dave = rows[("dave", "03_bode_analysis.ipynb")]
-    assert dave["status"] == "timeout" and "cell 2 ran longer than 15 s" in dave["reason"]
+    assert dave["status"] == "timeout" and "cell [2] ran longer than 15 s" in dave["reason"]
     assert float(dave["score"]) == 2
     erin = rows[("erin", "03_bode_analysis.ipynb")]  # ignores the interrupt: stopped 5 s later, answers kept
     assert erin["status"] == "timeout" and "ignored the interrupt" in erin["reason"]

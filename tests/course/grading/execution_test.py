@@ -56,7 +56,7 @@ channel = create_comm(target_name="flood")
 def test_the_graders_memory_is_bounded_per_message_not_per_frame(tmp_path, name, cell, reason):
     ordinary, _ = grader_peak(tmp_path, "ordinary", ["relative_degree_G = 2"])
     hostile, row = grader_peak(tmp_path, name, ["relative_degree_G = 2", cell, "print('after')"])
-    assert row["status"] == "error" and reason in row["reason"] and "cell 2" in row["reason"], row
+    assert row["status"] == "error" and reason in row["reason"] and "cell [2]" in row["reason"], row
     assert float(row["score"]) == 1  # what was answered before is kept
     assert hostile <= ordinary + 5_000_000 + 100 * 2**20, (ordinary, hostile)
 
@@ -88,3 +88,19 @@ def test_a_graded_kernel_draws_no_figure_and_shows_them_as_ever(tmp_path):
     [grade] = grade_submissions(collect_submissions([sub]), tmp_path / "out", progress=False)
     assert grade.status == "ok", grade.reason
     assert grade.score == 1
+
+
+def test_a_cell_that_raised_is_named_as_jupyterlab_numbers_it_with_its_first_line(tmp_path):
+    """The reason names the cell by the prompt JupyterLab shows beside it after a Run All, [3] for the third code
+    cell whatever markdown lies between, and by its first line (issue 29.3)."""
+    from nbformat.v4 import new_markdown_cell
+
+    sub = write(tmp_path / "s" / "ann" / "03_bode_analysis.ipynb",
+                [new_markdown_cell("# Task 3"), "relative_degree_G = 2", new_markdown_cell("## 3.2"), "x = 1",
+                 new_markdown_cell("## 3.3"), "# Your code here: the slope\nraise NotImplementedError('not yet')",
+                 "print('after')"], 3)
+    [grade] = grade_submissions(collect_submissions([sub]), tmp_path / "out", timeout=60, progress=False)
+    row = read_rows(tmp_path / "out")[("ann", "03_bode_analysis.ipynb")]
+    assert row["status"] == "error", row
+    assert row["reason"].startswith('cell [3] ("# Your code here: the slope") raised "NotImplementedError"'), row
+    assert float(row["score"]) == 1  # the answer before it counts

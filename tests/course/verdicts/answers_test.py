@@ -32,7 +32,10 @@ def test_self_check_and_grader_agree_and_are_right(task, values, expected, tmp_p
 
 
 def test_messages_never_give_the_answer_away():
-    shown = " ".join(r.message for task, values, _ in CORPUS for r in grader_path_plain(task, values))
+    # (task 10 names the student's own task-7 design beside the one a recording was run with: theirs, from their
+    # 07 notebook or results file, and here the corpus's design, which is the reference)
+    shown = " ".join(r.message for task, values, _ in CORPUS for r in grader_path_plain(task, values)
+                     if r.criterion != "another design")
     for secret in ("1244", "61.88", "3.094e+04", "4.987", "-0.0249", "7.031", "0.2563", "2.115", "22.7"):
         assert secret not in shown
 
@@ -86,7 +89,8 @@ def test_task_10_takes_the_design_as_notebook_07_prints_it():
         assert not any("the grader takes" in n for n in right.notes)  # one design at the pack's precision
     other = {"task07": {"Kp": 0.1, "Ki": 1.0}}
     [wrong, _, _, _] = evaluate(10, forms_of(10, {"rig_reference": closed, **DESIGN}), results=other)
-    assert wrong.score == 0 and "not your task-7 design" in wrong.message
+    assert wrong.score == 0 and "not your task-7 design, Kp = 0.1, Ki = 1." in wrong.message  # both named
+    assert f"was run with Kp = {closed.metadata['Kp']:g}, Ki = {closed.metadata['Ki']:g}" in wrong.message
     [partial, _, _, _] = evaluate(10, forms_of(10, {"rig_reference": RECORDINGS["failing"]}),
                                   results={"task07": {"Kp": 1.0, "Ki": 1.0}})
     assert partial.score == pytest.approx(2 / 3) and "clamp" in partial.message and "settling" in partial.message

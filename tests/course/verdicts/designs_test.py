@@ -39,6 +39,7 @@ def radians_design(wc=4.0, pm=60.0):
 
 
 FULL = design_pi(G, 3.0, 50)  # a full-points design (asserted below)
+DEFAULT = design_pi(G, 3.0, 60)  # notebook 07's targets: there 1/Ki and Kp Ki both read as full-points designs
 
 
 @pytest.mark.parametrize("task, values, name, phrase, criterion, points", [
@@ -46,6 +47,10 @@ FULL = design_pi(G, 3.0, 50)  # a full-points design (asserted below)
     (7, {"Kp": FULL.Kp}, "Kp", "check(7, Kp=Kp, Ki=Ki)", "missing", 0),
     (7, {"Kp": FULL.Kp, "Ki": 1 / FULL.Ki}, "Kp", "integral time Ti", "Ti for Ki", 2),
     (7, {"Kp": FULL.Kp, "Ki": FULL.Kp * FULL.Ki}, "Kp", "parallel form", "parallel form", 2),
+    # at notebook 07's own targets both readings make full-points designs: both are named, neither is guessed
+    (7, {"Kp": DEFAULT.Kp, "Ki": DEFAULT.Kp * DEFAULT.Ki}, "Kp", "integral time Ti (in s) or the integral gain Ki' "
+     "of the parallel form", "Ti or parallel form", 2),
+    (7, {"Kp": DEFAULT.Kp, "Ki": 1 / DEFAULT.Ki}, "Kp", "Ki = 1/Ti, or Ki'/Kp", "Ti or parallel form", 2),
     (7, dict(zip(("Kp", "Ki"), radians_design())), "Kp", "in radians", "phase margin in radians", 0),
     (7, dict(zip(("Kp", "Ki"), radians_design(wc=3.0))), "Kp", "pm included", "negative Ki", 0),
 ])

@@ -69,3 +69,38 @@ def test_constants_handed_in_as_a_dict_count_and_say_what_the_notebook_needs():
                             if r.answer.name == "fitted") for fitted in (FITTED12, FIT12.lab))
     assert as_dict.score == as_lab.score > 0 and not as_lab.notes
     assert any("is a dict" in n and "replace(starting_point(), **fitted)" in n for n in as_dict.notes), as_dict.notes
+
+
+def test_the_shipped_constants_nudged_earn_nothing_on_the_graders_rig():
+    """On a variant of the rig (as the grader measures it), the constants that ship with the pack earn nothing
+    however they are dressed up: one nudged by a part in ten thousand is still the shipped set, and all of them
+    nudged predict the variant no better than the shipped ones, which without identifying anything are three
+    times closer than the nominal model there (they once earned half the points so). A fit of the sweep alone,
+    which identified the linear constants, keeps its half (issue 31.6)."""
+    from dataclasses import replace
+
+    from flexlab import LabParams, VirtualLab, measure_frequency_response, record_profile, sweep_frequencies
+    from flexlab.course.verdicts.answers import evaluate
+    from flexlab.identification import fit_frequency_response
+    from flexlab.params import VARIED
+
+    from answer_corpus import forms_of
+
+    shipped = LabParams()
+    variant = shipped.variant(7)
+    rig = VirtualLab(variant, seed=31)
+    data = {"sweep": measure_frequency_response(rig, sweep_frequencies(16), progress=False),
+            "steps": record_profile("input_steps", rig, hold=4.0),
+            "load_steps": record_profile("disturbance_steps", rig, hold=4.0)}
+
+    def judged(fitted):
+        [graded] = [r for r in evaluate(12, forms_of(12, {"fitted": fitted, **data}), rig=variant)
+                    if r.answer.name == "fitted"]
+        return graded
+
+    one = judged(replace(shipped, Mc=shipped.Mc * 1.0001))
+    assert one.score == 0 and one.criterion == "shipped constants", one.message
+    every = judged(replace(shipped, **{k: getattr(shipped, k) * (1 + 1e-4) for k in VARIED}))
+    assert every.score == 0 and "no closer on the sweep than the constants that ship" in every.message, every.message
+    linear = judged(dict(fit_frequency_response(data["sweep"]).values))
+    assert linear.score == 1.5, linear.message

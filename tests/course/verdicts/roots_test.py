@@ -28,6 +28,11 @@ def test_three_significant_figures_is_the_edge_for_roots():
     (4, {"zeros_G": ZEROS_G.imag * 1j}, "zeros_G", "the damping", "damping dropped"),
     (4, {"eigenvalues_A": [str(e) for e in EIGENVALUES]}, "eigenvalues_A", "not text", "form"),
     (4, {"zeros_G": ["-0.02488+4.98748j", "-0.02488-4.98748j"]}, "zeros_G", "not text", "form"),
+    # task 6 answered at the manual's inertia (the notebook's J changed back): named the task's J, never "this
+    # notebook's", which is exactly the J these poles are of
+    (6, {"poles_G": control.poles(control.tf(SYS[0, 0]))}, "poles_G",
+     "holds the values for J = 402e-6 kg m²; it is judged for J = 804e-6 kg m².",
+     "J"),
 ])
 def test_each_mistake_gets_its_own_hint(task, values, name, phrase, criterion, capsys):
     """Roots: the mistake named, the same in the self-check and the grader, never a distance."""
