@@ -318,8 +318,9 @@ def plot_frequency_responses(measurements, models=None, omega=None, mark=None, a
     ax : array of matplotlib.axes.Axes, shape (2, 1), optional
     title : str, optional
     error_bars : bool, optional
-        Draw each point's spread (the scatter of its repeated windows, ``FrequencyResponse.spread``) as
-        an error bar of one standard deviation.
+        Draw each point's uncertainty as an error bar of one standard deviation: the one a fit weights the point
+        by (:func:`flexlab.identification.point_uncertainty`: the measurement's own noise, and for a sweep what its
+        transient left), in magnitude and in phase.
 
     Returns
     -------
@@ -338,14 +339,19 @@ def plot_frequency_responses(measurements, models=None, omega=None, mark=None, a
     for k, (label, fr) in enumerate(measurements.items()):
         cplt = control.bode_plot(fr.to_frd(), None, markers[k % len(markers)], ax=ax, dB=True, label=label,
                                  markersize=4, markerfacecolor="none", title=title or "")
-        if error_bars and np.any(fr.spread):
+        if error_bars:
+            from .identification import point_uncertainty
+
+            # sigma of each part of the complex point: its magnitude's (radially) and, over |H|, its phase's
+            relative = point_uncertainty(fr) / np.abs(fr.response)
             magnitude, phase = np.ravel(cplt.axes)[:2]
             color = magnitude.get_lines()[-1].get_color()
             dB = 20 * np.log10(fr.magnitude)
-            low, high = 20 * np.log10(np.maximum(1 - fr.spread, 1e-12)), 20 * np.log10(1 + fr.spread)
+            low, high = 20 * np.log10(np.maximum(1 - relative, 1e-12)), 20 * np.log10(1 + relative)
             magnitude.errorbar(fr.omega, dB, yerr=[-low, high], fmt="none", ecolor=color, elinewidth=0.8, capsize=2)
             plotted = phase.get_lines()[-1].get_ydata()
-            phase.errorbar(fr.omega, plotted, yerr=fr.phase_spread, fmt="none", ecolor=color, elinewidth=0.8, capsize=2)
+            phase.errorbar(fr.omega, plotted, yerr=np.degrees(relative), fmt="none", ecolor=color, elinewidth=0.8,
+                           capsize=2)
     if mark is None:
         mark = next(iter(measurements.values()))
     if mark is not False:

@@ -83,6 +83,24 @@ def test_plot_frequency_responses_draws_measurement_points():
         plot_frequency_responses({})
 
 
+def test_the_error_bars_are_the_uncertainty_a_fit_weights_by():
+    """Each point's bar is one standard deviation of it as the fit weights it (point_uncertainty): in the phase
+    that sigma over |H|, in radians made degrees; in the magnitude 20 log10(1 + sigma / |H|) above the point."""
+    from flexlab import VirtualLab, measure_frequency_response, plot_frequency_responses
+    from flexlab.identification import point_uncertainty
+
+    fr = measure_frequency_response(VirtualLab(seed=3), [2.0, 5.0, 9.0], progress=False)
+    cplt = plot_frequency_responses({"measured": fr}, mark=False)
+    relative = point_uncertainty(fr) / np.abs(fr.response)
+    magnitude, phase = np.ravel(cplt.axes)[:2]
+    [bars_phase] = [c for c in phase.collections if c.get_segments()]
+    heights = [abs(seg[1][1] - seg[0][1]) / 2 for seg in bars_phase.get_segments()]
+    np.testing.assert_allclose(heights, np.degrees(relative), rtol=1e-9)
+    [bars_magnitude] = [c for c in magnitude.collections if c.get_segments()]
+    tops = [max(seg[0][1], seg[1][1]) for seg in bars_magnitude.get_segments()]
+    np.testing.assert_allclose(tops, 20 * np.log10(np.abs(fr.response) * (1 + relative)), rtol=1e-9)
+
+
 def test_plot_recordings_overlays_and_checks_columns():
     from flexlab import LinearPlant, VirtualLab, input_steps, plot_recordings, run_open_loop
 
