@@ -67,20 +67,24 @@ def fresh_measurements(rig):
     return sweep, steps, run_open_loop(plant, *breakaway_ramp())
 
 
-#: How close to a shipped constant an answer's is taken for that constant (a fit's own scatter is 40 times this
-#: for the best-known constants, the inertias: no fit lands within it on three constants at once).
-SHIPPED_CLOSE = 1e-6
+#: How close to a shipped constant an answer's is taken for that constant: on the shipped rig, where a fit lands
+#: near them, a part in a million (the inertias' own scatter is 40 times that: no fit lands within it on three
+#: constants at once); on another rig of the kit, a part in a thousand, where a fit of its data lies 0.5 to 1.5 %
+#: from them (:data:`flexlab.params.VARIANT_SPREAD`) and constants this close predict it no better than the
+#: shipped ones, which pass the nominal-model bar of half the points without identifying anything.
+SHIPPED_CLOSE = {"shipped rig": 1e-6, "variant": 1e-3}
 
 
-def _is_shipped(values):
+def _is_shipped(values, rig):
     """Whether the answer holds the rig's shipped constants (data/lab_params.toml) for most of the mechanics it
-    names, three at least: that set was not fitted, whatever the others are (one nudged by a part in ten thousand
-    is still the shipped set; a few shipped among the nominal model's are :func:`_nothing_fitted`'s)."""
+    names, three at least: that set was not fitted, whatever the others are (nudged by a part in ten thousand,
+    on a variant, it is still the shipped set; a few shipped among the nominal model's are :func:`_nothing_fitted`'s)."""
     from ...params import VARIED, LabParams
 
     shipped = LabParams()
+    close = SHIPPED_CLOSE["shipped rig" if rig == shipped else "variant"]
     named = [k for k in VARIED if k in values]
-    same = [k for k in named if math.isclose(values[k], getattr(shipped, k), rel_tol=SHIPPED_CLOSE)]
+    same = [k for k in named if math.isclose(values[k], getattr(shipped, k), rel_tol=close)]
     return len(same) >= 3 and 2 * len(same) > len(named)
 
 
@@ -187,12 +191,11 @@ def _judge_fitted(name, data, others, context, data_names):
     from dataclasses import replace
 
     from ...identification import FitError, fit_rig, prediction_errors, prediction_spread
-    from ...params import LabParams
 
     lab, values = _read_constants(name, data)
     if lab is None:
         return values
-    if _is_shipped(values):
+    if _is_shipped(values, context.rig):
         return wrong(f"{name} holds the constants that ship with the pack (data/lab_params.toml, the rig's column of "
                      "the notebook's table), not what your measurements say: the grader runs this notebook on a rig "
                      "of its own, whose constants differ. Hand in what your fit found (fit.lab).", "shipped constants")
@@ -258,15 +261,7 @@ def _judge_fitted(name, data, others, context, data_names):
     said = (f"{name} predicts fresh measurements of the rig ({', '.join(worse)}) less well than the pack's own fit of "
             f"your data ({margin}). What mends it most is {culprit}: yours is "
             f"{'above' if high else 'below'} what your data say")
-    # half the points for a fit that identified something: three times closer than the nominal model, and (on a
-    # rig that is not the shipped one) three times closer on the sweep than the shipped constants, which every
-    # variant lies near enough for them to pass the first bar without identifying anything
-    shipped = LabParams()
-    beyond_the_shipped = context.rig == shipped or theirs["frequency"] * 3 <= errors(shipped)["frequency"]
-    if all(theirs[k] * 3 <= nominal[k] for k in theirs) and beyond_the_shipped:
+    if all(theirs[k] * 3 <= nominal[k] for k in theirs):
         return Verdict(False, said + " (still three times closer than the nominal model: half the points).", 0.5,
                        "fit")
-    if not beyond_the_shipped:
-        return wrong(said + " (no closer on the sweep than the constants that ship with the pack, which the "
-                     "grader's rig is not).", "fit")
     return wrong(said + ".", "fit")

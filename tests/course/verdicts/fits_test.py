@@ -73,10 +73,10 @@ def test_constants_handed_in_as_a_dict_count_and_say_what_the_notebook_needs():
 
 def test_the_shipped_constants_nudged_earn_nothing_on_the_graders_rig():
     """On a variant of the rig (as the grader measures it), the constants that ship with the pack earn nothing
-    however they are dressed up: one nudged by a part in ten thousand is still the shipped set, and all of them
-    nudged predict the variant no better than the shipped ones, which without identifying anything are three
-    times closer than the nominal model there (they once earned half the points so). A fit of the sweep alone,
-    which identified the linear constants, keeps its half (issue 31.6)."""
+    however they are dressed up: one nudged by a part in ten thousand, or all of them, is still the shipped set
+    (which, without identifying anything, is three times closer than the nominal model there: it once earned
+    half the points so). A fit of the sweep alone, which identified the linear constants, keeps its half, and a
+    fit of the variant's own data lies far enough from the shipped constants (issue 31.6)."""
     from dataclasses import replace
 
     from flexlab import LabParams, VirtualLab, measure_frequency_response, record_profile, sweep_frequencies
@@ -101,6 +101,6 @@ def test_the_shipped_constants_nudged_earn_nothing_on_the_graders_rig():
     one = judged(replace(shipped, Mc=shipped.Mc * 1.0001))
     assert one.score == 0 and one.criterion == "shipped constants", one.message
     every = judged(replace(shipped, **{k: getattr(shipped, k) * (1 + 1e-4) for k in VARIED}))
-    assert every.score == 0 and "no closer on the sweep than the constants that ship" in every.message, every.message
+    assert every.score == 0 and every.criterion == "shipped constants", every.message
     linear = judged(dict(fit_frequency_response(data["sweep"]).values))
     assert linear.score == 1.5, linear.message
