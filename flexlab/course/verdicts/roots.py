@@ -90,6 +90,13 @@ def judge_roots(name, data, context, reference):
             return right(f"{name} is right, read as {as_pairs.size} (re, im) pairs.", notes=(
                 f"{name} was given as a table of real and imaginary parts; complex numbers (-1+2j, what "
                 "np.linalg.eigvals and control's poles() return) need no reading.",))
+    if not data.get("pairs") and np.all(got.imag == 0) and got.size == 2 * want.size:  # a table flattened
+        as_pairs = got.real.reshape(-1, 2) @ np.array([1.0, 1.0j])
+        if _match_roots(as_pairs, want):
+            return wrong(f"{name} holds {plural}, all real, that are the right roots read as {as_pairs.size} "
+                          "(re, im) pairs one after another: in one flat list they cannot be told from real roots. "
+                          "Give complex numbers (-1+2j, what np.linalg.eigvals and control's poles() return), or a "
+                          "table with a row (re, im) per root.", "pairs flattened")
     paired = np.append(got, np.conj(got[got.imag != 0]))
     if got.size < want.size and paired.size == want.size and _match_roots(paired, want):
         return wrong(f"{name} lists each complex pair once ({plural}): the roots of a real polynomial come in "

@@ -42,6 +42,8 @@ def test_each_mistake_gets_its_own_hint(task, values, name, phrase, criterion, c
 @pytest.mark.parametrize("task, values, name, phrase, criterion, points", [
     (4, {"eigenvalues_A": EIGENVALUES[EIGENVALUES.imag >= 0]}, "eigenvalues_A", "conjugate pairs",
      "pair listed once", 0),
+    (4, {"eigenvalues_A": np.column_stack([EIGENVALUES.real, EIGENVALUES.imag]).ravel()}, "eigenvalues_A",
+     "read as 4 (re, im) pairs one after another", "pairs flattened", 0),
     (4, {"eigenvalues_A": np.column_stack([EIGENVALUES.real, EIGENVALUES.imag])}, "eigenvalues_A",
      "read as 4 (re, im) pairs", "", 2),
     (4, {"zeros_G": control.tf(SYS[0, 0]).zeros()}, "zeros_G", "round-off", "round-off", 0),
