@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .encoding import describe, error
@@ -104,7 +106,7 @@ def judge_roots(name, data, context, reference):
     huge = np.abs(got) > ROUND_OFF_ROOT * max(1.0, float(np.abs(want).max(initial=0.0)))
     if np.any(huge) and _match_roots(got[~huge], want):
         return wrong(f"{name} holds {np.count_nonzero(huge)} value{'s' if np.count_nonzero(huge) > 1 else ''} of "
-                      f"size {np.abs(got[huge]).min():.0e} or more that no part of this rig has: round-off of a "
+                      f"size {10.0 ** math.floor(math.log10(np.abs(got[huge]).min())):.0e} or more that no part of this rig has: round-off of a "
                       "state-space model converted to a transfer function (a leading numerator coefficient such as "
                       "1e-14 that is really 0). Take the transmission zeros of the state-space model itself "
                       "(sys[0, 0].zeros() for G, sys[0, 1].zeros() for Gz), or the roots of a numerator without such "

@@ -48,6 +48,8 @@ def test_each_mistake_gets_its_own_hint(task, values, name, phrase, criterion, c
      "read as 4 (re, im) pairs", "", 2),
     (4, {"zeros_G": control.tf(SYS[0, 0]).zeros()}, "zeros_G", "round-off", "round-off", 0),
     (4, {"zeros_Gz": control.tf(SYS[0, 1]).zeros()}, "zeros_Gz", "sys[0, 1].zeros()", "round-off", 0),
+    # the sizes said as they are (1.5e6: "1e+06 or more", never the "2e+06 or more" rounding once made of it)
+    (4, {"zeros_Gz": control.tf(SYS[0, 1]).zeros()}, "zeros_Gz", "3 values of size 1e+06 or more", "round-off", 0),
 ])
 def test_shapes_students_write_are_read_or_named(task, values, name, phrase, criterion, points, capsys):
     """A pair listed once, (re, im) tables, round-off of a conversion."""
