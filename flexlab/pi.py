@@ -671,8 +671,9 @@ def _check_specification(controller, params, spec):
 
     first = margins.first_crossover
     # below as printed: the same three decimals either side (equal there is not above)
-    below = bool(math.isfinite(first) and as_printed(first, "crossover") <= as_printed(limit, "crossover"))
-    relation = ("<" if as_printed(first, "crossover") < as_printed(limit, "crossover") else "=") if below else ">"
+    shown_first, shown_limit = as_printed(first, "crossover"), as_printed(limit, "crossover")
+    below = bool(math.isfinite(first) and shown_first <= shown_limit)
+    relation = ("<" if shown_first < shown_limit else "=") if below else ">"
     criteria.append(Criterion(
         "crossover below the antiresonance", below, first, limit,
         (f"first gain crossover {first:.3f} rad/s {relation} {limit_name} {limit:.3f} rad/s"

@@ -15,7 +15,7 @@ import numpy as np
 from ..text import quoted
 from .encoding import describe, error, jsonable_metadata, pack_array, unpack_array
 from .policy import REAL_RIG_TOLERANCE, RECORDING_SAMPLES, same_figures
-from .references import inertia_text, judged_inertia_text, ripple_of, ripple_text, shipped_rig_message
+from .references import inertia_text, ripple_of, ripple_text, shipped_rig_message
 from .verdict import Verdict, right, unreadable, wrong
 
 __all__ = ["encode_recording", "decode_recording", "judge_recording", "longest_profile"]
@@ -198,7 +198,7 @@ def judge_recording(name, data, context, profile, plant, closed):
             if isinstance(J, float) and J > 0 and not math.isclose(J, context.params.J) and _same(
                     _replay("simulator", columns, metadata, context, replace(context.params, J=J)), y):
                 return wrong(f"{name} was simulated with {inertia_text(J)}; it is judged for "
-                              f"{judged_inertia_text(context.params)}.", "J")
+                              f"{inertia_text(context.params.J)}.", "J")
             return wrong(f"{name} is not the simulator's response to its own inputs: replayed on the simulator, the "
                           "speeds differ.", "not genuine")
     else:

@@ -32,12 +32,6 @@ def inertia_text(J):
     return f"J = {J * 1e6:.0f}e-6 kg m²"
 
 
-def judged_inertia_text(params):
-    """The inertia an answer is judged for, in words: the task's (the grader judges with the task's constants, a
-    probed function with the probe's), never "this notebook's", which a student may have changed."""
-    return inertia_text(params.J)
-
-
 def shipped_rig_message(name, context, made_on):
     """The verdict on a measurement made on the rig as it ships where another was graded on, else None.
 

@@ -9,7 +9,7 @@ import numpy as np
 
 from .encoding import describe, error
 from .policy import ROUND_OFF_ROOT, figures_close
-from .references import inertia_text, judged_inertia_text, model_transfer_functions, other_inertia
+from .references import inertia_text, model_transfer_functions, other_inertia
 from .verdict import right, unreadable, wrong
 
 __all__ = ["encode_roots", "judge_roots", "same_roots"]
@@ -86,15 +86,14 @@ def judge_roots(name, data, context, reference):
     plural = f"{got.size} value{'s' if got.size != 1 else ''}"
     if _match_roots(got, want):
         return right(f"{name} is right ({plural}).")
-    if data.get("pairs") and np.all(got.imag == 0):  # an (n, 2) table of real numbers: (re, im) per row
+    if np.all(got.imag == 0) and got.size % 2 == 0:  # (re, im) per root: an (n, 2) table's rows, or them flattened
         as_pairs = got.real.reshape(-1, 2) @ np.array([1.0, 1.0j])
-        if _match_roots(as_pairs, want):
+        read = _match_roots(as_pairs, want)
+        if read and data.get("pairs"):
             return right(f"{name} is right, read as {as_pairs.size} (re, im) pairs.", notes=(
                 f"{name} was given as a table of real and imaginary parts; complex numbers (-1+2j, what "
                 "np.linalg.eigvals and control's poles() return) need no reading.",))
-    if not data.get("pairs") and np.all(got.imag == 0) and got.size == 2 * want.size:  # a table flattened
-        as_pairs = got.real.reshape(-1, 2) @ np.array([1.0, 1.0j])
-        if _match_roots(as_pairs, want):
+        if read:  # one flat list: the same numbers, but no telling them from real roots
             return wrong(f"{name} holds {plural}, all real, that are the right roots read as {as_pairs.size} "
                           "(re, im) pairs one after another: in one flat list they cannot be told from real roots. "
                           "Give complex numbers (-1+2j, what np.linalg.eigvals and control's poles() return), or a "
@@ -123,7 +122,7 @@ def judge_roots(name, data, context, reference):
     other = other_inertia(context.params)
     if _match_roots(got, _roots_reference(name, reference, other)):
         return wrong(f"{name} holds the values for {inertia_text(other.J)}; it is judged for "
-                      f"{judged_inertia_text(context.params)}.", "J")
+                      f"{inertia_text(context.params.J)}.", "J")
     filter_pole = -1.0 / context.params.T1
     if got.size + 1 == want.size and _match_roots(np.append(got, filter_pole), want):
         return wrong(f"{name} lacks the pole of the measurement low-pass.", "filter pole missing")

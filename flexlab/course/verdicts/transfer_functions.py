@@ -18,7 +18,7 @@ from ..text import printable, quoted
 from .delegation import refusing_delegation
 from .encoding import describe, error
 from .policy import BAND, EXTRA_DAMPING, MAGNITUDE_TOLERANCE, MAX_STATES, PARAMETER_SETS, PHASE_TOLERANCE
-from .references import inertia_text, judged_inertia_text, model_transfer_functions, other_inertia
+from .references import inertia_text, model_transfer_functions, other_inertia
 from .verdict import Context, right, unreadable, wrong
 
 __all__ = ["encode_lti", "encode_tf_function", "lti_response", "mismatch", "response_close", "judge_tf",
@@ -200,7 +200,7 @@ def judge_tf(name, data, context, reference_name):
     other_params = other_inertia(context.params)
     diagnoses.append((mismatch(got, _reference_responses(other_params)[reference_name]),
                       f"{name} is the transfer function for {inertia_text(other_params.J)}; it is judged for "
-                      f"{judged_inertia_text(context.params)}.", "J"))
+                      f"{inertia_text(context.params.J)}.", "J"))
     for constant, message, criterion in _LEFT_OUT:  # the model with one damping term gone
         without = replace(context.params, **{constant: getattr(context.params, constant) * 1e-12})
         diagnoses.append((mismatch(got, _reference_responses(without)[reference_name]), message.format(name=name),
