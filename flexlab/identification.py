@@ -65,7 +65,7 @@ import numpy as np
 
 from .params import DATASHEET_TOLERANCE
 
-__all__ = ["FREQUENCY_FIT", "STEP_FIT", "IDENTIFIABLE", "FitError", "measured_response", "simulated_speed",
+__all__ = ["FREQUENCY_FIT", "STEP_FIT", "IDENTIFIABLE", "BREAKAWAY_COUNTS", "BREAKAWAY_SAMPLES", "FitError", "measured_response", "simulated_speed",
            "breakaway_ramp", "breakaway_voltage", "stiction_from_ramp", "coulomb_from_steps", "Fit", "Estimate", "starting_point",
            "start_from_response", "point_uncertainty", "fit_frequency_response", "fit_step_responses", "fit_rig", "prediction_errors",
            "prediction_spread"]
@@ -81,6 +81,11 @@ STEP_TOLERANCE = 1e-5
 #: A weighted residual this many times its expected size (1 when the model explains the data) is a model that
 #: does not fit: the wrong data, or a wrong minimum.
 MISFIT = 3.0
+#: A step fit's RMS speed error this many times what the rig's encoder and ripple alone leave on the same inputs
+#: (:func:`_noise_left`; a right model's is 0.97 to 1.03 times it, over 32 seeded fits in four conditions: holds of
+#: 4 and 8 s, a variant, friction doubled, ripple ten times) is more than the measurement's noise: the fit says so.
+#: :data:`MISFIT` times the noise, it refuses.
+STEP_RESIDUAL_BOUND = 1.25
 #: How far the noise a sweep reads off its spectrum beside the excitation (the lab's procedure, without steady
 #: windows) may misjudge the points' noise as a whole: over seeded rigs where the model is right, its weighted
 #: residual reaches 1.5 to 2.5 (the 99th percentiles over 40 to 100 sweeps in four conditions) where the χ² bound
@@ -223,17 +228,66 @@ def breakaway_ramp(Ts=1e-3, rate=0.05, top=0.5):
     return rate * Ts * np.arange(n), np.zeros(n)
 
 
-def breakaway_voltage(recording):
-    """The voltage at which a ramp from rest first moved the shaft: ``(u_b, resolution)``, V.
+#: How many encoder counts of the shaft's first motion the breakaway's instant is fitted to: more than the first
+#: (whose time is known only to its sample), while flywheel 1 still moves alone (its spring's torque on the load
+#: flywheel, 20 counts of twist, is below half the stiction) and its motion is the start of its first swing.
+BREAKAWAY_COUNTS = 20
+#: How far from the voltage at which the shaft broke loose the ramp's fit of its first motion puts it, at most, in
+#: samples of the ramp's rise: the crossing of each count is known only to its sample. Over 84 ramps (the shipped
+#: rig, 20 of its variants and three conditions of the calibration, two seeds each) the largest was
+#: 1.5 samples (0.07 mV at the default 0.05 V/s, 0.05 % of the stiction's voltage).
+BREAKAWAY_SAMPLES = 3
 
-    The resolution is what the voltage rises while the shaft turns through its first encoder
-    count (0.1 s of the ramp): the breakaway happened at most that much earlier.
+
+def _count_times(recording, lab):
+    """The times at which the encoder first reached each of its counts after rest, s: the speed filter of ``lab``
+    undone sample by sample (each count adds ``(1 - α) q / Ts`` to the filtered speed where it comes), up to
+    :data:`BREAKAWAY_COUNTS` or the first count back. A crossing lies within its sample: the middle is taken."""
+    y = np.asarray(recording.y, dtype=float)
+    alpha = math.exp(-lab.Ts / lab.T1)
+    quantum = 2 * math.pi / lab.encoder_counts
+    per_count = (1 - alpha) * quantum / lab.Ts
+    steps = np.rint((y - alpha * np.concatenate([[0.0], y[:-1]])) / per_count)
+    forward = np.flatnonzero(steps != 0)
+    if forward.size and np.any(steps[forward] < 0):
+        forward = forward[:np.argmax(steps[forward] < 0)]  # the first swing only: until a count comes back
+    counts = np.cumsum(steps[forward])
+    reached = [forward[np.argmax(counts >= k)] for k in range(1, min(int(counts[-1]) if counts.size else 0,
+                                                                       BREAKAWAY_COUNTS) + 1)]
+    return np.asarray(recording.t, dtype=float)[np.array(reached, dtype=int)] - lab.Ts / 2, quantum
+
+
+def _first_motion(lab, tau):
+    """Flywheel 1's angle ``tau`` s after it broke loose, the load flywheel still stuck, per unit of a torque step
+    and per unit of a torque ramp (N m/s): ``J1 θ'' + (Kv1 + Kt Ku / R) θ' + f θ = torque`` from rest."""
+    damping = lab.Kv1 + lab.Kt * lab.Ku / lab.R
+    p1, p2 = np.roots([lab.J1, damping, lab.f]).astype(complex)
+    tau = np.maximum(np.asarray(tau, dtype=float), 0.0)
+    e1, e2 = np.exp(p1 * tau), np.exp(p2 * tau)
+    step = (1 + (p2 * e1 - p1 * e2) / (p1 - p2)) / lab.f
+    ramp = (tau + (p2 / p1 * (e1 - 1) - p1 / p2 * (e2 - 1)) / (p1 - p2)) / lab.f
+    return step.real, ramp.real
+
+
+def breakaway_voltage(recording, lab):
+    """The voltage at which a ramp from rest moved the shaft: ``(u_b, resolution)``, V.
+
+    The encoder's first counts (:data:`BREAKAWAY_COUNTS`, read off the speed with ``lab``'s filter undone) are
+    fitted by flywheel 1's first motion from rest, its load flywheel still stuck (:func:`_first_motion`): at the
+    breakaway instant ``t_b`` the torque on it jumps by the stiction less the Coulomb friction, then grows with the
+    ramp, against the spring and its damping (its constants from ``lab``: a fit of the sweep). ``t_b`` and the jump
+    are fitted; ``u_b`` is the ramp's voltage at ``t_b``. The first count alone comes about 70 ms (3.5 mV of the
+    default ramp) after the breakaway. The resolution is :data:`BREAKAWAY_SAMPLES` samples of the ramp's rise: the
+    crossings are known to their samples, and the fit puts ``u_b`` within it.
 
     Raises
     ------
     ValueError
-        If the shaft never moved (the ramp stops below the breakaway voltage) or moved at once.
+        If the recording is no ramp from rest, the shaft never moved (the ramp stops below the breakaway voltage),
+        moved at once, or turned through fewer than three counts.
     """
+    from scipy.optimize import least_squares
+
     u, y = np.asarray(recording.u, dtype=float), np.asarray(recording.y, dtype=float)
     rise = np.diff(u)
     if u.size < 2 or u[0] != 0 or not rise.mean() > 0 or not np.allclose(rise, rise.mean(), rtol=1e-6, atol=1e-12):
@@ -244,28 +298,55 @@ def breakaway_voltage(recording):
                          "breakaway voltage: ramp higher (breakaway_ramp(top=...))")
     if moved[0] == 0:
         raise ValueError("recording: the shaft moved from the first sample; a breakaway ramp starts at rest")
-    rate = (u[moved[0]] - u[0]) / (recording.t[moved[0]] - recording.t[0])
-    return float(u[moved[0]]), float(0.1 * rate)
+    t = np.asarray(recording.t, dtype=float)
+    rate = float(rise.mean()) / lab.Ts
+    crossings, quantum = _count_times(recording, lab)
+    if crossings.size < 3:
+        raise ValueError(f"recording: the shaft turned through {crossings.size} encoder counts after it broke "
+                         "loose, too few to time the breakaway (at least 3): ramp higher (breakaway_ramp(top=...))")
+    angles = quantum * np.arange(1, crossings.size + 1)
+    drive = lab.Kt * rate / lab.R  # the torque's rise, N m/s
+
+    def jump_and_misfit(start):  # for breakaway instants ``start``: the best jump (linear), and the misfit
+        step, ramp = _first_motion(lab, crossings[None, :] - np.atleast_1d(start)[:, None])
+        jump = np.sum(step * (angles - drive * ramp), axis=1) / np.maximum(np.sum(step * step, axis=1), 1e-300)
+        return jump, np.sum((jump[:, None] * step + drive * ramp - angles) ** 2, axis=1)
+
+    # a grid of instants over the half second before the first count (the misfit has more than one minimum), then
+    # both refined together
+    grid = np.arange(max(t[0], crossings[0] - 0.5), crossings[0], lab.Ts / 4)
+    jumps, misfits = jump_and_misfit(grid)
+    best = int(np.argmin(misfits))
+
+    def residual(x):
+        step, ramp = _first_motion(lab, crossings - x[0])
+        return (x[1] * step + drive * ramp - angles) / quantum
+
+    scale = max(abs(jumps[best]), 1e-12)
+    start = least_squares(residual, [grid[best], jumps[best]], x_scale=[lab.Ts, scale]).x[0]
+    # the drive held over each sample acts, on average, half a sample later than the ramp it steps along
+    return float(u[0] + rate * (start - t[0] - lab.Ts / 2)), float(BREAKAWAY_SAMPLES * rate * lab.Ts)
 
 
 def stiction_from_ramp(ramp, lab):
-    """The stiction a ramp from rest finds, with the motor constants of ``lab``: ``(Ms, resolution)``, N m.
+    """The stiction a ramp from rest finds, with the constants of ``lab``: ``(Ms, resolution)``, N m.
 
-    Beyond the motor module's dead zone and the brushes' drop, the voltage at breakaway (:func:`breakaway_voltage`)
-    drives through the resistance the current whose torque is the stiction:
-    ``Ms = Kt (u_b - dead_zone - brush_drop) / R``; the resolution is the voltage's, as a torque.
+    Beyond the motor module's dead zone and the brushes' drop, the voltage at breakaway (:func:`breakaway_voltage`,
+    which times it with ``lab``'s flywheel 1, spring and speed filter) drives through the resistance the current
+    whose torque is the stiction: ``Ms = Kt (u_b - dead_zone - brush_drop) / R``; the resolution is the voltage's,
+    as a torque.
 
     Examples
     --------
     >>> from flexlab import LabParams, VirtualLab, run_open_loop
     >>> rig = LabParams()
     >>> Ms, resolution = stiction_from_ramp(run_open_loop(VirtualLab(rig), *breakaway_ramp()), rig)
-    >>> round(Ms / rig.Ms, 2)  # a little high: the encoder's first count comes after the breakaway
-    1.02
+    >>> round(Ms / rig.Ms, 3)
+    1.0
     >>> bool(abs(Ms - rig.Ms) <= resolution)
     True
     """
-    voltage, resolution = breakaway_voltage(ramp)
+    voltage, resolution = breakaway_voltage(ramp, lab)
     return lab.Kt * (voltage - lab.dead_zone - lab.brush_drop) / lab.R, lab.Kt * resolution / lab.R
 
 
@@ -685,7 +766,8 @@ def _check_sweep(omega, measured, count):
 
 
 def _check_point_noise(response, omega):
-    """FitError naming a point whose noise or spread (the fit's weights) is not a finite number >= 0."""
+    """FitError naming a point whose noise or spread (the fit's weights) is not a finite number >= 0, or whose noise
+    alone is 0 among measured ones."""
     for attribute in ("noise", "spread"):
         values = getattr(response, attribute, None)
         if values is None or np.size(values) != omega.size:
@@ -695,6 +777,14 @@ def _check_point_noise(response, omega):
                 raise FitError(f"response point {k + 1} (omega = {omega[k]:g} rad/s) has the {attribute} {value}: a "
                                f"fit weights each point by it, which must be a finite number >= 0 (measure it again, "
                                "or leave it out)")
+    noise = getattr(response, "noise", None)
+    if noise is not None and np.size(noise) == omega.size:
+        noise = np.asarray(noise, dtype=float).reshape(-1)
+        if np.any(noise == 0) and np.any(noise > 0):  # all zero is a noise-free simulation; one zero, a bad sample
+            k = int(np.flatnonzero(noise == 0)[0])
+            raise FitError(f"response point {k + 1} (omega = {omega[k]:g} rad/s) has the noise 0 where the others' "
+                           f"is measured (from {noise[noise > 0].min():.2g}): a fit would weight it as exact, a "
+                           "billion times the others (measure it again, or leave it out)")
 
 
 def _check_sample_time(response, lab):
@@ -900,7 +990,43 @@ def fit_step_responses(recordings, lab, names=STEP_FIT, every=20, correlation_ti
             columns = [list(given.datasheet).index(n) for n in sheet]
             sensitivity = sensitivity + to_held @ given.sensitivity[np.ix_(index, columns)]
     rms = math.sqrt(2 * solution.cost / solution.fun.size)
-    return _fit(fitted, names, values, {"steps": rms}, noise, (), sheet, sensitivity)
+    return _fit(fitted, names, values, {"steps": rms}, noise, _step_misfit(rms, fitted, recordings, every), sheet,
+                sensitivity)
+
+
+#: The ripple's seed of the simulation that tells a step fit what the measurement's noise alone leaves.
+NOISE_SEED = 0
+
+
+def _noise_left(lab, recordings, every):
+    """The RMS speed error the rig ``lab`` describes (its encoder, its ripple) leaves on ``recordings``' inputs where
+    the model is right: the rig simulated with them, against its equations alone (:func:`simulated_speed`), every
+    ``every``-th sample as the fit compares."""
+    from .plant import VirtualLab
+
+    left = [(_replayed(VirtualLab(lab, seed=NOISE_SEED), r) - simulated_speed(lab, r))[::every] for r in recordings]
+    return math.sqrt(float(np.mean(np.concatenate(left) ** 2)))
+
+
+def _step_misfit(rms, fitted, recordings, every):
+    """The step fit's notes on its residual against what the noise alone leaves (:data:`STEP_RESIDUAL_BOUND`);
+    FitError far beyond it."""
+    noise = _noise_left(fitted, recordings, every)
+    if noise == 0:  # a rig without ripple or quantisation: nothing to weigh the residual against
+        return ()
+    ratio = rms / noise
+    if ratio > MISFIT:
+        raise FitError(f"the model does not fit the recordings: their RMS speed error is {rms:.3g} rad/s, {ratio:.2g} "
+                       f"times what the rig's encoder and ripple leave on the same inputs ({noise:.2g} rad/s, "
+                       "simulated). Either the constants held (from the sweep's fit, and the data sheet's R and "
+                       "dead zone, which a load step tells: R 5 % off leaves 9 times the noise) do not describe the rig "
+                       "that made them, or they are not whole open-loop recordings of it, each from the start of its "
+                       "profile, with the inputs that made them")
+    if ratio > STEP_RESIDUAL_BOUND:
+        return (f"the steps' RMS error is {ratio:.2g} times what the rig's encoder and ripple leave on the same "
+                f"inputs, above the {STEP_RESIDUAL_BOUND:g} a model that fits stays below: the model does not explain "
+                "the recordings within their noise (a rig the model does not describe, or a data sheet off)",)
+    return ()
 
 
 def _check_recording(k, recording, lab):

@@ -8,7 +8,7 @@ import pytest
 
 from flexlab import (LabParams, ShaftParams, VirtualLab, measure_frequency_response, record_profile, run_open_loop,
                      sweep_frequencies, transfer_functions)
-from flexlab.identification import (FREQUENCY_FIT, IDENTIFIABLE, STEP_FIT, _with_datasheet, breakaway_ramp,
+from flexlab.identification import (BREAKAWAY_SAMPLES, FREQUENCY_FIT, IDENTIFIABLE, STEP_FIT, _with_datasheet, breakaway_ramp,
                                     breakaway_voltage, coulomb_from_steps, fit_frequency_response, fit_rig,
                                     fit_step_responses,
                                     measured_response, prediction_errors, simulated_speed, start_from_response,
@@ -100,25 +100,57 @@ def test_the_intervals_hold_the_true_values_and_agree_with_repeated_measurements
     assert all(low <= ratio <= high for ratio in ratios.values()), (ratios, low, high)
 
 
+def _true_breakaway(lab):
+    """The voltage at which a flywheel at rest breaks loose, from the rig's torque balance (independent of the
+    estimator): beyond the dead zone and the brushes' drop, the current whose torque is the stiction."""
+    return lab.dead_zone + lab.brush_drop + lab.Ms * lab.R / lab.Kt
+
+
 def test_the_breakaway_voltage_gives_the_stiction():
     ramp = run_open_loop(VirtualLab(TRUE, seed=5), *breakaway_ramp())
-    voltage, resolution = breakaway_voltage(ramp)
-    assert voltage == pytest.approx(TRUE.dead_zone + TRUE.Ms * TRUE.R / TRUE.Kt, rel=0.03)
-    assert resolution == pytest.approx(0.005)  # 0.1 s of the 0.05 V/s ramp
+    voltage, resolution = breakaway_voltage(ramp, TRUE)
+    sample = 0.05 * TRUE.Ts  # the ramp's rise over a sample, V
+    assert resolution == pytest.approx(BREAKAWAY_SAMPLES * sample)
+    assert abs(voltage - _true_breakaway(TRUE)) <= 1.5 * sample  # the first count alone comes 70 samples late
+    moved = np.flatnonzero(ramp.y != 0)[0]
+    assert ramp.u[moved] - _true_breakaway(TRUE) > 50 * sample
     Ms, torque_resolution = stiction_from_ramp(ramp, TRUE)  # the breakaway's torque balance, read backwards
     assert TRUE.dead_zone + Ms * TRUE.R / TRUE.Kt == pytest.approx(voltage, rel=1e-12)
-    assert torque_resolution == pytest.approx(0.005 * TRUE.Kt / TRUE.R)
+    assert torque_resolution == pytest.approx(resolution * TRUE.Kt / TRUE.R)
     brushes = replace(TRUE, brush_drop=0.3)  # a rig whose brushes take a drop: it adds to the breakaway voltage
-    voltage, _ = breakaway_voltage(run_open_loop(VirtualLab(brushes, seed=5), *breakaway_ramp(top=1.0)))
-    assert voltage == pytest.approx(brushes.dead_zone + brushes.brush_drop + brushes.Ms * brushes.R / brushes.Kt, rel=0.03)
+    voltage, _ = breakaway_voltage(run_open_loop(VirtualLab(brushes, seed=5), *breakaway_ramp(top=1.0)), brushes)
+    assert abs(voltage - _true_breakaway(brushes)) <= 1.5 * sample
     assert stiction_from_ramp(run_open_loop(VirtualLab(brushes, seed=5), *breakaway_ramp(top=1.0)), brushes)[0] == \
-        pytest.approx(brushes.Ms, rel=0.05)
+        pytest.approx(brushes.Ms, rel=1e-3)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_the_breakaway_is_timed_within_its_resolution_on_every_rig_of_the_kit(seed):
+    """Read off the first motion, the breakaway voltage lies within BREAKAWAY_SAMPLES samples of the ramp of the
+    truth on the shipped rig, its variants and the calibration's conditions (measured: within 1.5): a fifth of
+    the least a variant moves the stiction by (0.5 %), so a ramp tells the rigs of the kit apart."""
+    from flexlab.params import VARIANT_SPREAD
+
+    rigs = [TRUE] + [TRUE.variant(k) for k in range(8)] + [replace(TRUE, **changes) for changes, _ in
+                                                            (CONDITIONS["friction doubled"],
+                                                             CONDITIONS["a stiffer shaft"],
+                                                             CONDITIONS["J1 30 % above J2"])]
+    sample = 0.05 * TRUE.Ts
+    for rig in rigs:
+        voltage, resolution = breakaway_voltage(run_open_loop(VirtualLab(rig, seed=seed), *breakaway_ramp()), rig)
+        assert abs(voltage - _true_breakaway(rig)) <= resolution, rig
+    least = VARIANT_SPREAD[0] * TRUE.Ms * TRUE.R / TRUE.Kt  # V: the least a variant moves the stiction's voltage
+    assert 2 * BREAKAWAY_SAMPLES * sample < least / 2
+
+
     with pytest.raises(ValueError, match="never moved.*ramp higher"):
-        breakaway_voltage(run_open_loop(VirtualLab(TRUE), *breakaway_ramp(top=0.1)))
+        breakaway_voltage(run_open_loop(VirtualLab(TRUE), *breakaway_ramp(top=0.1)), TRUE)
     with pytest.raises(ValueError, match="starts at rest"):
-        breakaway_voltage(record_profile("input_steps", VirtualLab(TRUE), hold=1.0))
+        breakaway_voltage(record_profile("input_steps", VirtualLab(TRUE), hold=1.0), TRUE)
     with pytest.raises(ValueError, match="rate"):
         breakaway_ramp(rate=0)
+    with pytest.raises(ValueError, match="too few to time the breakaway"):  # two counts past the breakaway
+        breakaway_voltage(run_open_loop(VirtualLab(TRUE), *breakaway_ramp(top=0.196)), TRUE)
 
 
 def test_the_step_fit_alone_finds_the_coulomb_friction():
@@ -286,6 +318,18 @@ def test_a_point_whose_weight_is_not_a_number_is_named(sweep16, attribute, value
         fit_frequency_response(replace(sweep16, **{attribute: broken}))
 
 
+def test_one_point_with_no_noise_among_measured_ones_is_named(sweep16):
+    """A zero noise would weight its point as exact (1e9 times the others, the floor of round-off): one among
+    measured noises is a bad sample, named (every noise zero is a noise-free simulation's, weighted alike)."""
+    from flexlab.identification import FitError
+
+    broken = np.asarray(sweep16.noise, dtype=float).copy()
+    broken[3] = 0.0
+    with pytest.raises(FitError, match=r"response point 4 \(omega = [0-9.]+ rad/s\) has the noise 0 where the "
+                                       r"others' is measured"):
+        fit_frequency_response(replace(sweep16, noise=broken))
+
+
 def test_one_frequency_repeated_is_too_few_distinct_frequencies():
     from flexlab.identification import FitError
 
@@ -329,6 +373,58 @@ def test_a_recording_that_does_not_start_at_rest_is_named():
                      dict(steps.metadata))  # from 6 s: the shaft turns since the first step, at 4 s
     with pytest.raises(FitError, match="does not start at rest"):
         fit_step_responses([late], TRUE)
+
+
+def test_a_recording_cut_where_the_shaft_stood_still_is_refused_by_its_residual():
+    """Cut at a sample where the shaft happened to be at rest (so it passes the check of the first speed) while
+    the load current was on: the simulation from rest misses it by 4.7 times what the encoder and the ripple
+    leave (0.20 against 0.043 rad/s), which the residual test names. Before, it was fitted without a word."""
+    from flexlab import Recording
+    from flexlab.identification import FitError
+
+    steps = record_profile("disturbance_steps", VirtualLab(TRUE, seed=5), hold=4.0)
+    on = np.flatnonzero(np.abs(steps.z) > 0)[0]
+    k = int(np.flatnonzero((steps.y == 0) & (np.arange(steps.y.size) > on + 50))[0])
+    assert steps.z[k] != 0  # the case in question: the load current on, the shaft still
+    late = Recording(steps.t[:-k], steps.r[k:], steps.u[k:], steps.z[k:], steps.y[k:], dict(steps.metadata))
+    with pytest.raises(FitError, match=r"RMS speed error is 0\.2\d* rad/s, 4\.\d times what the rig's encoder and "
+                                       r"ripple leave .* not whole open-loop recordings"):
+        fit_step_responses([late], replace(TRUE, Mc=1.1 * TRUE.Mc), datasheet=None)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_a_right_models_step_residual_is_what_the_noise_leaves(seed):
+    """The bound's yardstick, checked against the rig itself: the residual of a fit of the right model is within
+    a few percent of the noise a simulation of the rig leaves on the same inputs (measured 0.97 to 1.03), and no
+    note; a dead zone 10 % off what the data sheet says (0.055 against 0.05 V) leaves 1.5 times it, said in a note;
+    30 % off, 3.2 times, refused."""
+    from flexlab.identification import STEP_RESIDUAL_BOUND, FitError, _noise_left
+
+    def recorded(lab):
+        rig = VirtualLab(lab, seed=seed)
+        return [record_profile(p, rig, hold=4.0) for p in ("input_steps", "disturbance_steps")]
+
+    steps = recorded(TRUE)
+    fit = fit_step_responses(steps, replace(TRUE, Mc=1.1 * TRUE.Mc), datasheet=None)
+    assert fit.rms["steps"] == pytest.approx(_noise_left(fit.lab, steps, 20), rel=0.06) and not fit.notes
+    off = fit_step_responses(recorded(replace(TRUE, dead_zone=0.055)), replace(TRUE, Mc=1.1 * TRUE.Mc), datasheet=None)
+    assert len(off.notes) == 1 and f"above the {STEP_RESIDUAL_BOUND:g} a model that fits" in off.notes[0]
+    with pytest.raises(FitError, match="data sheet's R and dead zone"):
+        fit_step_responses(recorded(replace(TRUE, dead_zone=0.065)), replace(TRUE, Mc=1.1 * TRUE.Mc), datasheet=None)
+
+
+def test_the_load_steps_tell_a_resistance_off_its_data_sheet():
+    """What the sweep cannot tell, a load step does: its torque is Kt z, a drive's Kt u / R, so a rig whose R is
+    5 % off the data sheet's, fitted whole (the sweep's constants absorb R, the steps cannot), is refused by the
+    steps' residual (9 times the noise) rather than handed back with a Coulomb friction that explains nothing."""
+    from flexlab.identification import FitError
+
+    rig = VirtualLab(replace(TRUE, R=1.05 * TRUE.R), seed=2)
+    sweep = measure_frequency_response(rig, sweep_frequencies(12), progress=False)
+    steps = [record_profile(p, rig, hold=4.0) for p in ("input_steps", "disturbance_steps")]
+    assert not fit_frequency_response(sweep).notes  # the sweep alone: no sign of it
+    with pytest.raises(FitError, match="the model does not fit the recordings"):
+        fit_rig(sweep, steps, carry=False)
 
 
 def test_constants_the_data_cannot_tell_apart_are_named(sweep16):

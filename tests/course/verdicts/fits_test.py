@@ -104,3 +104,38 @@ def test_the_shipped_constants_nudged_earn_nothing_on_the_graders_rig():
     assert every.score == 0 and every.criterion == "shipped constants", every.message
     linear = judged(dict(fit_frequency_response(data["sweep"]).values))
     assert linear.score == 1.5, linear.message
+
+
+def test_a_shipped_stiction_earns_nothing_on_the_graders_rig():
+    """Ms is judged (issue 31.6): on a variant, a whole fit of its data (a ramp included) earns full points, and
+    the same fit with the shipped stiction in place of the ramp's loses the stiction's half. The ramp times the
+    breakaway from the shaft's first motion to a fifth of the least a variant moves Ms (0.5 %); read off the first
+    encoder count alone, it lay 2.4 % late, and a shipped Ms passed within twice that."""
+    from dataclasses import replace
+
+    from flexlab import LabParams, VirtualLab, measure_frequency_response, record_profile, run_open_loop
+    from flexlab import sweep_frequencies
+    from flexlab.course.verdicts.answers import evaluate
+    from flexlab.identification import breakaway_ramp, fit_rig
+
+    from answer_corpus import forms_of
+
+    shipped = LabParams()
+    variant = shipped.variant(7)
+    assert abs(variant.Ms / shipped.Ms - 1) >= 0.005
+    rig = VirtualLab(variant, seed=31)
+    data = {"sweep": measure_frequency_response(rig, sweep_frequencies(16), progress=False),
+            "steps": record_profile("input_steps", rig, hold=4.0),
+            "load_steps": record_profile("disturbance_steps", rig, hold=4.0)}
+    fitted = fit_rig(data["sweep"], [data["steps"], data["load_steps"]], ramp=run_open_loop(rig, *breakaway_ramp())).lab
+
+    def judged(fitted):
+        [graded] = [r for r in evaluate(12, forms_of(12, {"fitted": fitted, **data}), rig=variant)
+                    if r.answer.name == "fitted"]
+        return graded
+
+    whole = judged(fitted)
+    assert whole.score == 3 and whole.criterion == "", whole.message
+    stiction = judged(replace(fitted, Ms=shipped.Ms))
+    assert stiction.score == 1.5 and stiction.criterion == "stiction", stiction.message
+    assert "breakaway" in stiction.message and f"{shipped.Ms:g}" not in stiction.message
