@@ -83,8 +83,8 @@ STEP_TOLERANCE = 1e-5
 MISFIT = 3.0
 #: A step fit's RMS speed error this many times what the rig's encoder and ripple alone leave on the same inputs
 #: (:func:`_noise_left`; a right model's is 0.97 to 1.03 times it, over 32 seeded fits in four conditions: holds of
-#: 4 and 8 s, a variant, friction doubled, ripple ten times) is more than the measurement's noise: the fit says so.
-#: :data:`MISFIT` times the noise, it refuses.
+#: 4 and 8 s, a variant, friction doubled, ripple ten times) is more than the measurement's noise: the fit says so,
+#: and :data:`MISFIT` times the noise it refuses where the data sheet is taken as exact (:func:`_step_misfit`).
 STEP_RESIDUAL_BOUND = 1.25
 #: How far the noise a sweep reads off its spectrum beside the excitation (the lab's procedure, without steady
 #: windows) may misjudge the points' noise as a whole: over seeded rigs where the model is right, its weighted
@@ -990,8 +990,8 @@ def fit_step_responses(recordings, lab, names=STEP_FIT, every=20, correlation_ti
             columns = [list(given.datasheet).index(n) for n in sheet]
             sensitivity = sensitivity + to_held @ given.sensitivity[np.ix_(index, columns)]
     rms = math.sqrt(2 * solution.cost / solution.fun.size)
-    return _fit(fitted, names, values, {"steps": rms}, noise, _step_misfit(rms, fitted, recordings, every), sheet,
-                sensitivity)
+    return _fit(fitted, names, values, {"steps": rms}, noise, _step_misfit(rms, fitted, recordings, every, sheet),
+                sheet, sensitivity)
 
 
 #: The ripple's seed of the simulation that tells a step fit what the measurement's noise alone leaves.
@@ -1008,24 +1008,34 @@ def _noise_left(lab, recordings, every):
     return math.sqrt(float(np.mean(np.concatenate(left) ** 2)))
 
 
-def _step_misfit(rms, fitted, recordings, every):
-    """The step fit's notes on its residual against what the noise alone leaves (:data:`STEP_RESIDUAL_BOUND`);
-    FitError far beyond it."""
+#: The data sheet's constants a step recording sees beyond what the sweep fixed: a load step's torque is Kt z where a
+#: drive's is Kt u / R (so R shows), and the dead zone shifts every steady speed of a drive step.
+STEPS_SEE = ("R", "dead_zone")
+
+
+def _step_misfit(rms, fitted, recordings, every, sheet):
+    """The step fit's notes on its residual against what the noise alone leaves (:data:`STEP_RESIDUAL_BOUND`).
+    FitError beyond :data:`MISFIT` times the noise where the data sheet is taken as exact (``sheet`` gives no
+    tolerance of :data:`STEPS_SEE`): then only the data can be at fault. With those tolerances, the data sheet
+    may be (R 5 % off leaves 9 times the noise), and it is said instead."""
     noise = _noise_left(fitted, recordings, every)
     if noise == 0:  # a rig without ripple or quantisation: nothing to weigh the residual against
         return ()
     ratio = rms / noise
-    if ratio > MISFIT:
-        raise FitError(f"the model does not fit the recordings: their RMS speed error is {rms:.3g} rad/s, {ratio:.2g} "
-                       f"times what the rig's encoder and ripple leave on the same inputs ({noise:.2g} rad/s, "
-                       "simulated). Either the constants held (from the sweep's fit, and the data sheet's R and "
-                       "dead zone, which a load step tells: R 5 % off leaves 9 times the noise) do not describe the rig "
-                       "that made them, or they are not whole open-loop recordings of it, each from the start of its "
-                       "profile, with the inputs that made them")
+    recordings_at_fault = ("they are not whole open-loop recordings of this rig, each from the start of its profile, "
+                           "with the inputs that made them")
+    said = (f"the steps' RMS error is {rms:.3g} rad/s, {ratio:.2g} times what the rig's encoder and ripple leave on the "
+            f"same inputs ({noise:.2g} rad/s, simulated)")
+    held = [n for n in STEPS_SEE if sheet.get(n)]
+    if ratio > MISFIT and not held:
+        raise FitError(f"the model does not fit the recordings: {said}. Either the constants held (from the sweep's "
+                       f"fit, the data sheet as given) do not describe the rig that made them, or {recordings_at_fault}")
     if ratio > STEP_RESIDUAL_BOUND:
-        return (f"the steps' RMS error is {ratio:.2g} times what the rig's encoder and ripple leave on the same "
-                f"inputs, above the {STEP_RESIDUAL_BOUND:g} a model that fits stays below: the model does not explain "
-                "the recordings within their noise (a rig the model does not describe, or a data sheet off)",)
+        cause = (f"the data sheet's {' or '.join(held)} off within its tolerance (a load step's torque is Kt z, a "
+                 "drive's Kt u / R: R 5 % off leaves 9 times the noise), a rig the model does not describe, or "
+                 f"{recordings_at_fault}" if held else "a rig the model does not describe")
+        return (f"{said}, above the {STEP_RESIDUAL_BOUND:g} times a model that fits stays below: the model does not "
+                f"explain the recordings within their noise ({cause}); Mc is what fits them best",)
     return ()
 
 

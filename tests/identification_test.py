@@ -387,9 +387,12 @@ def test_a_recording_cut_where_the_shaft_stood_still_is_refused_by_its_residual(
     k = int(np.flatnonzero((steps.y == 0) & (np.arange(steps.y.size) > on + 50))[0])
     assert steps.z[k] != 0  # the case in question: the load current on, the shaft still
     late = Recording(steps.t[:-k], steps.r[k:], steps.u[k:], steps.z[k:], steps.y[k:], dict(steps.metadata))
-    with pytest.raises(FitError, match=r"RMS speed error is 0\.2\d* rad/s, 4\.\d times what the rig's encoder and "
+    with pytest.raises(FitError, match=r"RMS error is 0\.2\d* rad/s, 4\.\d times what the rig's encoder and "
                                        r"ripple leave .* not whole open-loop recordings"):
         fit_step_responses([late], replace(TRUE, Mc=1.1 * TRUE.Mc), datasheet=None)
+    # with the data sheet's tolerances (the default) the data sheet could be at fault: said, both causes named
+    [note] = fit_step_responses([late], replace(TRUE, Mc=1.1 * TRUE.Mc)).notes
+    assert "data sheet's R or dead_zone" in note and "not whole open-loop recordings" in note
 
 
 @pytest.mark.parametrize("seed", [0, 1])
@@ -397,7 +400,7 @@ def test_a_right_models_step_residual_is_what_the_noise_leaves(seed):
     """The bound's yardstick, checked against the rig itself: the residual of a fit of the right model is within
     a few percent of the noise a simulation of the rig leaves on the same inputs (measured 0.97 to 1.03), and no
     note; a dead zone 10 % off what the data sheet says (0.055 against 0.05 V) leaves 1.5 times it, said in a note;
-    30 % off, 3.2 times, refused."""
+    30 % off, 3.2 times, refused where the data sheet is taken as exact."""
     from flexlab.identification import STEP_RESIDUAL_BOUND, FitError, _noise_left
 
     def recorded(lab):
@@ -408,23 +411,27 @@ def test_a_right_models_step_residual_is_what_the_noise_leaves(seed):
     fit = fit_step_responses(steps, replace(TRUE, Mc=1.1 * TRUE.Mc), datasheet=None)
     assert fit.rms["steps"] == pytest.approx(_noise_left(fit.lab, steps, 20), rel=0.06) and not fit.notes
     off = fit_step_responses(recorded(replace(TRUE, dead_zone=0.055)), replace(TRUE, Mc=1.1 * TRUE.Mc), datasheet=None)
-    assert len(off.notes) == 1 and f"above the {STEP_RESIDUAL_BOUND:g} a model that fits" in off.notes[0]
-    with pytest.raises(FitError, match="data sheet's R and dead zone"):
+    assert len(off.notes) == 1 and f"above the {STEP_RESIDUAL_BOUND:g} times a model that fits" in off.notes[0]
+    with pytest.raises(FitError, match=r"3\.\d times what the rig.s encoder .* the data sheet as given"):
         fit_step_responses(recorded(replace(TRUE, dead_zone=0.065)), replace(TRUE, Mc=1.1 * TRUE.Mc), datasheet=None)
 
 
-def test_the_load_steps_tell_a_resistance_off_its_data_sheet():
-    """What the sweep cannot tell, a load step does: its torque is Kt z, a drive's Kt u / R, so a rig whose R is
-    5 % off the data sheet's, fitted whole (the sweep's constants absorb R, the steps cannot), is refused by the
-    steps' residual (9 times the noise) rather than handed back with a Coulomb friction that explains nothing."""
+def test_a_resistance_off_its_data_sheet_shows_in_the_load_steps_and_is_said():
+    """What the sweep cannot tell, a load step does: its torque is Kt z, a drive's Kt u / R, so on a rig whose R is
+    5 % off the data sheet's the steps' residual is 9 times the noise while the sweep's shows nothing. With the data
+    sheet's tolerances (the default) that is said in a note naming R, not refused: the tolerance allows it. Taken as
+    exact (datasheet=None), the data are at fault, and refused."""
     from flexlab.identification import FitError
 
     rig = VirtualLab(replace(TRUE, R=1.05 * TRUE.R), seed=2)
     sweep = measure_frequency_response(rig, sweep_frequencies(12), progress=False)
     steps = [record_profile(p, rig, hold=4.0) for p in ("input_steps", "disturbance_steps")]
     assert not fit_frequency_response(sweep).notes  # the sweep alone: no sign of it
+    fit = fit_rig(sweep, steps, carry=False)
+    assert len(fit.notes) == 1 and "data sheet's R or dead_zone off within its tolerance" in fit.notes[0], fit.notes
+    assert fit.rms["steps"] > 5 * 0.041
     with pytest.raises(FitError, match="the model does not fit the recordings"):
-        fit_rig(sweep, steps, carry=False)
+        fit_rig(sweep, steps, datasheet=None, carry=False)
 
 
 def test_constants_the_data_cannot_tell_apart_are_named(sweep16):
