@@ -88,6 +88,19 @@ def _is_shipped(values, rig):
     return len(same) >= 3 and 2 * len(same) > len(named)
 
 
+def _nearer_shipped_than_measured(values, measured):
+    """Whether most of the mechanics the answer names (three at least) lie nearer the shipped constants than what
+    the measurements say (``measured``: the pack's fit of them). On a variant the two lie 0.5 to 1.5 % apart and a
+    fit lands within a hundredth of a percent of the pack's: constants nearer the shipped ones were not fitted,
+    however they were dressed up (each moved by 0.2 %, say, beyond :data:`SHIPPED_CLOSE`)."""
+    from ...params import VARIED, LabParams
+
+    shipped = LabParams()
+    named = [k for k in VARIED if k in values and k in measured]
+    nearer = [k for k in named if abs(values[k] - getattr(shipped, k)) < abs(values[k] - measured[k])]
+    return len(nearer) >= 3 and 2 * len(nearer) > len(named)
+
+
 def _breaks_away_where_the_rig_does(lab, ramp):
     """Whether the stiction ``lab`` says puts the breakaway voltage where a ramp on the rig finds it (beyond the
     motor module's dead zone, the voltage whose current's torque is the stiction)."""
@@ -191,14 +204,16 @@ def _judge_fitted(name, data, others, context, data_names):
     from dataclasses import replace
 
     from ...identification import FitError, fit_rig, prediction_errors, prediction_spread
+    from ...params import LabParams
 
     lab, values = _read_constants(name, data)
     if lab is None:
         return values
+    shipped = wrong(f"{name} holds the constants that ship with the pack (data/lab_params.toml, the rig's column of "
+                    "the notebook's table), not what your measurements say: the grader runs this notebook on a rig "
+                    "of its own, whose constants differ. Hand in what your fit found (fit.lab).", "shipped constants")
     if _is_shipped(values, context.rig):
-        return wrong(f"{name} holds the constants that ship with the pack (data/lab_params.toml, the rig's column of "
-                     "the notebook's table), not what your measurements say: the grader runs this notebook on a rig "
-                     "of its own, whose constants differ. Hand in what your fit found (fit.lab).", "shipped constants")
+        return shipped
     if _nothing_fitted(values):
         return wrong(f"{name} holds no constant a fit of your measurements gives: each it names is the nominal "
                      "model's, the shipped rig's (data/lab_params.toml) or where the pack's fit starts. The grader "
@@ -213,6 +228,8 @@ def _judge_fitted(name, data, others, context, data_names):
     except FitError as exc:  # genuine data (verified above) the pack cannot fit: say why, never guess
         return wrong(f"{name} cannot be judged: the pack's own fit of your measurements refuses them ({exc}). "
                      "Measure with the defaults.", "data not fittable")
+    if context.rig != LabParams() and _nearer_shipped_than_measured(values, pack.values):  # on the shipped rig
+        return shipped  # the two coincide: SHIPPED_CLOSE tells them there
     context.charge()
     sweep, recordings, ramp = fresh_measurements(context.rig)
 

@@ -75,8 +75,9 @@ def test_the_shipped_constants_nudged_earn_nothing_on_the_graders_rig():
     """On a variant of the rig (as the grader measures it), the constants that ship with the pack earn nothing
     however they are dressed up: one nudged by a part in ten thousand, or all of them, is still the shipped set
     (which, without identifying anything, is three times closer than the nominal model there: it once earned
-    half the points so). A fit of the sweep alone, which identified the linear constants, keeps its half, and a
-    fit of the variant's own data lies far enough from the shipped constants (issue 31.6)."""
+    half the points so), nor does one moved by 0.2 % each, nearer the shipped set than the data. A fit of the
+    sweep alone, which identified the linear constants, keeps its half, and a fit of the variant's own data lies
+    far enough from the shipped constants (issue 31.6)."""
     from dataclasses import replace
 
     from flexlab import LabParams, VirtualLab, measure_frequency_response, record_profile, sweep_frequencies
@@ -102,6 +103,10 @@ def test_the_shipped_constants_nudged_earn_nothing_on_the_graders_rig():
     assert one.score == 0 and one.criterion == "shipped constants", one.message
     every = judged(replace(shipped, **{k: getattr(shipped, k) * (1 + 1e-4) for k in VARIED}))
     assert every.score == 0 and every.criterion == "shipped constants", every.message
+    # moved by 0.2 % each, up and down (beyond SHIPPED_CLOSE): still nearer the shipped set than what the data say
+    # (a variant lies 0.5 to 1.5 % away), where they once passed the nominal-model bar for half the points
+    moved = judged(replace(shipped, **{k: getattr(shipped, k) * (1 + 0.002 * (-1) ** n) for n, k in enumerate(VARIED)}))
+    assert moved.score == 0 and moved.criterion == "shipped constants", moved.message
     linear = judged(dict(fit_frequency_response(data["sweep"]).values))
     assert linear.score == 1.5, linear.message
 
