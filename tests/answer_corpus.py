@@ -206,7 +206,11 @@ def _own_sweep_fit(weight):
 OWN12 = {"floor 1e-4": _with_the_frictions(fit_frequency_response(DATA12["sweep"], tolerance=1e-4).lab),
          "unweighted": _own_sweep_fit(1.0),
          "spread-weighted": _own_sweep_fit(np.maximum(DATA12["sweep"].spread, 1e-6) * np.abs(DATA12["sweep"].response)),
-         "relative": _own_sweep_fit(np.abs(DATA12["sweep"].response))}
+         "relative": _own_sweep_fit(np.abs(DATA12["sweep"].response)),
+         # a time-domain output-error fit of every constant to the steps, from the whole fit (issue 31.6: it beat
+         # the pack's step errors and earned half, predicting the sweep 6 to 13 times the sweep fit's scatter away)
+         "output error": fit_step_responses([DATA12["steps"], DATA12["load_steps"]], FIT12.lab,
+                                            names=FREQUENCY_FIT + ("Mc",), datasheet=None).lab}
 FASTEST = fastest_design()
 SLOW = PI(0.001, 0.01)
 
@@ -302,6 +306,7 @@ CORPUS = [
     (12, {"fitted": OWN12["unweighted"], **DATA12}, {"fitted": 1}),
     (12, {"fitted": OWN12["spread-weighted"], **DATA12}, {"fitted": 1}),
     (12, {"fitted": OWN12["relative"], **DATA12}, {"fitted": 1}),
+    (12, {"fitted": OWN12["output error"], **DATA12}, {"fitted": 1}),
     # a viscous friction 20 % off: far beyond the scatter of any valid estimator, still far closer than nominal
     (12, {"fitted": {**FITTED12, "Kv1": 1.2 * FITTED12["Kv1"]}, **DATA12}, {"fitted": 0.5}),
     (12, {"fitted": NOMINAL12, **DATA12}, {"fitted": 0}),

@@ -168,7 +168,8 @@ def judge_fitted(name, data, others, context, data_names):
     errors there are compared with those of the pack's own fit of the student's (verified) measurements: within
     :data:`.policy.FIT_FACTOR` of them on every measurement (on the sweep, or within :data:`.policy.SCATTER_FACTOR`
     times the scatter of the pack's own prediction beyond them: the margin of an estimator less efficient than
-    the pack's), and the stiction where a ramp finds the breakaway, full points; three times closer than the nominal model, half. The constants that ship with the pack earn
+    the pack's; for constants that predict the steps so but not the sweep, the same bar of the pack's own
+    output-error fit of the steps alone, another valid estimator), and the stiction where a ramp finds the breakaway, full points; three times closer than the nominal model, half. The constants that ship with the pack earn
     nothing: the grader's rig is another (:meth:`flexlab.LabParams.variant`). Constants handed in as a dict are
     judged alike, with a note that the notebook's later cells need a LabParams.
     """
@@ -203,7 +204,8 @@ def _nothing_fitted(values):
 def _judge_fitted(name, data, others, context, data_names):
     from dataclasses import replace
 
-    from ...identification import FitError, fit_rig, prediction_errors, prediction_spread
+    from ...identification import (FREQUENCY_FIT, STEP_FIT, FitError, fit_rig, fit_step_responses, prediction_errors,
+                                   prediction_spread)
     from ...params import LabParams
 
     lab, values = _read_constants(name, data)
@@ -236,14 +238,34 @@ def _judge_fitted(name, data, others, context, data_names):
     def errors(candidate):
         return prediction_errors(candidate, sweep, recordings)
 
+    def sweep_allowed(fit, predicted):  # the sweep's bar for a yardstick fit and its errors
+        scatter = math.sqrt(float(np.mean(prediction_spread(fit, sweep.omega) ** 2)))
+        return max(FIT_FACTOR * predicted["frequency"], math.hypot(predicted["frequency"], SCATTER_FACTOR * scatter))
+
     theirs, ours, nominal = errors(lab), errors(pack.lab), errors(context.params)
     allowed = {k: FIT_FACTOR * ours[k] for k in ours}
-    scatter = math.sqrt(float(np.mean(prediction_spread(pack, sweep.omega) ** 2)))
-    allowed["frequency"] = max(allowed["frequency"], math.hypot(ours["frequency"], SCATTER_FACTOR * scatter))
+    allowed["frequency"] = sweep_allowed(pack, ours)
     margin = (f"at most {FIT_FACTOR:g} times its errors, on the sweep {SCATTER_FACTOR:g} times the scatter of its own "
               "prediction beyond them")
-    shown = ", ".join(f"{k} {theirs[k]:.3g} (the pack's fit {ours[k]:.3g}, at most {allowed[k]:.3g})" for k in theirs)
+    yardstick = {k: ("the pack's fit", ours[k]) for k in ours}
     worse = [k for k in theirs if not theirs[k] <= allowed[k]]
+    if worse == ["frequency"]:  # the steps as well as the pack's fit, the sweep not: a fit of the steps alone
+        # (output error on all the constants) is a valid estimator too, whose own scatter on the sweep is larger
+        # (3 to 14 times the sweep fit's over rig variants): measured by the pack's fit of that kind
+        context.charge()
+        try:
+            steps_fit = fit_step_responses(measured[1], pack.lab, names=FREQUENCY_FIT + STEP_FIT, datasheet=None)
+        except FitError:
+            steps_fit = None
+        if steps_fit is not None:
+            alike = errors(steps_fit.lab)
+            steps_allowed = sweep_allowed(steps_fit, alike)
+            if theirs["frequency"] <= steps_allowed:
+                worse = []
+                allowed["frequency"] = steps_allowed
+                yardstick["frequency"] = ("the pack's output-error fit of your steps alone", alike["frequency"])
+    shown = ", ".join(f"{k} {theirs[k]:.3g} ({yardstick[k][0]} {yardstick[k][1]:.3g}, at most {allowed[k]:.3g})"
+                      for k in theirs)
     if not worse and _breaks_away_where_the_rig_does(lab, ramp):
         return right(f"{name} predicts fresh measurements of the rig (a new sweep, both step profiles and a "
                      f"breakaway ramp, which no fit has seen) as well as the pack's own fit of your data (RMS errors: "
