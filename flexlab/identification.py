@@ -81,6 +81,9 @@ STEP_TOLERANCE = 1e-5
 #: A weighted residual this many times its expected size (1 when the model explains the data) is a model that
 #: does not fit: the wrong data, or a wrong minimum.
 MISFIT = 3.0
+#: The ripple's first seed of the simulations that tell a fit what the measurement's noise alone does (a step fit's
+#: residual, a ramp's timing of the breakaway).
+NOISE_SEED = 0
 #: A step fit's RMS speed error this many times what the rig's encoder and ripple alone leave on the same inputs
 #: (:func:`_noise_left`; a right model's is 0.97 to 1.03 times it, over 32 seeded fits in four conditions: holds of
 #: 4 and 8 s, a variant, friction doubled, ripple ten times) is more than the measurement's noise: the fit says so,
@@ -212,10 +215,12 @@ def breakaway_ramp(Ts=1e-3, rate=0.05, top=0.5):
     Ts : float
         Sample time, s.
     rate : float
-        V/s. Slow, so the voltage barely moves while the shaft takes its first encoder count.
+        V/s. Slow, so that the shaft's first encoder counts, which time its breakaway
+        (:func:`breakaway_voltage`), come one sample at a time.
     top : float
-        The last voltage, V (above the breakaway voltage: about 0.19 V on the virtual rig, its dead zone and
-        the stiction's Ms R / Kt).
+        The last voltage, V: beyond the breakaway voltage (about 0.19 V on the virtual rig, its dead zone and
+        the stiction's Ms R / Kt) by what the ramp rises while the shaft turns through its first counts, a
+        quarter of a second (12 mV at the default rate).
 
     Returns
     -------
@@ -228,33 +233,47 @@ def breakaway_ramp(Ts=1e-3, rate=0.05, top=0.5):
     return rate * Ts * np.arange(n), np.zeros(n)
 
 
-#: How many encoder counts of the shaft's first motion the breakaway's instant is fitted to: more than the first
-#: (whose time is known only to its sample), while flywheel 1 still moves alone (its spring's torque on the load
-#: flywheel, 20 counts of twist, is below half the stiction) and its motion is the start of its first swing.
+#: How many encoder counts of the shaft's first motion the breakaway's instant is fitted to, at most: more than the
+#: first (whose time is known only to its sample), while flywheel 1 moves alone (fewer where 20 counts of twist would
+#: put half the stiction on the load flywheel) and its motion is the start of its first swing.
 BREAKAWAY_COUNTS = 20
 #: How far from the voltage at which the shaft broke loose the ramp's fit of its first motion puts it, at most, in
-#: samples of the ramp's rise: the crossing of each count is known only to its sample. Over 84 ramps (the shipped
-#: rig, 20 of its variants and three conditions of the calibration, two seeds each) the largest was
-#: 1.5 samples (0.07 mV at the default 0.05 V/s, 0.05 % of the stiction's voltage).
+#: samples of the ramp's rise (a bound: the crossing of each count is known only to its sample). Over 48 ramps (the
+#: shipped rig, 20 of its variants and three conditions of the calibration, two seeds each) it was 0.65 samples low
+#: on average and 1.5 at most (0.07 mV at the default 0.05 V/s, 0.05 % of the stiction's voltage); the first count
+#: alone comes some 70 samples late. Where the fit's own residual says its instant is less sure, the resolution is
+#: that (:func:`breakaway_voltage`).
 BREAKAWAY_SAMPLES = 3
 
 
 def _count_times(recording, lab):
-    """The times at which the encoder first reached each of its counts after rest, s: the speed filter of ``lab``
-    undone sample by sample (each count adds ``(1 - α) q / Ts`` to the filtered speed where it comes), up to
-    :data:`BREAKAWAY_COUNTS` or the first count back. A crossing lies within its sample: the middle is taken."""
+    """The times at which the encoder first reached each of its counts after rest, s, and the angle of a count:
+    the speed filter of ``lab`` undone sample by sample (each count adds ``(1 - α) q / Ts`` to the filtered speed
+    where it comes). A crossing lies within its sample: the middle is taken.
+
+    Raises
+    ------
+    ValueError
+        If the undone filter does not give whole counts (the recording's encoder is not ``lab``'s), or the first
+        counts come more than one in a sample (the ramp is too fast for them to time the breakaway).
+    """
     y = np.asarray(recording.y, dtype=float)
     alpha = math.exp(-lab.Ts / lab.T1)
     quantum = 2 * math.pi / lab.encoder_counts
-    per_count = (1 - alpha) * quantum / lab.Ts
-    steps = np.rint((y - alpha * np.concatenate([[0.0], y[:-1]])) / per_count)
-    forward = np.flatnonzero(steps != 0)
-    if forward.size and np.any(steps[forward] < 0):
-        forward = forward[:np.argmax(steps[forward] < 0)]  # the first swing only: until a count comes back
-    counts = np.cumsum(steps[forward])
-    reached = [forward[np.argmax(counts >= k)] for k in range(1, min(int(counts[-1]) if counts.size else 0,
-                                                                       BREAKAWAY_COUNTS) + 1)]
-    return np.asarray(recording.t, dtype=float)[np.array(reached, dtype=int)] - lab.Ts / 2, quantum
+    steps = (y - alpha * np.concatenate([[0.0], y[:-1]])) / ((1 - alpha) * quantum / lab.Ts)
+    whole = np.rint(steps)
+    if np.max(np.abs(steps - whole)) > 0.25:
+        raise ValueError(f"recording: its speed is not whole encoder counts through the speed filter of the constants "
+                         f"given (encoder_counts = {lab.encoder_counts}, T1 = {lab.T1:g} s): read it with the "
+                         "constants of the rig that recorded it")
+    counts = np.cumsum(whole)
+    reached = int(min(max(counts.max(), 0), BREAKAWAY_COUNTS))
+    first = np.array([int(np.argmax(counts >= k)) for k in range(1, reached + 1)], dtype=int)
+    if first.size and np.any(np.abs(whole[first]) > 1):
+        raise ValueError("recording: the shaft's first counts came more than one in a sample, too fast to time its "
+                         "breakaway (or its encoder has fewer counts than the constants given): ramp slower "
+                         "(breakaway_ramp(rate=...))")
+    return np.asarray(recording.t, dtype=float)[first] - lab.Ts / 2, quantum
 
 
 def _first_motion(lab, tau):
@@ -269,33 +288,51 @@ def _first_motion(lab, tau):
     return step.real, ramp.real
 
 
-def breakaway_voltage(recording, lab):
-    """The voltage at which a ramp from rest moved the shaft: ``(u_b, resolution)``, V.
-
-    The encoder's first counts (:data:`BREAKAWAY_COUNTS`, read off the speed with ``lab``'s filter undone) are
-    fitted by flywheel 1's first motion from rest, its load flywheel still stuck (:func:`_first_motion`): at the
-    breakaway instant ``t_b`` the torque on it jumps by the stiction less the Coulomb friction, then grows with the
-    ramp, against the spring and its damping (its constants from ``lab``: a fit of the sweep). ``t_b`` and the jump
-    are fitted; ``u_b`` is the ramp's voltage at ``t_b``. The first count alone comes about 70 ms (3.5 mV of the
-    default ramp) after the breakaway. The resolution is :data:`BREAKAWAY_SAMPLES` samples of the ramp's rise: the
-    crossings are known to their samples, and the fit puts ``u_b`` within it.
-
-    Raises
-    ------
-    ValueError
-        If the recording is no ramp from rest, the shaft never moved (the ramp stops below the breakaway voltage),
-        moved at once, or turned through fewer than three counts.
-    """
+def _breakaway_instant(crossings, quantum, lab, rate, start):
+    """(the instant flywheel 1 broke loose, s; the torque's jump there, N m): ``crossings`` fitted by
+    :func:`_first_motion` with a jump >= 0 (the stiction at least the Coulomb friction) and the ramp's rise ``rate``
+    (V/s), from an instant after ``start``."""
     from scipy.optimize import least_squares
 
+    angles = quantum * np.arange(1, crossings.size + 1)
+    drive = lab.Kt * rate / lab.R  # the torque's rise, N m/s
+
+    def misfits(instants):  # for candidate instants: the best jump >= 0 (linear in it), and the misfit
+        step, ramp = _first_motion(lab, crossings[None, :] - instants[:, None])
+        jump = np.sum(step * (angles - drive * ramp), axis=1) / np.maximum(np.sum(step * step, axis=1), 1e-300)
+        jump = np.maximum(jump, 0.0)
+        return jump, np.sum((jump[:, None] * step + drive * ramp - angles) ** 2, axis=1)
+
+    # a grid of instants over the half second before the first count (the misfit has more than one minimum), then
+    # both refined together
+    grid = np.arange(max(start, crossings[0] - 0.5), crossings[0], lab.Ts / 4)
+    jumps, costs = misfits(grid)
+    best = int(np.argmin(costs))
+
+    def residual(x):
+        step, ramp = _first_motion(lab, crossings - x[0])
+        return (x[1] * step + drive * ramp - angles) / quantum
+
+    scale = max(jumps[best], 1e-9 * lab.Kt)
+    fit = least_squares(residual, [grid[best], jumps[best]], x_scale=[lab.Ts, scale],
+                        bounds=([start, 0.0], [crossings[0], np.inf]))
+    return float(fit.x[0]), float(fit.x[1])
+
+
+def _timed_breakaway(recording, lab):
+    """(u_b, the torque's jump at the breakaway): :func:`breakaway_voltage`'s reading, without its resolution."""
     u, y = np.asarray(recording.u, dtype=float), np.asarray(recording.y, dtype=float)
     rise = np.diff(u)
     if u.size < 2 or u[0] != 0 or not rise.mean() > 0 or not np.allclose(rise, rise.mean(), rtol=1e-6, atol=1e-12):
         raise ValueError("recording must be a ramp that starts at rest, u = 0, and rises steadily (breakaway_ramp)")
+    if not math.isclose(recording.Ts, lab.Ts, rel_tol=1e-9):
+        raise ValueError(f"recording was sampled at Ts = {recording.Ts * 1e3:g} ms, the constants given have Ts = "
+                         f"{lab.Ts * 1e3:g} ms")
+    ahead = "ramp higher (breakaway_ramp(top=...)): beyond the breakaway by what it rises in a quarter of a second"
     moved = np.flatnonzero(y != 0.0)
     if moved.size == 0:
-        raise ValueError(f"recording: the shaft never moved; the ramp stops at {u.max():.3g} V, below the "
-                         "breakaway voltage: ramp higher (breakaway_ramp(top=...))")
+        raise ValueError(f"recording: the shaft never moved (the encoder counted nothing); the ramp stops at "
+                         f"{u.max():.3g} V, below the breakaway voltage or too little beyond it to count: {ahead}")
     if moved[0] == 0:
         raise ValueError("recording: the shaft moved from the first sample; a breakaway ramp starts at rest")
     t = np.asarray(recording.t, dtype=float)
@@ -303,29 +340,62 @@ def breakaway_voltage(recording, lab):
     crossings, quantum = _count_times(recording, lab)
     if crossings.size < 3:
         raise ValueError(f"recording: the shaft turned through {crossings.size} encoder counts after it broke "
-                         "loose, too few to time the breakaway (at least 3): ramp higher (breakaway_ramp(top=...))")
-    angles = quantum * np.arange(1, crossings.size + 1)
-    drive = lab.Kt * rate / lab.R  # the torque's rise, N m/s
+                         f"loose, too few to time the breakaway (at least 3): {ahead}")
 
-    def jump_and_misfit(start):  # for breakaway instants ``start``: the best jump (linear), and the misfit
-        step, ramp = _first_motion(lab, crossings[None, :] - np.atleast_1d(start)[:, None])
-        jump = np.sum(step * (angles - drive * ramp), axis=1) / np.maximum(np.sum(step * step, axis=1), 1e-300)
-        return jump, np.sum((jump[:, None] * step + drive * ramp - angles) ** 2, axis=1)
+    def voltage(instant):  # the drive held over each sample acts, on average, half a sample after the ramp's
+        return float(u[0] + rate * (instant - t[0] - lab.Ts / 2))
 
-    # a grid of instants over the half second before the first count (the misfit has more than one minimum), then
-    # both refined together
-    grid = np.arange(max(t[0], crossings[0] - 0.5), crossings[0], lab.Ts / 4)
-    jumps, misfits = jump_and_misfit(grid)
-    best = int(np.argmin(misfits))
+    instant, jump = _breakaway_instant(crossings, quantum, lab, rate, t[0])
+    # fewer counts where the twist of these would put half the stiction found on the load flywheel, which would then
+    # break loose too
+    alone = int(lab.Kt * (voltage(instant) - lab.dead_zone - lab.brush_drop) / lab.R / (2 * lab.f * quantum))
+    if 3 <= alone < crossings.size:
+        instant, jump = _breakaway_instant(crossings[:alone], quantum, lab, rate, t[0])
+    return voltage(instant), jump
 
-    def residual(x):
-        step, ramp = _first_motion(lab, crossings - x[0])
-        return (x[1] * step + drive * ramp - angles) / quantum
 
-    scale = max(abs(jumps[best]), 1e-12)
-    start = least_squares(residual, [grid[best], jumps[best]], x_scale=[lab.Ts, scale]).x[0]
-    # the drive held over each sample acts, on average, half a sample later than the ramp it steps along
-    return float(u[0] + rate * (start - t[0] - lab.Ts / 2)), float(BREAKAWAY_SAMPLES * rate * lab.Ts)
+#: How many ramps :func:`breakaway_voltage` simulates on the rig it found, to learn how surely its reading times the
+#: breakaway there (the ripple moves the first counts most where the stiction is barely above the Coulomb friction).
+BREAKAWAY_REPEATS = 5
+
+
+def breakaway_voltage(recording, lab):
+    """The voltage at which a ramp from rest moved the shaft: ``(u_b, resolution)``, V.
+
+    The encoder's first counts (at most :data:`BREAKAWAY_COUNTS`, read off the speed with ``lab``'s filter undone)
+    are fitted by flywheel 1's first motion from rest, its load flywheel still stuck (:func:`_first_motion`): at the
+    breakaway instant ``t_b`` the torque on it jumps by the stiction less the Coulomb friction, then grows with the
+    ramp, against the spring and its damping (its constants from ``lab``: a fit of the sweep). ``t_b`` and the jump
+    are fitted; ``u_b`` is the ramp's voltage at ``t_b``. The first count alone comes about 70 ms (3.5 mV of the
+    default ramp) after the breakaway.
+
+    The resolution is :data:`BREAKAWAY_SAMPLES` samples of the ramp's rise, or, where that is more, three times the
+    RMS error of the same reading of :data:`BREAKAWAY_REPEATS` ramps simulated on the rig found (``lab`` with this
+    stiction and jump, its encoder and its ripple): a parametric bootstrap, which widens it where the shaft creeps
+    off under the ripple (a stiction barely above the Coulomb friction, a loud ripple).
+
+    Raises
+    ------
+    ValueError
+        If the recording is no ramp from rest at ``lab``'s sample time, the shaft never moved or moved at once, its
+        encoder is not ``lab``'s, or it turned through fewer than three counts or too fast to time them.
+    """
+    from .experiment import run_open_loop
+    from .plant import VirtualLab
+
+    voltage, jump = _timed_breakaway(recording, lab)
+    rate = float(np.mean(np.diff(np.asarray(recording.u, dtype=float)))) / lab.Ts
+    stiction = max(lab.Kt * (voltage - lab.dead_zone - lab.brush_drop) / lab.R, 0.0)
+    found = replace(lab, Ms=stiction, Mc=max(stiction - jump, 0.0))
+    errors = []
+    for repeat in range(BREAKAWAY_REPEATS):
+        again = run_open_loop(VirtualLab(found, seed=NOISE_SEED + repeat), recording.u, recording.z)
+        try:
+            errors.append(_timed_breakaway(again, found)[0] - voltage)
+        except ValueError:  # the rig found does not break away within the ramp: its reading is not to be trusted
+            errors.append(math.inf)
+    spread = math.sqrt(float(np.mean(np.square(errors))))
+    return voltage, float(max(BREAKAWAY_SAMPLES * rate * lab.Ts, 3 * spread))
 
 
 def stiction_from_ramp(ramp, lab):
@@ -994,10 +1064,6 @@ def fit_step_responses(recordings, lab, names=STEP_FIT, every=20, correlation_ti
                 sheet, sensitivity)
 
 
-#: The ripple's seed of the simulation that tells a step fit what the measurement's noise alone leaves.
-NOISE_SEED = 0
-
-
 def _noise_left(lab, recordings, every):
     """The RMS speed error the rig ``lab`` describes (its encoder, its ripple) leaves on ``recordings``' inputs where
     the model is right: the rig simulated with them, against its equations alone (:func:`simulated_speed`), every
@@ -1097,8 +1163,10 @@ def fit_rig(response, recordings, ramp=None, lab=None, datasheet=DATASHEET_TOLER
     held = frequency
     if ramp is not None:
         fitted = frequency.lab
-        Ms, Ms_error = stiction_from_ramp(ramp, fitted)
-        noise = block_diag(frequency.noise_covariance, Ms_error**2)
+        Ms, resolution = stiction_from_ramp(ramp, fitted)
+        # the resolution is three times the reading's RMS error (or a bound of it, three samples where the error
+        # reaches 1.5): a third of it is its standard error
+        noise = block_diag(frequency.noise_covariance, (resolution / 3) ** 2)
         # Ms = Kt (u_b - dead zone - brush drop) / R: up with Kt, down with R and the dead zone, whatever the
         # inductance (the brushes' drop is taken as exact: no data sheet gives it here)
         by_sheet = [{"Kt": Ms, "R": -Ms, "dead_zone": -fitted.Kt * fitted.dead_zone / fitted.R}.get(n, 0.0)

@@ -79,8 +79,9 @@ def test_the_intervals_hold_the_true_values_and_agree_with_repeated_measurements
     windows (whose noise the calibration below holds right): the 95 % intervals hold the true constants 88 to 99 %
     of the time over all of them, and each estimate's scatter over its stated standard error lies where that of
     exactly right intervals would (:func:`exact_ratio_bounds`). Measured: coverage 0.95, ratios 0.79 to 1.06 (Mc
-    0.96). The stiction's interval is the ramp's resolution, not a scatter (the ramp reads the same breakaway in
-    every run): it holds the true Ms every time. Mc's interval takes the viscous frictions' from the sweep (Mc
+    0.96). The stiction's standard error is a third of the ramp's resolution (three times the reading's RMS error,
+    or a bound of 3 samples), not a scatter (the ramp reads much the same breakaway in every run): its 95 %
+    interval holds the true Ms every time. Mc's interval takes the viscous frictions' from the sweep (Mc
     trades against Kv1 + Kv2): with the lab procedure's sweep, whose noise read off the spectrum is right to a
     factor of two (below), it is 1.3 times too narrow (84 %), where the sweep's own are too wide (0.35 to 0.85)."""
     estimates, errors, inside = {}, {}, {}
@@ -110,7 +111,7 @@ def test_the_breakaway_voltage_gives_the_stiction():
     ramp = run_open_loop(VirtualLab(TRUE, seed=5), *breakaway_ramp())
     voltage, resolution = breakaway_voltage(ramp, TRUE)
     sample = 0.05 * TRUE.Ts  # the ramp's rise over a sample, V
-    assert resolution == pytest.approx(BREAKAWAY_SAMPLES * sample)
+    assert BREAKAWAY_SAMPLES * sample <= resolution <= 2 * BREAKAWAY_SAMPLES * sample
     assert abs(voltage - _true_breakaway(TRUE)) <= 1.5 * sample  # the first count alone comes 70 samples late
     moved = np.flatnonzero(ramp.y != 0)[0]
     assert ramp.u[moved] - _true_breakaway(TRUE) > 50 * sample
@@ -143,14 +144,40 @@ def test_the_breakaway_is_timed_within_its_resolution_on_every_rig_of_the_kit(se
     assert 2 * BREAKAWAY_SAMPLES * sample < least / 2
 
 
-    with pytest.raises(ValueError, match="never moved.*ramp higher"):
-        breakaway_voltage(run_open_loop(VirtualLab(TRUE), *breakaway_ramp(top=0.1)), TRUE)
+@pytest.mark.parametrize("share, widened", [(1.1, 5), (1.3, 2), (1.0, 5)])
+def test_a_shaft_that_creeps_off_under_the_ripple_widens_the_resolution(share, widened):
+    """A stiction barely above the Coulomb friction (Ms = 1.1 Mc: the torque's jump at the breakaway a tenth of
+    the shipped rig's) lets the ripple move the first counts: the reading lies up to 10 samples off, and the
+    resolution, from ramps simulated on the rig found (a parametric bootstrap), widens to hold it; at 1.3 Mc, up to
+    4 samples. A fixed bound of 3 samples missed both (measured over four seeds)."""
+    sample = 0.05 * TRUE.Ts
+    rig = replace(TRUE, Ms=share * TRUE.Mc)
+    for seed in range(2):
+        voltage, resolution = breakaway_voltage(run_open_loop(VirtualLab(rig, seed=seed), *breakaway_ramp()), rig)
+        assert abs(voltage - _true_breakaway(rig)) <= resolution
+        assert resolution >= widened * sample
+
+
+def test_a_ramp_that_cannot_time_the_breakaway_is_named():
+    too_slow = breakaway_ramp(top=_true_breakaway(TRUE) + 0.003)  # beyond it, but stopped before the first count
+    with pytest.raises(ValueError, match="never moved.*below the breakaway voltage or too little beyond it.*ramp "
+                                         "higher"):
+        breakaway_voltage(run_open_loop(VirtualLab(TRUE), *too_slow), TRUE)
     with pytest.raises(ValueError, match="starts at rest"):
         breakaway_voltage(record_profile("input_steps", VirtualLab(TRUE), hold=1.0), TRUE)
     with pytest.raises(ValueError, match="rate"):
         breakaway_ramp(rate=0)
     with pytest.raises(ValueError, match="too few to time the breakaway"):  # two counts past the breakaway
-        breakaway_voltage(run_open_loop(VirtualLab(TRUE), *breakaway_ramp(top=0.196)), TRUE)
+        breakaway_voltage(run_open_loop(VirtualLab(TRUE), *breakaway_ramp(top=_true_breakaway(TRUE) + 0.005)), TRUE)
+    ramp = run_open_loop(VirtualLab(TRUE), *breakaway_ramp())
+    with pytest.raises(ValueError, match="Ts = 1 ms, the constants given have Ts = 2 ms"):  # what the fit checks too
+        breakaway_voltage(ramp, replace(TRUE, Ts=2e-3))
+    with pytest.raises(ValueError, match=r"not whole encoder counts .* \(encoder_counts = 1000"):
+        breakaway_voltage(ramp, replace(TRUE, encoder_counts=1000))
+    with pytest.raises(ValueError, match="more than one in a sample"):  # read as a finer encoder than it has
+        breakaway_voltage(ramp, replace(TRUE, encoder_counts=4000))
+    with pytest.raises(ValueError, match="more than one in a sample.*ramp slower"):
+        breakaway_voltage(run_open_loop(VirtualLab(TRUE), *breakaway_ramp(rate=200.0, top=20.0)), TRUE)
 
 
 def test_the_step_fit_alone_finds_the_coulomb_friction():

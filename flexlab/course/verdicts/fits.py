@@ -101,12 +101,18 @@ def _nearer_shipped_than_measured(values, measured):
     return len(nearer) >= 3 and 2 * len(nearer) > len(named)
 
 
-def _breaks_away_where_the_rig_does(lab, ramp):
-    """Whether the stiction ``lab`` says puts the breakaway voltage where a ramp on the rig finds it (beyond the
-    motor module's dead zone, the voltage whose current's torque is the stiction)."""
+def _breaks_away_where_the_rig_does(lab, ramp, rig):
+    """Whether the stiction ``lab`` says puts the breakaway voltage where a ramp on ``rig`` finds it (beyond the
+    motor module's dead zone, the voltage whose current's torque is the stiction), the ramp read with the rig's own
+    sample time and encoder (the answer's dynamics time the first motion)."""
+    from dataclasses import replace
+
     from ...identification import stiction_from_ramp
 
-    Ms, resolution = stiction_from_ramp(ramp, lab)
+    try:
+        Ms, resolution = stiction_from_ramp(ramp, replace(lab, Ts=rig.Ts, encoder_counts=rig.encoder_counts))
+    except ValueError:  # the answer's dynamics cannot time the rig's breakaway: its Ms is not the rig's
+        return False
     return abs(lab.Ms - Ms) <= 2 * resolution
 
 
@@ -185,6 +191,22 @@ def judge_fitted(name, data, others, context, data_names):
     return verdict
 
 
+def _rounded(values):
+    """A sentence for constants written with few significant figures (five or fewer: notebook 12's table prints
+    seven), which rounding alone moves beyond what the measurements tell; else empty."""
+    from ...params import VARIED
+
+    named = [values[k] for k in VARIED if k in values and values[k] != 0]
+    if len(named) < 3:
+        return ""
+    figures = max(len(f"{abs(v):.15e}".split("e")[0].replace(".", "").rstrip("0")) for v in named)
+    if figures > 5:
+        return ""
+    return (f" Your constants carry at most {figures} significant figures: if they are your fit's, rounded, the "
+            "rounding alone moves them beyond what the measurements tell (hand in fit.lab, or the seven figures "
+            "the table prints).")
+
+
 def _nothing_fitted(values):
     """Whether every mechanical constant the answer names (three at least) is one no fit gives: the nominal
     model's, the shipped rig's or where the pack's fit starts (a fit of a variant never lands on one exactly)."""
@@ -213,7 +235,9 @@ def _judge_fitted(name, data, others, context, data_names):
         return values
     shipped = wrong(f"{name} holds the constants that ship with the pack (data/lab_params.toml, the rig's column of "
                     "the notebook's table), not what your measurements say: the grader runs this notebook on a rig "
-                    "of its own, whose constants differ. Hand in what your fit found (fit.lab).", "shipped constants")
+                    "of its own, whose constants differ. Hand in what your fit found (fit.lab)."
+                    # on the shipped rig a fit rounded to four figures lands on them
+                    + (_rounded(values) if context.rig == LabParams() else ""), "shipped constants")
     if _is_shipped(values, context.rig):
         return shipped
     if _nothing_fitted(values):
@@ -266,7 +290,7 @@ def _judge_fitted(name, data, others, context, data_names):
                 yardstick["frequency"] = ("the pack's output-error fit of your steps alone", alike["frequency"])
     shown = ", ".join(f"{k} {theirs[k]:.3g} ({yardstick[k][0]} {yardstick[k][1]:.3g}, at most {allowed[k]:.3g})"
                       for k in theirs)
-    if not worse and _breaks_away_where_the_rig_does(lab, ramp):
+    if not worse and _breaks_away_where_the_rig_does(lab, ramp, context.rig):
         return right(f"{name} predicts fresh measurements of the rig (a new sweep, both step profiles and a "
                      f"breakaway ramp, which no fit has seen) as well as the pack's own fit of your data (RMS errors: "
                      f"{shown}; {margin}).")
@@ -294,13 +318,21 @@ def _judge_fitted(name, data, others, context, data_names):
     def badness(candidate):  # how many times what is allowed, summed over the measurements it misses
         return sum(errors(candidate)[k] / allowed[k] for k in worse)
 
-    suspects = [k for k in pack.names if differs(k)] or list(pack.names)
-    culprit = min(suspects, key=lambda k: badness(with_the_packs(k)))
-    high = getattr(lab, culprit) > pack.values[culprit]
-    said = (f"{name} predicts fresh measurements of the rig ({', '.join(worse)}) less well than the pack's own fit of "
-            f"your data ({margin}). What mends it most is {culprit}: yours is "
-            f"{'above' if high else 'below'} what your data say")
+    suspects = [k for k in pack.names if differs(k)]
+    given = [k for k in values if k not in pack.names and k not in ("Ms", "Mc")
+             and not math.isclose(values[k], getattr(pack.lab, k), rel_tol=1e-9)]
+    if not suspects and given:  # the fitted constants are the data's: what differs is one a fit takes as given
+        said = (f"{name} predicts fresh measurements of the rig ({', '.join(worse)}) less well than the pack's own fit "
+                f"of your data ({margin}). The constants a fit gives are what your data say; {', '.join(given)} "
+                f"{'is' if len(given) == 1 else 'are'} not the rig's (a fit takes {'it' if len(given) == 1 else 'them'}"
+                " as given: data/lab_params.toml)")
+    else:
+        culprit = min(suspects or list(pack.names), key=lambda k: badness(with_the_packs(k)))
+        high = getattr(lab, culprit) > pack.values[culprit]
+        said = (f"{name} predicts fresh measurements of the rig ({', '.join(worse)}) less well than the pack's own fit "
+                f"of your data ({margin}). What mends it most is {culprit}: yours is "
+                f"{'above' if high else 'below'} what your data say")
     if all(theirs[k] * 3 <= nominal[k] for k in theirs):
-        return Verdict(False, said + " (still three times closer than the nominal model: half the points).", 0.5,
-                       "fit")
-    return wrong(said + ".", "fit")
+        return Verdict(False, said + " (still three times closer than the nominal model: half the points)."
+                       + _rounded(values), 0.5, "fit")
+    return wrong(said + "." + _rounded(values), "fit")

@@ -111,36 +111,67 @@ def test_the_shipped_constants_nudged_earn_nothing_on_the_graders_rig():
     assert linear.score == 1.5, linear.message
 
 
-def test_a_shipped_stiction_earns_nothing_on_the_graders_rig():
+@pytest.fixture(scope="module")
+def variant7():
+    """Variant 7 of the rig, as the grader measures it: (the variant, the notebook's data there, the whole fit)."""
+    from flexlab import LabParams, VirtualLab, measure_frequency_response, record_profile, run_open_loop
+    from flexlab import sweep_frequencies
+    from flexlab.identification import breakaway_ramp, fit_rig
+
+    variant = LabParams().variant(7)
+    rig = VirtualLab(variant, seed=31)
+    data = {"sweep": measure_frequency_response(rig, sweep_frequencies(16), progress=False),
+            "steps": record_profile("input_steps", rig, hold=4.0),
+            "load_steps": record_profile("disturbance_steps", rig, hold=4.0)}
+    fitted = fit_rig(data["sweep"], [data["steps"], data["load_steps"]], ramp=run_open_loop(rig, *breakaway_ramp())).lab
+    return variant, data, fitted
+
+
+def _judged_on(variant, data, fitted):
+    from flexlab.course.verdicts.answers import evaluate
+
+    from answer_corpus import forms_of
+
+    [graded] = [r for r in evaluate(12, forms_of(12, {"fitted": fitted, **data}), rig=variant)
+                if r.answer.name == "fitted"]
+    return graded
+
+
+def test_a_shipped_stiction_earns_nothing_on_the_graders_rig(variant7):
     """Ms is judged (issue 31.6): on a variant, a whole fit of its data (a ramp included) earns full points, and
     the same fit with the shipped stiction in place of the ramp's loses the stiction's half. The ramp times the
     breakaway from the shaft's first motion to a fifth of the least a variant moves Ms (0.5 %); read off the first
     encoder count alone, it lay 2.4 % late, and a shipped Ms passed within twice that."""
     from dataclasses import replace
 
-    from flexlab import LabParams, VirtualLab, measure_frequency_response, record_profile, run_open_loop
-    from flexlab import sweep_frequencies
-    from flexlab.course.verdicts.answers import evaluate
-    from flexlab.identification import breakaway_ramp, fit_rig
-
-    from answer_corpus import forms_of
+    from flexlab import LabParams
 
     shipped = LabParams()
-    variant = shipped.variant(7)
+    variant, data, fitted = variant7
     assert abs(variant.Ms / shipped.Ms - 1) >= 0.005
-    rig = VirtualLab(variant, seed=31)
-    data = {"sweep": measure_frequency_response(rig, sweep_frequencies(16), progress=False),
-            "steps": record_profile("input_steps", rig, hold=4.0),
-            "load_steps": record_profile("disturbance_steps", rig, hold=4.0)}
-    fitted = fit_rig(data["sweep"], [data["steps"], data["load_steps"]], ramp=run_open_loop(rig, *breakaway_ramp())).lab
-
-    def judged(fitted):
-        [graded] = [r for r in evaluate(12, forms_of(12, {"fitted": fitted, **data}), rig=variant)
-                    if r.answer.name == "fitted"]
-        return graded
-
-    whole = judged(fitted)
+    whole = _judged_on(variant, data, fitted)
     assert whole.score == 3 and whole.criterion == "", whole.message
-    stiction = judged(replace(fitted, Ms=shipped.Ms))
+    stiction = _judged_on(variant, data, replace(fitted, Ms=shipped.Ms))
     assert stiction.score == 1.5 and stiction.criterion == "stiction", stiction.message
     assert "breakaway" in stiction.message and f"{shipped.Ms:g}" not in stiction.message
+    # the rig's ramp is read with the rig's own encoder: an answer's odd one (which no prediction uses) was "could
+    # not be checked", with a hint to ramp higher
+    coarse = _judged_on(variant, data, replace(fitted, encoder_counts=2))
+    assert coarse.score == 3, coarse.message
+
+
+def test_a_rounded_fit_is_told_so_and_a_given_constant_is_named(variant7):
+    """A fit handed in with three significant figures misses on the variant by its rounding, and is told that (with
+    four it predicts as well as the pack's output-error fit of the steps, and passes); one
+    whose fitted constants are the data's but whose brushes' drop is not the rig's is told that constant, not
+    sent after a fitted one (it was told 'What mends it most is J1', which was the data's)."""
+    from dataclasses import fields, replace
+
+    variant, data, fitted = variant7
+    rounded = {f.name: float(f"{getattr(fitted, f.name):.3g}") for f in fields(fitted) if f.name != "encoder_counts"}
+    told = _judged_on(variant, data, rounded)
+    assert told.score < 3 and "carry at most 3 significant figures" in told.message, told.message
+    brushes = _judged_on(variant, data, replace(fitted, brush_drop=0.01))
+    assert brushes.score < 3 and "brush_drop is not the rig's" in brushes.message, brushes.message
+    assert "What mends it most" not in brushes.message
+    assert "significant figures" not in _judged_on(variant, data, fitted).message
