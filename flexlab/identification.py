@@ -1091,7 +1091,8 @@ def _step_misfit(rms, fitted, recordings, every, sheet):
     recordings_at_fault = ("they are not whole open-loop recordings of this rig, each from the start of its profile, "
                            "with the inputs that made them")
     said = (f"the steps' RMS error is {rms:.3g} rad/s, {ratio:.2g} times what the rig's encoder and ripple leave on the "
-            f"same inputs ({noise:.2g} rad/s, simulated)")
+            f"same inputs ({noise:.2g} rad/s, simulated with the constants' encoder_counts = {fitted.encoder_counts} "
+            f"and torque_noise = {fitted.torque_noise:g} N m)")
     held = [n for n in STEPS_SEE if sheet.get(n)]
     if ratio > MISFIT and not held:
         raise FitError(f"the model does not fit the recordings: {said}. Either the constants held (from the sweep's "
