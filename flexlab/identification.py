@@ -241,8 +241,8 @@ BREAKAWAY_COUNTS = 20
 #: samples of the ramp's rise (a bound: the crossing of each count is known only to its sample). Over 48 ramps (the
 #: shipped rig, 20 of its variants and three conditions of the calibration, two seeds each) it was 0.65 samples low
 #: on average and 1.5 at most (0.07 mV at the default 0.05 V/s, 0.05 % of the stiction's voltage); the first count
-#: alone comes some 70 samples late. Where the fit's own residual says its instant is less sure, the resolution is
-#: that (:func:`breakaway_voltage`).
+#: alone comes some 70 samples late. Where ramps simulated on the rig found say the reading is less sure, the
+#: resolution is what they say (:func:`breakaway_voltage`).
 BREAKAWAY_SAMPLES = 3
 
 
@@ -319,6 +319,12 @@ def _breakaway_instant(crossings, quantum, lab, rate, start):
     return float(fit.x[0]), float(fit.x[1])
 
 
+def _stiction_at(lab, voltage):
+    """The stiction whose torque balance breaks the shaft loose at ``voltage`` (V): beyond the motor module's dead
+    zone and the brushes' drop, the current through the resistance, N m."""
+    return lab.Kt * (voltage - lab.dead_zone - lab.brush_drop) / lab.R
+
+
 def _timed_breakaway(recording, lab):
     """(u_b, the torque's jump at the breakaway): :func:`breakaway_voltage`'s reading, without its resolution."""
     u, y = np.asarray(recording.u, dtype=float), np.asarray(recording.y, dtype=float)
@@ -328,11 +334,11 @@ def _timed_breakaway(recording, lab):
     if not math.isclose(recording.Ts, lab.Ts, rel_tol=1e-9):
         raise ValueError(f"recording was sampled at Ts = {recording.Ts * 1e3:g} ms, the constants given have Ts = "
                          f"{lab.Ts * 1e3:g} ms")
-    ahead = "ramp higher (breakaway_ramp(top=...)): beyond the breakaway by what it rises in a quarter of a second"
+    ramp_higher = "ramp higher (breakaway_ramp(top=...)): beyond the breakaway by what it rises in a quarter of a second"
     moved = np.flatnonzero(y != 0.0)
     if moved.size == 0:
         raise ValueError(f"recording: the shaft never moved (the encoder counted nothing); the ramp stops at "
-                         f"{u.max():.3g} V, below the breakaway voltage or too little beyond it to count: {ahead}")
+                         f"{u.max():.3g} V, below the breakaway voltage or too little beyond it to count: {ramp_higher}")
     if moved[0] == 0:
         raise ValueError("recording: the shaft moved from the first sample; a breakaway ramp starts at rest")
     t = np.asarray(recording.t, dtype=float)
@@ -340,7 +346,7 @@ def _timed_breakaway(recording, lab):
     crossings, quantum = _count_times(recording, lab)
     if crossings.size < 3:
         raise ValueError(f"recording: the shaft turned through {crossings.size} encoder counts after it broke "
-                         f"loose, too few to time the breakaway (at least 3): {ahead}")
+                         f"loose, too few to time the breakaway (at least 3): {ramp_higher}")
 
     def voltage(instant):  # the drive held over each sample acts, on average, half a sample after the ramp's
         return float(u[0] + rate * (instant - t[0] - lab.Ts / 2))
@@ -348,9 +354,10 @@ def _timed_breakaway(recording, lab):
     instant, jump = _breakaway_instant(crossings, quantum, lab, rate, t[0])
     # fewer counts where the twist of these would put half the stiction found on the load flywheel, which would then
     # break loose too
-    alone = int(lab.Kt * (voltage(instant) - lab.dead_zone - lab.brush_drop) / lab.R / (2 * lab.f * quantum))
-    if 3 <= alone < crossings.size:
-        instant, jump = _breakaway_instant(crossings[:alone], quantum, lab, rate, t[0])
+    before_the_load_moves = int(_stiction_at(lab, voltage(instant)) / (2 * lab.f * quantum))
+    kept = max(3, before_the_load_moves)  # three at least: fewer cannot time it
+    if kept < crossings.size:
+        instant, jump = _breakaway_instant(crossings[:kept], quantum, lab, rate, t[0])
     return voltage(instant), jump
 
 
@@ -385,15 +392,16 @@ def breakaway_voltage(recording, lab):
 
     voltage, jump = _timed_breakaway(recording, lab)
     rate = float(np.mean(np.diff(np.asarray(recording.u, dtype=float)))) / lab.Ts
-    stiction = max(lab.Kt * (voltage - lab.dead_zone - lab.brush_drop) / lab.R, 0.0)
+    stiction = max(_stiction_at(lab, voltage), 0.0)
     found = replace(lab, Ms=stiction, Mc=max(stiction - jump, 0.0))
     errors = []
     for repeat in range(BREAKAWAY_REPEATS):
         again = run_open_loop(VirtualLab(found, seed=NOISE_SEED + repeat), recording.u, recording.z)
         try:
             errors.append(_timed_breakaway(again, found)[0] - voltage)
-        except ValueError:  # the rig found does not break away within the ramp: its reading is not to be trusted
-            errors.append(math.inf)
+        except ValueError as exc:  # on the rig found, the same ramp may not time it: then neither does this one
+            raise ValueError(f"recording: the ramp's reading of the breakaway cannot be trusted, the same ramp on the "
+                             f"rig it found does not time it ({exc}): ramp higher (breakaway_ramp(top=...))") from None
     spread = math.sqrt(float(np.mean(np.square(errors))))
     return voltage, float(max(BREAKAWAY_SAMPLES * rate * lab.Ts, 3 * spread))
 
@@ -417,7 +425,7 @@ def stiction_from_ramp(ramp, lab):
     True
     """
     voltage, resolution = breakaway_voltage(ramp, lab)
-    return lab.Kt * (voltage - lab.dead_zone - lab.brush_drop) / lab.R, lab.Kt * resolution / lab.R
+    return _stiction_at(lab, voltage), lab.Kt * resolution / lab.R
 
 
 def coulomb_from_steps(recordings, lab):
@@ -764,6 +772,12 @@ def fit_frequency_response(response, lab=None, names=FREQUENCY_FIT, tolerance=No
     from scipy.stats import chi2
 
     notes = []
+    silent = _zero_noise_points(response)
+    if silent.size:
+        notes.append(f"response point{'s' if silent.size > 1 else ''} "
+                     f"{', '.join(f'{k + 1} (omega = {omega[k]:g} rad/s)' for k in silent[:5])}"
+                     f"{' and more' if silent.size > 5 else ''} measured no noise where the others did: weighted as "
+                     "the least noisy of those, not as exact")
     bound = math.sqrt(chi2.ppf(0.999, dof) / dof)  # what a model that fits stays below, 999 times in 1000
     if _noise_read_off_the_spectrum(response, tolerance):
         bound *= SPECTRUM_NOISE_FACTOR  # that noise is itself only right to within this factor
@@ -836,8 +850,7 @@ def _check_sweep(omega, measured, count):
 
 
 def _check_point_noise(response, omega):
-    """FitError naming a point whose noise or spread (the fit's weights) is not a finite number >= 0, or whose noise
-    alone is 0 among measured ones."""
+    """FitError naming a point whose noise or spread (the fit's weights) is not a finite number >= 0."""
     for attribute in ("noise", "spread"):
         values = getattr(response, attribute, None)
         if values is None or np.size(values) != omega.size:
@@ -847,14 +860,6 @@ def _check_point_noise(response, omega):
                 raise FitError(f"response point {k + 1} (omega = {omega[k]:g} rad/s) has the {attribute} {value}: a "
                                f"fit weights each point by it, which must be a finite number >= 0 (measure it again, "
                                "or leave it out)")
-    noise = getattr(response, "noise", None)
-    if noise is not None and np.size(noise) == omega.size:
-        noise = np.asarray(noise, dtype=float).reshape(-1)
-        if np.any(noise == 0) and np.any(noise > 0):  # all zero is a noise-free simulation; one zero, a bad sample
-            k = int(np.flatnonzero(noise == 0)[0])
-            raise FitError(f"response point {k + 1} (omega = {omega[k]:g} rad/s) has the noise 0 where the others' "
-                           f"is measured (from {noise[noise > 0].min():.2g}): a fit would weight it as exact, a "
-                           "billion times the others (measure it again, or leave it out)")
 
 
 def _check_sample_time(response, lab):
@@ -897,7 +902,7 @@ def point_uncertainty(response, tolerance=None):
         metadata = getattr(response, "metadata", None) or {}
         multisine = metadata.get("experiment") == "multisine"
         transient = 0.0 if multisine or _steady_windows(response) else TRANSIENT_SHARE
-        relative = np.hypot(np.asarray(noise, dtype=float) / math.sqrt(2), transient * spread)
+        relative = np.hypot(_without_zero_noise(noise) / math.sqrt(2), transient * spread)
         # the weight, the inverse of a variance estimated from the windows, is on average too large by
         # _weight_bias, which would make the fit's intervals too narrow by its root: the weights take it out
         relative = relative * math.sqrt(_weight_bias(response))
@@ -908,6 +913,21 @@ def point_uncertainty(response, tolerance=None):
             tolerance = float((getattr(response, "metadata", None) or {}).get("settle_tolerance", 1e-3))
         relative = np.hypot(spread, tolerance)
     return np.maximum(relative, 1e-9) * np.abs(measured)  # a noise-free simulation: round-off
+
+
+def _zero_noise_points(response):
+    """The indices of the points whose measured noise is 0 where others' is not (a quiet rig's steady windows that
+    came out bit for bit alike): a fit would weight them as exact, a billion times the others."""
+    noise = np.asarray(getattr(response, "noise", None) if _has_point_noise(response) else [], dtype=float)
+    return np.flatnonzero(noise == 0) if np.any(noise > 0) else np.array([], dtype=int)
+
+
+def _without_zero_noise(noise):
+    """The points' noise with a 0 among measured ones taken as the least of those (:func:`_zero_noise_points`)."""
+    noise = np.asarray(noise, dtype=float)
+    if np.any(noise > 0):
+        noise = np.where(noise == 0, noise[noise > 0].min(), noise)
+    return noise
 
 
 def _has_point_noise(response):
@@ -1060,7 +1080,7 @@ def fit_step_responses(recordings, lab, names=STEP_FIT, every=20, correlation_ti
             columns = [list(given.datasheet).index(n) for n in sheet]
             sensitivity = sensitivity + to_held @ given.sensitivity[np.ix_(index, columns)]
     rms = math.sqrt(2 * solution.cost / solution.fun.size)
-    return _fit(fitted, names, values, {"steps": rms}, noise, _step_misfit(rms, fitted, recordings, every, sheet),
+    return _fit(fitted, names, values, {"steps": rms}, noise, _step_misfit(rms, fitted, recordings, every, sheet, names),
                 sheet, sensitivity)
 
 
@@ -1076,13 +1096,13 @@ def _noise_left(lab, recordings, every):
 
 #: The data sheet's constants a step recording sees beyond what the sweep fixed: a load step's torque is Kt z where a
 #: drive's is Kt u / R (so R shows), and the dead zone shifts every steady speed of a drive step.
-STEPS_SEE = ("R", "dead_zone")
+STEP_VISIBLE_DATASHEET = ("R", "dead_zone")
 
 
-def _step_misfit(rms, fitted, recordings, every, sheet):
+def _step_misfit(rms, fitted, recordings, every, sheet, names):
     """The step fit's notes on its residual against what the noise alone leaves (:data:`STEP_RESIDUAL_BOUND`).
     FitError beyond :data:`MISFIT` times the noise where the data sheet is taken as exact (``sheet`` gives no
-    tolerance of :data:`STEPS_SEE`): then only the data can be at fault. With those tolerances, the data sheet
+    tolerance of :data:`STEP_VISIBLE_DATASHEET`): then only the data can be at fault. With those tolerances, the data sheet
     may be (R 5 % off leaves 9 times the noise), and it is said instead."""
     noise = _noise_left(fitted, recordings, every)
     if noise == 0:  # a rig without ripple or quantisation: nothing to weigh the residual against
@@ -1093,16 +1113,17 @@ def _step_misfit(rms, fitted, recordings, every, sheet):
     said = (f"the steps' RMS error is {rms:.3g} rad/s, {ratio:.2g} times what the rig's encoder and ripple leave on the "
             f"same inputs ({noise:.2g} rad/s, simulated with the constants' encoder_counts = {fitted.encoder_counts} "
             f"and torque_noise = {fitted.torque_noise:g} N m)")
-    held = [n for n in STEPS_SEE if sheet.get(n)]
-    if ratio > MISFIT and not held:
+    uncertain = [n for n in STEP_VISIBLE_DATASHEET if sheet.get(n)]
+    if ratio > MISFIT and not uncertain:
         raise FitError(f"the model does not fit the recordings: {said}. Either the constants held (from the sweep's "
                        f"fit, the data sheet as given) do not describe the rig that made them, or {recordings_at_fault}")
     if ratio > STEP_RESIDUAL_BOUND:
-        cause = (f"the data sheet's {' or '.join(held)} off within its tolerance (a load step's torque is Kt z, a "
+        cause = (f"the data sheet's {' or '.join(uncertain)} off within its tolerance (a load step's torque is Kt z, a "
                  "drive's Kt u / R: R 5 % off leaves 9 times the noise), a rig the model does not describe, or "
-                 f"{recordings_at_fault}" if held else "a rig the model does not describe")
+                 f"{recordings_at_fault}" if uncertain else "a rig the model does not describe")
         return (f"{said}, above the {STEP_RESIDUAL_BOUND:g} times a model that fits stays below: the model does not "
-                f"explain the recordings within their noise ({cause}); Mc is what fits them best",)
+                f"explain the recordings within their noise ({cause}); {', '.join(names)} "
+                f"{'is' if len(names) == 1 else 'are'} what fits them best",)
     return ()
 
 

@@ -129,7 +129,8 @@ def test_the_breakaway_voltage_gives_the_stiction():
 def test_the_breakaway_is_timed_within_its_resolution_on_every_rig_of_the_kit(seed):
     """Read off the first motion, the breakaway voltage lies within BREAKAWAY_SAMPLES samples of the ramp of the
     truth on the shipped rig, its variants and the calibration's conditions (measured: within 1.5): a fifth of
-    the least a variant moves the stiction by (0.5 %), so a ramp tells the rigs of the kit apart."""
+    the least a variant moves the stiction by (0.5 %), and twice its resolution (the judge's bar) below that: a ramp
+    tells the rigs of the kit apart."""
     from flexlab.params import VARIANT_SPREAD
 
     rigs = [TRUE] + [TRUE.variant(k) for k in range(8)] + [replace(TRUE, **changes) for changes, _ in
@@ -137,11 +138,11 @@ def test_the_breakaway_is_timed_within_its_resolution_on_every_rig_of_the_kit(se
                                                              CONDITIONS["a stiffer shaft"],
                                                              CONDITIONS["J1 30 % above J2"])]
     sample = 0.05 * TRUE.Ts
+    least = VARIANT_SPREAD[0] * TRUE.Ms * TRUE.R / TRUE.Kt  # V: the least a variant moves the stiction's voltage
     for rig in rigs:
         voltage, resolution = breakaway_voltage(run_open_loop(VirtualLab(rig, seed=seed), *breakaway_ramp()), rig)
         assert abs(voltage - _true_breakaway(rig)) <= resolution, rig
-    least = VARIANT_SPREAD[0] * TRUE.Ms * TRUE.R / TRUE.Kt  # V: the least a variant moves the stiction's voltage
-    assert 2 * BREAKAWAY_SAMPLES * sample < least / 2
+        assert resolution <= 2 * BREAKAWAY_SAMPLES * sample and 2 * resolution < least, (rig, resolution)
 
 
 @pytest.mark.parametrize("share, widened", [(1.1, 5), (1.3, 2), (1.0, 5)])
@@ -176,6 +177,9 @@ def test_a_ramp_that_cannot_time_the_breakaway_is_named():
         breakaway_voltage(ramp, replace(TRUE, encoder_counts=1000))
     with pytest.raises(ValueError, match="more than one in a sample"):  # read as a finer encoder than it has
         breakaway_voltage(ramp, replace(TRUE, encoder_counts=4000))
+    with pytest.raises(ValueError, match="cannot be trusted.*ramp higher"):  # three counts, the simulated ramps fewer
+        breakaway_voltage(run_open_loop(VirtualLab(TRUE, seed=1), *breakaway_ramp(top=_true_breakaway(TRUE) + 0.006)),
+                          TRUE)
     with pytest.raises(ValueError, match="more than one in a sample.*ramp slower"):
         breakaway_voltage(run_open_loop(VirtualLab(TRUE), *breakaway_ramp(rate=200.0, top=20.0)), TRUE)
 
@@ -345,16 +349,21 @@ def test_a_point_whose_weight_is_not_a_number_is_named(sweep16, attribute, value
         fit_frequency_response(replace(sweep16, **{attribute: broken}))
 
 
-def test_one_point_with_no_noise_among_measured_ones_is_named(sweep16):
-    """A zero noise would weight its point as exact (1e9 times the others, the floor of round-off): one among
-    measured noises is a bad sample, named (every noise zero is a noise-free simulation's, weighted alike)."""
-    from flexlab.identification import FitError
+def test_one_point_with_no_noise_among_measured_ones_is_weighted_as_the_least_noisy(sweep16):
+    """A zero noise (a quiet rig's steady windows can come out bit for bit alike) would weight its point as exact,
+    1e9 times the others, the floor of round-off: among measured noises it counts as the least of them, and the fit
+    says so (every noise zero is a noise-free simulation's, weighted alike)."""
+    from flexlab.identification import point_uncertainty
 
     broken = np.asarray(sweep16.noise, dtype=float).copy()
     broken[3] = 0.0
-    with pytest.raises(FitError, match=r"response point 4 \(omega = [0-9.]+ rad/s\) has the noise 0 where the "
-                                       r"others' is measured"):
-        fit_frequency_response(replace(sweep16, noise=broken))
+    silent = replace(sweep16, noise=broken)
+    least = replace(sweep16, noise=np.where(broken == 0, broken[broken > 0].min(), broken))
+    assert np.array_equal(point_uncertainty(silent), point_uncertainty(least))
+    fit = fit_frequency_response(silent)
+    assert fit.values == fit_frequency_response(least).values
+    assert len(fit.notes) == 1 and fit.notes[0].startswith("response point 4 (omega = ")
+    assert "weighted as the least noisy of those" in fit.notes[0]
 
 
 def test_one_frequency_repeated_is_too_few_distinct_frequencies():

@@ -88,15 +88,18 @@ def _is_shipped(values, rig):
     return len(same) >= 3 and 2 * len(same) > len(named)
 
 
-def _nearer_shipped_than_measured(values, measured):
+def _nearer_shipped_than_measured(values, fit):
     """Whether most of the mechanics the answer names (three at least) lie nearer the shipped constants than what
-    the measurements say (``measured``: the pack's fit of them). On a variant the two lie 0.5 to 1.5 % apart and a
-    fit lands within a hundredth of a percent of the pack's: constants nearer the shipped ones were not fitted,
-    however they were dressed up (each moved by 0.2 %, say, beyond :data:`SHIPPED_CLOSE`)."""
+    the measurements say (``fit``: the pack's fit of them), of those the measurements tell from the shipped ones
+    (beyond three of the fit's standard errors). On a variant the two lie 0.5 to 1.5 % apart and a fit lands
+    within a hundredth of a percent of the pack's: constants nearer the shipped ones were not fitted, however they
+    were dressed up (each moved by 0.2 %, say, beyond :data:`SHIPPED_CLOSE`)."""
     from ...params import VARIED, LabParams
 
     shipped = LabParams()
-    named = [k for k in VARIED if k in values and k in measured]
+    measured = fit.values
+    named = [k for k in VARIED if k in values and k in measured
+             and abs(measured[k] - getattr(shipped, k)) > 3 * fit.noise_errors.get(k, 0.0)]
     nearer = [k for k in named if abs(values[k] - getattr(shipped, k)) < abs(values[k] - measured[k])]
     return len(nearer) >= 3 and 2 * len(nearer) > len(named)
 
@@ -104,13 +107,15 @@ def _nearer_shipped_than_measured(values, measured):
 def _breaks_away_where_the_rig_does(lab, ramp, rig):
     """Whether the stiction ``lab`` says puts the breakaway voltage where a ramp on ``rig`` finds it (beyond the
     motor module's dead zone, the voltage whose current's torque is the stiction), the ramp read with the rig's own
-    sample time and encoder (the answer's dynamics time the first motion)."""
+    sample time, encoder and ripple (the answer's dynamics time the first motion; its ripple, which no prediction
+    uses, would widen the resolution at will)."""
     from dataclasses import replace
 
     from ...identification import stiction_from_ramp
 
     try:
-        Ms, resolution = stiction_from_ramp(ramp, replace(lab, Ts=rig.Ts, encoder_counts=rig.encoder_counts))
+        Ms, resolution = stiction_from_ramp(ramp, replace(lab, Ts=rig.Ts, encoder_counts=rig.encoder_counts,
+                                                          torque_noise=rig.torque_noise))
     except ValueError:  # the answer's dynamics cannot time the rig's breakaway: its Ms is not the rig's
         return False
     return abs(lab.Ms - Ms) <= 2 * resolution
@@ -175,8 +180,10 @@ def judge_fitted(name, data, others, context, data_names):
     :data:`.policy.FIT_FACTOR` of them on every measurement (on the sweep, or within :data:`.policy.SCATTER_FACTOR`
     times the scatter of the pack's own prediction beyond them: the margin of an estimator less efficient than
     the pack's; for constants that predict the steps so but not the sweep, the same bar of the pack's own
-    output-error fit of the steps alone, another valid estimator), and the stiction where a ramp finds the breakaway, full points; three times closer than the nominal model, half. The constants that ship with the pack earn
-    nothing: the grader's rig is another (:meth:`flexlab.LabParams.variant`). Constants handed in as a dict are
+    output-error fit of the steps alone, another valid estimator), and the stiction where a ramp finds the
+    breakaway, full points; three times closer than the nominal model, half. The constants that ship with the
+    pack earn nothing: the grader's rig is another (:meth:`flexlab.LabParams.variant`), and there constants nearer
+    them than what the student's measurements say earn nothing too. Constants handed in as a dict are
     judged alike, with a note that the notebook's later cells need a LabParams.
     """
     from dataclasses import replace
@@ -191,20 +198,15 @@ def judge_fitted(name, data, others, context, data_names):
     return verdict
 
 
-def _rounded(values):
-    """A sentence for constants written with few significant figures (five or fewer: notebook 12's table prints
-    seven), which rounding alone moves beyond what the measurements tell; else empty."""
+def _figures(values):
+    """The most significant figures any mechanical constant the answer names carries (three at least named), or
+    None."""
     from ...params import VARIED
 
     named = [values[k] for k in VARIED if k in values and values[k] != 0]
     if len(named) < 3:
-        return ""
-    figures = max(len(f"{abs(v):.15e}".split("e")[0].replace(".", "").rstrip("0")) for v in named)
-    if figures > 5:
-        return ""
-    return (f" Your constants carry at most {figures} significant figures: if they are your fit's, rounded, the "
-            "rounding alone moves them beyond what the measurements tell (hand in fit.lab, or the seven figures "
-            "the table prints).")
+        return None
+    return max(len(f"{abs(v):.15e}".split("e")[0].replace(".", "").rstrip("0")) for v in named)
 
 
 def _nothing_fitted(values):
@@ -233,13 +235,15 @@ def _judge_fitted(name, data, others, context, data_names):
     lab, values = _read_constants(name, data)
     if lab is None:
         return values
-    shipped = wrong(f"{name} holds the constants that ship with the pack (data/lab_params.toml, the rig's column of "
+    shipped_verdict = wrong(f"{name} holds the constants that ship with the pack (data/lab_params.toml, the rig's column of "
                     "the notebook's table), not what your measurements say: the grader runs this notebook on a rig "
                     "of its own, whose constants differ. Hand in what your fit found (fit.lab)."
                     # on the shipped rig a fit rounded to four figures lands on them
-                    + (_rounded(values) if context.rig == LabParams() else ""), "shipped constants")
+                    + (f" (If they are your fit's, rounded to {_figures(values)} significant figures: hand in "
+                       "fit.lab, or the seven figures the table prints.)"
+                       if context.rig == LabParams() and (_figures(values) or 99) <= 5 else ""), "shipped constants")
     if _is_shipped(values, context.rig):
-        return shipped
+        return shipped_verdict
     if _nothing_fitted(values):
         return wrong(f"{name} holds no constant a fit of your measurements gives: each it names is the nominal "
                      "model's, the shipped rig's (data/lab_params.toml) or where the pack's fit starts. The grader "
@@ -254,8 +258,11 @@ def _judge_fitted(name, data, others, context, data_names):
     except FitError as exc:  # genuine data (verified above) the pack cannot fit: say why, never guess
         return wrong(f"{name} cannot be judged: the pack's own fit of your measurements refuses them ({exc}). "
                      "Measure with the defaults.", "data not fittable")
-    if context.rig != LabParams() and _nearer_shipped_than_measured(values, pack.values):  # on the shipped rig
-        return shipped  # the two coincide: SHIPPED_CLOSE tells them there
+    if context.rig != LabParams() and _nearer_shipped_than_measured(values, pack):  # on the shipped rig the two
+        # coincide: SHIPPED_CLOSE tells them there
+        return wrong(f"{name} lies nearer the constants that ship with the pack (data/lab_params.toml) than what your "
+                     "measurements say, for most of those they tell apart: the grader runs this notebook on a rig of "
+                     "its own, whose constants differ. Hand in what your fit found (fit.lab).", "shipped constants")
     context.charge()
     sweep, recordings, ramp = fresh_measurements(context.rig)
 
@@ -319,20 +326,32 @@ def _judge_fitted(name, data, others, context, data_names):
         return sum(errors(candidate)[k] / allowed[k] for k in worse)
 
     suspects = [k for k in pack.names if differs(k)]
+    # a constant a fit takes as given (the data sheet, the sample time, the brushes' drop) is a suspect too where
+    # the rig's value mends some of the miss
     given = [k for k in values if k not in pack.names and k not in ("Ms", "Mc")
-             and not math.isclose(values[k], getattr(pack.lab, k), rel_tol=1e-9)]
-    if not suspects and given:  # the fitted constants are the data's: what differs is one a fit takes as given
-        said = (f"{name} predicts fresh measurements of the rig ({', '.join(worse)}) less well than the pack's own fit "
-                f"of your data ({margin}). The constants a fit gives are what your data say; {', '.join(given)} "
-                f"{'is' if len(given) == 1 else 'are'} not the rig's (a fit takes {'it' if len(given) == 1 else 'them'}"
-                " as given: data/lab_params.toml)")
+             and not math.isclose(values[k], getattr(pack.lab, k), rel_tol=1e-9)
+             and badness(replace(lab, **{k: getattr(pack.lab, k)})) < badness(lab)]
+    culprit = min(suspects + given or list(pack.names), key=lambda k: badness(
+        replace(lab, **{k: getattr(pack.lab, k)}) if k in given else with_the_packs(k)))
+    said = (f"{name} predicts fresh measurements of the rig ({', '.join(worse)}) less well than the pack's own fit of "
+            f"your data ({margin}). What mends it most is {culprit}: ")
+    if culprit in given:
+        said += "it is not the rig's (a fit takes it as given: data/lab_params.toml)"
     else:
-        culprit = min(suspects or list(pack.names), key=lambda k: badness(with_the_packs(k)))
-        high = getattr(lab, culprit) > pack.values[culprit]
-        said = (f"{name} predicts fresh measurements of the rig ({', '.join(worse)}) less well than the pack's own fit "
-                f"of your data ({margin}). What mends it most is {culprit}: yours is "
-                f"{'above' if high else 'below'} what your data say")
+        said += f"yours is {'above' if getattr(lab, culprit) > pack.values[culprit] else 'below'} what your data say"
+
+    def rounding():  # said only where the pack's own fit, rounded as the answer is, misses as well
+        figures = _figures(values)
+        if figures is None or figures > 5:
+            return ""
+        rounded = replace(pack.lab, **{k: float(f"{v:.{figures}g}") for k, v in pack.values.items()})
+        missed = errors(rounded)
+        if all(missed[k] <= allowed[k] for k in missed):
+            return ""
+        return (f" Your constants carry at most {figures} significant figures: rounded so, the pack's own fit of "
+                "your data misses as well (hand in fit.lab, or the seven figures the table prints).")
+
     if all(theirs[k] * 3 <= nominal[k] for k in theirs):
         return Verdict(False, said + " (still three times closer than the nominal model: half the points)."
-                       + _rounded(values), 0.5, "fit")
-    return wrong(said + "." + _rounded(values), "fit")
+                       + rounding(), 0.5, "fit")
+    return wrong(said + "." + rounding(), "fit")

@@ -154,6 +154,10 @@ def test_a_shipped_stiction_earns_nothing_on_the_graders_rig(variant7):
     stiction = _judged_on(variant, data, replace(fitted, Ms=shipped.Ms))
     assert stiction.score == 1.5 and stiction.criterion == "stiction", stiction.message
     assert "breakaway" in stiction.message and f"{shipped.Ms:g}" not in stiction.message
+    # the rig's ramp is read with the rig's ripple: a loud one in the answer (no prediction uses it) widened the
+    # bootstrap's resolution until the shipped Ms passed
+    loud = _judged_on(variant, data, replace(fitted, Ms=shipped.Ms, torque_noise=1e-3))
+    assert loud.score == 1.5 and loud.criterion == "stiction", loud.message
     # the rig's ramp is read with the rig's own encoder: an answer's odd one (which no prediction uses) was "could
     # not be checked", with a hint to ramp higher
     coarse = _judged_on(variant, data, replace(fitted, encoder_counts=2))
@@ -161,8 +165,9 @@ def test_a_shipped_stiction_earns_nothing_on_the_graders_rig(variant7):
 
 
 def test_a_rounded_fit_is_told_so_and_a_given_constant_is_named(variant7):
-    """A fit handed in with three significant figures misses on the variant by its rounding, and is told that (with
-    four it predicts as well as the pack's output-error fit of the steps, and passes); one
+    """A fit handed in with three significant figures misses on the variant by its rounding, and is told that, as
+    the pack's own fit rounded so misses too (with four it predicts as well as the pack's output-error fit of the
+    steps, and passes); one
     whose fitted constants are the data's but whose brushes' drop is not the rig's is told that constant, not
     sent after a fitted one (it was told 'What mends it most is J1', which was the data's)."""
     from dataclasses import fields, replace
@@ -170,8 +175,13 @@ def test_a_rounded_fit_is_told_so_and_a_given_constant_is_named(variant7):
     variant, data, fitted = variant7
     rounded = {f.name: float(f"{getattr(fitted, f.name):.3g}") for f in fields(fitted) if f.name != "encoder_counts"}
     told = _judged_on(variant, data, rounded)
-    assert told.score < 3 and "carry at most 3 significant figures" in told.message, told.message
+    assert told.score < 3 and "carry at most 3 significant figures: rounded so, the pack's own fit" in told.message
+    four = {f.name: float(f"{getattr(fitted, f.name):.4g}") for f in fields(fitted) if f.name != "encoder_counts"}
+    assert _judged_on(variant, data, four).score == 3
+    # a mistake that is not the rounding is not blamed on it: four figures and Kv1 20 % off
+    other = _judged_on(variant, data, {**four, "Kv1": 1.2 * four["Kv1"]})
+    assert other.score < 3 and "What mends it most is Kv1" in other.message and "figures" not in other.message
     brushes = _judged_on(variant, data, replace(fitted, brush_drop=0.01))
-    assert brushes.score < 3 and "brush_drop is not the rig's" in brushes.message, brushes.message
-    assert "What mends it most" not in brushes.message
+    assert brushes.score < 3 and "What mends it most is brush_drop: it is not the rig's" in brushes.message, \
+        brushes.message
     assert "significant figures" not in _judged_on(variant, data, fitted).message
