@@ -326,7 +326,8 @@ def _stiction_at(lab, voltage):
 
 
 def _timed_breakaway(recording, lab):
-    """(u_b, the torque's jump at the breakaway): :func:`breakaway_voltage`'s reading, without its resolution."""
+    """(u_b, the torque's jump at the breakaway, the ramp's rise in V/s): :func:`breakaway_voltage`'s reading,
+    without its resolution."""
     u, y = np.asarray(recording.u, dtype=float), np.asarray(recording.y, dtype=float)
     rise = np.diff(u)
     if u.size < 2 or u[0] != 0 or not rise.mean() > 0 or not np.allclose(rise, rise.mean(), rtol=1e-6, atol=1e-12):
@@ -358,7 +359,7 @@ def _timed_breakaway(recording, lab):
     kept = max(3, before_the_load_moves)  # three at least: fewer cannot time it
     if kept < crossings.size:
         instant, jump = _breakaway_instant(crossings[:kept], quantum, lab, rate, t[0])
-    return voltage(instant), jump
+    return voltage(instant), jump, rate
 
 
 #: How many ramps :func:`breakaway_voltage` simulates on the rig it found, to learn how surely its reading times the
@@ -390,8 +391,7 @@ def breakaway_voltage(recording, lab):
     from .experiment import run_open_loop
     from .plant import VirtualLab
 
-    voltage, jump = _timed_breakaway(recording, lab)
-    rate = float(np.mean(np.diff(np.asarray(recording.u, dtype=float)))) / lab.Ts
+    voltage, jump, rate = _timed_breakaway(recording, lab)
     stiction = max(_stiction_at(lab, voltage), 0.0)
     found = replace(lab, Ms=stiction, Mc=max(stiction - jump, 0.0))
     errors = []

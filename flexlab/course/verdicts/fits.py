@@ -235,15 +235,15 @@ def _judge_fitted(name, data, others, context, data_names):
     lab, values = _read_constants(name, data)
     if lab is None:
         return values
-    shipped_verdict = wrong(f"{name} holds the constants that ship with the pack (data/lab_params.toml, the rig's column of "
-                    "the notebook's table), not what your measurements say: the grader runs this notebook on a rig "
-                    "of its own, whose constants differ. Hand in what your fit found (fit.lab)."
-                    # on the shipped rig a fit rounded to four figures lands on them
-                    + (f" (If they are your fit's, rounded to {_figures(values)} significant figures: hand in "
-                       "fit.lab, or the seven figures the table prints.)"
-                       if context.rig == LabParams() and (_figures(values) or 99) <= 5 else ""), "shipped constants")
+    figures = _figures(values)
     if _is_shipped(values, context.rig):
-        return shipped_verdict
+        # on the shipped rig a fit rounded to four figures lands on them
+        rounded = (f" (If they are your fit's, rounded to {figures} significant figures: hand in fit.lab, or the "
+                   "seven figures the table prints.)" if context.rig == LabParams() and (figures or 99) <= 5 else "")
+        return wrong(f"{name} holds the constants that ship with the pack (data/lab_params.toml, the rig's column of "
+                     "the notebook's table), not what your measurements say: the grader runs this notebook on a rig "
+                     "of its own, whose constants differ. Hand in what your fit found (fit.lab)." + rounded,
+                     "shipped constants")
     if _nothing_fitted(values):
         return wrong(f"{name} holds no constant a fit of your measurements gives: each it names is the nominal "
                      "model's, the shipped rig's (data/lab_params.toml) or where the pack's fit starts. The grader "
@@ -328,11 +328,13 @@ def _judge_fitted(name, data, others, context, data_names):
     suspects = [k for k in pack.names if differs(k)]
     # a constant a fit takes as given (the data sheet, the sample time, the brushes' drop) is a suspect too where
     # the rig's value mends some of the miss
-    given = [k for k in values if k not in pack.names and k not in ("Ms", "Mc")
-             and not math.isclose(values[k], getattr(pack.lab, k), rel_tol=1e-9)
-             and badness(replace(lab, **{k: getattr(pack.lab, k)})) < badness(lab)]
-    culprit = min(suspects + given or list(pack.names), key=lambda k: badness(
-        replace(lab, **{k: getattr(pack.lab, k)}) if k in given else with_the_packs(k)))
+    as_given = {k: badness(replace(lab, **{k: getattr(pack.lab, k)})) for k in values
+                if k not in pack.names and k not in ("Ms", "Mc")
+                and not math.isclose(values[k], getattr(pack.lab, k), rel_tol=1e-9)}
+    now = sum(theirs[k] / allowed[k] for k in worse)  # badness(lab), from the errors already computed
+    given = [k for k, mended in as_given.items() if mended < now]
+    culprit = min(suspects + given or list(pack.names),
+                  key=lambda k: as_given[k] if k in given else badness(with_the_packs(k)))
     said = (f"{name} predicts fresh measurements of the rig ({', '.join(worse)}) less well than the pack's own fit of "
             f"your data ({margin}). What mends it most is {culprit}: ")
     if culprit in given:
@@ -341,7 +343,6 @@ def _judge_fitted(name, data, others, context, data_names):
         said += f"yours is {'above' if getattr(lab, culprit) > pack.values[culprit] else 'below'} what your data say"
 
     def rounding():  # said only where the pack's own fit, rounded as the answer is, misses as well
-        figures = _figures(values)
         if figures is None or figures > 5:
             return ""
         rounded = replace(pack.lab, **{k: float(f"{v:.{figures}g}") for k, v in pack.values.items()})
