@@ -166,6 +166,10 @@ DATA12 = {"sweep": measure_frequency_response(_RIG12, sweep_frequencies(16), pro
 RAMP12 = run_open_loop(_RIG12, *breakaway_ramp())  # not an answer: the fit's stiction comes from it
 FIT12 = fit_rig(DATA12["sweep"], [DATA12["steps"], DATA12["load_steps"]], ramp=RAMP12)
 FITTED12 = {name: FIT12.values[name] for name in FIT12.names}
+#: The notebook's own way (exercise 12.1): the sweep with four steady windows, whose scatter weights the fit
+STEADY12 = {**DATA12, "sweep": measure_frequency_response(_RIG12, sweep_frequencies(16), progress=False,
+                                                          steady_windows=4)}
+STEADY_FIT12 = fit_rig(STEADY12["sweep"], [STEADY12["steps"], STEADY12["load_steps"]], ramp=RAMP12)
 NO_RAMP12 = fit_rig(DATA12["sweep"], [DATA12["steps"], DATA12["load_steps"]])  # stiction left at the fit's guess
 _N = ShaftParams()
 NOMINAL12 = {"J1": _N.J, "J2": _N.J, "f": _N.f, "Kv1": _N.Kv, "Kv2": _N.Kv, "T1": _N.T1}
@@ -295,6 +299,8 @@ CORPUS = [
     # task 12: fitted constants judged by what they predict on the student's own (verified) measurements
     (12, {"fitted": FIT12.lab, **DATA12}, {"fitted": 1, "sweep": 1, "steps": 1, "load_steps": 1}),
     (12, {"fitted": FITTED12, **DATA12}, {"fitted": 1}),  # a dict of what was fitted, the rest as a fit starts
+    (12, {"fitted": STEADY_FIT12.lab, **STEADY12}, {"fitted": 1, "sweep": 1}),
+    (12, {"fitted": {**STEADY_FIT12.values, "Kv1": 1.2 * STEADY_FIT12.values["Kv1"]}, **STEADY12}, {"fitted": 0.5}),
     (12, {"fitted": LabParams(), **DATA12}, {"fitted": 0}),  # the constants that ship with the pack: no fit
     (12, {"fitted": {k: float(f"{getattr(LabParams(), k):.4g}") for k in FITTED12}, **DATA12}, {"fitted": 0}),
     (12, {"fitted": NO_RAMP12.lab, **DATA12}, {"fitted": 0.5}),  # everything but the stiction

@@ -424,7 +424,9 @@ def secrets_of(task):
 
 
 def shown_secrets(text, secrets):
-    return sorted(s for s in secrets if re.search(rf"(?<![\d.]){re.escape(s)}(?![\d])", text))
+    """The secrets ``text`` shows as figures of their own; a half-width after "± " is an interval's, never a graded
+    value (notebook 12's "± 0.012 %" is not task 6's pole at -0.012)."""
+    return sorted(s for s in secrets if re.search(rf"(?<![\d.])(?<!± ){re.escape(s)}(?![\d])", text))
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=IDS)
