@@ -396,15 +396,27 @@ FIGURE_DECIMALS = {"crossover": 3, "phase margin": 1, "command": 2}
 FIGURE_PRECISION = {name: 0.5 * 10.0**-decimals for name, decimals in FIGURE_DECIMALS.items()}
 
 
+def printed(value, figure):
+    """``value`` as text, with the decimals the design report prints ``figure`` with (:data:`FIGURE_DECIMALS`): what
+    every readout of a judged figure shows (the report, the tuner, the loop diagram).
+
+    Examples
+    --------
+    >>> printed(44.99998, "phase margin"), printed(2.99631, "crossover")
+    ('45.0', '2.996')
+    """
+    return f"{value:.{FIGURE_DECIMALS[figure]}f}"
+
+
 def as_printed(value, figure):
-    """``value`` as the design report prints it (:data:`FIGURE_DECIMALS`), the figure a criterion is judged on.
+    """``value`` as the design report prints it (:func:`printed`), the figure a criterion is judged on.
 
     Examples
     --------
     >>> as_printed(44.99998, "phase margin"), as_printed(44.94, "phase margin")
     (45.0, 44.9)
     """
-    return float(f"{value:.{FIGURE_DECIMALS[figure]}f}")
+    return float(printed(value, figure))
 
 
 @dataclass
@@ -676,13 +688,14 @@ def _check_specification(controller, params, spec):
     relation = ("<" if shown_first < shown_limit else "=") if below else ">"
     criteria.append(Criterion(
         "crossover below the antiresonance", below, first, limit,
-        (f"first gain crossover {first:.3f} rad/s {relation} {limit_name} {limit:.3f} rad/s"
+        (f"first gain crossover {printed(first, 'crossover')} rad/s {relation} {limit_name} "
+         f"{printed(limit, 'crossover')} rad/s"
          if math.isfinite(first) else "|L| never crosses 0 dB")))
 
     pms = margins.phase_margins
     worst = float(pms.min()) if pms.size else math.nan
     ok = bool(pms.size) and all(as_printed(m, "phase margin") >= spec.min_phase_margin for m in pms)
-    listing = ", ".join(f"{m:.1f}° at {w:.2f} rad/s" for w, m in zip(margins.crossovers, pms)) or "no crossover"
+    listing = ", ".join(f"{printed(m, 'phase margin')}° at {w:.2f} rad/s" for w, m in zip(margins.crossovers, pms)) or "no crossover"
     criteria.append(Criterion(f"phase margin >= {spec.min_phase_margin:g}° at every crossover", ok, worst,
                               spec.min_phase_margin, listing))
     if margins.crossovers.size > 1:
@@ -709,7 +722,7 @@ def _check_specification(controller, params, spec):
         peak = recording.metadata["peak_unclamped"]
     within = bool(math.isfinite(peak) and as_printed(peak, "command") <= spec.u_max)
     criteria.append(Criterion(f"command within ±{spec.u_max:g} V before the clamp", within, peak,
-                              spec.u_max, f"peak |u| = {peak:.2f} V on the reference profile "
+                              spec.u_max, f"peak |u| = {printed(peak, 'command')} V on the reference profile "
                               f"({'within' if within else 'beyond'} ±{spec.u_max:g} V)"))
     saturated = recording.metadata["saturated"] if recording is not None else 0
     if saturated:

@@ -144,6 +144,8 @@ def mark_margins(axes, margins, antiresonance=None):
     antiresonance : float, optional
         Drawn as a dashed line, the limit of the first crossover, rad/s.
     """
+    from .pi import printed  # the report's decimals, where the phase margin is judged
+
     magnitude, phase = axes
     magnitude.axhline(0.0, color="0.2", linewidth=0.6)
     for wc, pm in zip(margins.crossovers, margins.phase_margins):
@@ -160,7 +162,7 @@ def mark_margins(axes, margins, antiresonance=None):
             where = 0.5 * (angle + edge)
         else:  # -180° lies off the chart: label the crossover at the curve
             where = angle
-        phase.text(wc * 1.06, where, f"PM {pm:.1f}°", color="crimson", fontsize=8, va="center")  # as the report prints it
+        phase.text(wc * 1.06, where, f"PM {printed(pm, 'phase margin')}°", color="crimson", fontsize=8, va="center")
     if antiresonance is not None:
         for ax in (magnitude, phase):
             ax.axvline(antiresonance, color="0.4", linestyle="--", linewidth=0.8)

@@ -434,7 +434,7 @@ class PITuner(widgets.VBox):
 
     def update(self):
         """Recompute margins, step response and verdict for the sliders' values and redraw what changed."""
-        from .pi import PI, check_design, simulate_pi_loop
+        from .pi import PI, check_design, printed, simulate_pi_loop
 
         # divided, not times 1e-6: the slider's 402 is then exactly the notebook's 402e-6, so the design check's
         # fastest design (computed once per set of constants) is the one check(7) already computed
@@ -467,7 +467,8 @@ class PITuner(widgets.VBox):
         limit = max(1.3 * self.spec.u_max, min(4 * self.spec.u_max, float(np.abs(raw).max()) * 1.1))
         self._u_axes.set_ylim(*_limits(-limit, limit, 10.0, current=self._u_axes.get_ylim()))
         m = self.margins
-        crossings = ", ".join(f"{w:.2f} rad/s (PM {p:.1f}°)" for w, p in zip(m.crossovers, m.phase_margins))  # as the report
+        crossings = ", ".join(f"{w:.2f} rad/s (PM {printed(p, 'phase margin')}°)"
+                              for w, p in zip(m.crossovers, m.phase_margins))
         gm = "∞" if not np.isfinite(m.gain_margin) else f"{20 * np.log10(m.gain_margin):.1f} dB"
         self.readout.value = (f"<b>Kp = {pi.Kp:.3f}, Ki = {pi.Ki:.2f}, J = {params.J * 1e6:.0f}·10⁻⁶ kg m²</b>: "
                               f"gain crossovers {crossings or 'none'}; gain margin {gm}; "
