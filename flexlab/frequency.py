@@ -451,7 +451,8 @@ def measure_frequency_response(plant, omegas=None, offset=6.0, amplitude=1.5, pr
     plant : Plant
         The simulator, the virtual rig, or a real rig.
     omegas : array_like, optional
-        Frequencies in rad/s; :data:`DEFAULT_OMEGAS` (about a quarter of an hour of lab time) by default.
+        Frequencies in rad/s; :data:`DEFAULT_OMEGAS` by default (about 12 minutes of the virtual rig's time;
+        about twice that with four steady windows).
     offset, amplitude : float, optional
         The drive voltage is ``offset + amplitude sin(ω t)``, V.
     progress : bool, optional
