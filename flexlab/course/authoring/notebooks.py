@@ -213,8 +213,8 @@ def _is_progress_bar(output):
 def refresh_notebooks(notebooks=None, timeout=600):
     """Re-execute notebooks in place (maintainers: after a deliberate change of outputs).
 
-    Uses nbclient directly without timing metadata, so the committed files
-    change only where outputs change; progress bars are left out of the saved outputs.
+    Uses nbclient directly without timing metadata, and merges each cell's consecutive stream outputs, so the
+    committed files change only where outputs change; progress bars are left out of the saved outputs.
 
     Parameters
     ----------
@@ -229,6 +229,7 @@ def refresh_notebooks(notebooks=None, timeout=600):
     """
     import nbformat
     from nbclient import NotebookClient
+    from nbconvert.preprocessors import CoalesceStreamsPreprocessor
 
     notebooks = find_notebooks() if notebooks is None else [Path(p) for p in notebooks]
     for path in notebooks:
@@ -243,6 +244,9 @@ def refresh_notebooks(notebooks=None, timeout=600):
             cell.metadata.pop("execution", None)
             if cell.cell_type == "code":
                 cell.outputs = [o for o in cell.outputs if not _is_progress_bar(o)]
+        # a cell's stdout comes in as many outputs as the kernel happened to flush it in (the bars taken out first,
+        # whole): merged, a refresh changes the committed file only where the printed text changes
+        nb, _ = CoalesceStreamsPreprocessor().preprocess(nb, {})
         _drop_unused_widget_state(nb)
         nbformat.write(nb, path)
     return notebooks

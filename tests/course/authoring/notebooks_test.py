@@ -55,3 +55,20 @@ def test_refresh_leaves_progress_bars_and_their_widget_state_out():
         "b4": {"state": {"layout": "IPY_MODEL_b5"}}, "b5": {}}}}
     _drop_unused_widget_state(nb)
     assert set(nb.metadata["widgets"]["application/vnd.jupyter.widget-state+json"]["state"]) == {"b2", "b4", "b5"}
+
+
+def test_refresh_merges_what_a_cell_printed_in_several_flushes(tmp_path):
+    """A cell's stdout arrives in as many outputs as the kernel flushed it in (notebook 12's design table came out
+    in one or in three, run to run): the refresh keeps one per run of the same stream, so a committed notebook
+    changes only where its text does. Streams of another name between them stay where they were."""
+    from flexlab.course.authoring.notebooks import refresh_notebooks
+
+    path = notebook(tmp_path / "01_streams.ipynb",
+                    "import sys, time\nprint('a', flush=True)\ntime.sleep(0.3)\nprint('b', flush=True)\n"
+                    "time.sleep(0.3)\nprint('c')",
+                    "import sys, time\nprint('x', flush=True)\ntime.sleep(0.3)\nprint('warned', file=sys.stderr, "
+                    "flush=True)\ntime.sleep(0.3)\nprint('y')")
+    refresh_notebooks([path])
+    first, second = nbformat.read(path, as_version=4).cells
+    assert [(o.name, o.text) for o in first.outputs] == [("stdout", "a\nb\nc\n")]
+    assert [(o.name, o.text) for o in second.outputs] == [("stdout", "x\n"), ("stderr", "warned\n"), ("stdout", "y\n")]
