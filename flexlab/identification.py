@@ -41,10 +41,11 @@ standard error of their mean, as in Pintelon and Schoukens' repeated periods; in
 output's spectrum beside each excitation (:attr:`flexlab.FrequencyResponse.noise`: the DFT lines next to the
 excited one hold only noise and what is left of the transient) and a quarter of the spread over the last windows
 (what the extrapolated transient leaves). That reading gives intervals right only to within a factor of about two
-(those lines lie a line spacing, about 2 rad/s for the default windows, from the excitation, and the noise's
-spectrum is not flat over it: it falls steeply at the lowest frequencies, dips at the notch and peaks at the
-resonance), so where the intervals matter take steady windows, as notebook 12 does. Steady windows' weights are inverses of estimated variances, on
-average too large, which the weights take out; that is right for a constant many points tell, too much for one
+(those lines lie a line spacing from the excitation, 2π over the window's length: about 2 rad/s for the default
+windows where they hold several periods, the frequency itself where they hold one; and the noise's spectrum is
+not flat over it: it falls steeply at the lowest frequencies, dips at the notch and peaks at the resonance), so
+where the intervals matter take steady windows, as notebook 12 does. Steady windows' weights are inverses of
+estimated variances, on average too large, which the weights take out; that is right for a constant many points tell, too much for one
 that rests on few, whose variance takes it back by their effective number (:func:`_few_points_correction`). The
 residual is tested against its χ² bound (for the lab's sweep, whose noise read off the spectrum is itself right only
 to within a factor of about two, :data:`SPECTRUM_NOISE_FACTOR` times it), and where it lies above (the model does

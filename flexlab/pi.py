@@ -695,7 +695,8 @@ def _check_specification(controller, params, spec):
     pms = margins.phase_margins
     worst = float(pms.min()) if pms.size else math.nan
     ok = bool(pms.size) and all(as_printed(m, "phase margin") >= spec.min_phase_margin for m in pms)
-    listing = ", ".join(f"{printed(m, 'phase margin')}° at {w:.2f} rad/s" for w, m in zip(margins.crossovers, pms)) or "no crossover"
+    listing = ", ".join(f"{printed(m, 'phase margin')}° at {w:.2f} rad/s"
+                        for w, m in zip(margins.crossovers, pms)) or "no crossover"
     criteria.append(Criterion(f"phase margin >= {spec.min_phase_margin:g}° at every crossover", ok, worst,
                               spec.min_phase_margin, listing))
     if margins.crossovers.size > 1:

@@ -299,7 +299,7 @@ CORPUS = [
     # task 12: fitted constants judged by what they predict on the student's own (verified) measurements
     (12, {"fitted": FIT12.lab, **DATA12}, {"fitted": 1, "sweep": 1, "steps": 1, "load_steps": 1}),
     (12, {"fitted": FITTED12, **DATA12}, {"fitted": 1}),  # a dict of what was fitted, the rest as a fit starts
-    (12, {"fitted": STEADY_FIT12.lab, **STEADY12}, {"fitted": 1, "sweep": 1}),
+    (12, {"fitted": STEADY_FIT12.lab, **STEADY12}, {"fitted": 1, "sweep": 1, "steps": 1, "load_steps": 1}),
     (12, {"fitted": {**STEADY_FIT12.values, "Kv1": 1.2 * STEADY_FIT12.values["Kv1"]}, **STEADY12}, {"fitted": 0.5}),
     (12, {"fitted": LabParams(), **DATA12}, {"fitted": 0}),  # the constants that ship with the pack: no fit
     (12, {"fitted": {k: float(f"{getattr(LabParams(), k):.4g}") for k in FITTED12}, **DATA12}, {"fitted": 0}),

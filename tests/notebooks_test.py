@@ -423,10 +423,21 @@ def secrets_of(task):
                                   if task == 3 else set())
 
 
+#: A relative half-width, "± 0.012 %": an interval's, which no task grades (notebook 12's is not task 6's pole at
+#: -0.012). Only these: "-0.0249 ± 4.99j" is a pair of zeros.
+PERCENT_HALF_WIDTH = re.compile(r"± [\d.eE+-]+ %")
+
+
 def shown_secrets(text, secrets):
-    """The secrets ``text`` shows as figures of their own; a half-width after "± " is an interval's, never a graded
-    value (notebook 12's "± 0.012 %" is not task 6's pole at -0.012)."""
-    return sorted(s for s in secrets if re.search(rf"(?<![\d.])(?<!± ){re.escape(s)}(?![\d])", text))
+    """The secrets ``text`` shows as figures of their own, its relative half-widths left out."""
+    text = PERCENT_HALF_WIDTH.sub("", text)
+    return sorted(s for s in secrets if re.search(rf"(?<![\d.]){re.escape(s)}(?![\d])", text))
+
+
+def test_a_percent_half_width_is_no_secret_and_a_pole_pair_is():
+    assert shown_secrets("J1 0.00041 ± 0.012 %", {"0.012"}) == []
+    assert shown_secrets("the zeros lie at -0.02 ± 4.99j", {"4.99"}) == ["4.99"]
+    assert shown_secrets("± 0.012 rad/s", {"0.012"}) == ["0.012"]  # a half-width in units may be a figure
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=IDS)

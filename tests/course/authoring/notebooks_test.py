@@ -67,8 +67,15 @@ def test_refresh_merges_what_a_cell_printed_in_several_flushes(tmp_path):
                     "import sys, time\nprint('a', flush=True)\ntime.sleep(0.3)\nprint('b', flush=True)\n"
                     "time.sleep(0.3)\nprint('c')",
                     "import sys, time\nprint('x', flush=True)\ntime.sleep(0.3)\nprint('warned', file=sys.stderr, "
-                    "flush=True)\ntime.sleep(0.3)\nprint('y')")
+                    "flush=True)\ntime.sleep(0.3)\nprint('y')",
+                    # a progress bar (the pack's: tqdm.auto's widget) between two prints: taken out before the merge,
+                    # which then joins them
+                    "import time\nfrom tqdm.auto import tqdm\nprint('p', flush=True)\ntime.sleep(0.3)\n"
+                    "for _ in tqdm(range(3), desc='frequency response', "
+                    "bar_format='{l_bar}{bar}| {n_fmt}/{total_fmt} frequencies'):\n    time.sleep(0.1)\n"
+                    "time.sleep(0.3)\nprint('q')")
     refresh_notebooks([path])
-    first, second = nbformat.read(path, as_version=4).cells
+    first, second, third = nbformat.read(path, as_version=4).cells
     assert [(o.name, o.text) for o in first.outputs] == [("stdout", "a\nb\nc\n")]
     assert [(o.name, o.text) for o in second.outputs] == [("stdout", "x\n"), ("stderr", "warned\n"), ("stdout", "y\n")]
+    assert [(o.name, o.text) for o in third.outputs] == [("stdout", "p\nq\n")]
