@@ -45,9 +45,9 @@ excited one hold only noise and what is left of the transient) and a quarter of 
 windows where they hold several periods, the frequency itself where they hold one; and the noise's spectrum is
 not flat over it: it falls steeply at the lowest frequencies, dips at the notch and peaks at the resonance), so
 where the intervals matter take steady windows, as notebook 12 does. Steady windows' weights are inverses of
-estimated variances, on average too large, which the weights take out; that is right for a constant many points tell, too much for one
-that rests on few, whose variance takes it back by their effective number (:func:`_few_points_correction`). The
-residual is tested against its χ² bound (for the lab's sweep, whose noise read off the spectrum is itself right only
+estimated variances, on average too large, which the weights take out; that is right for a constant many points
+tell, too much for one that rests on few, whose variance takes it back by their effective number
+(:func:`_few_points_correction`). The residual is tested against its χ² bound (for the lab's sweep, whose noise read off the spectrum is itself right only
 to within a factor of about two, :data:`SPECTRUM_NOISE_FACTOR` times it), and where it lies above (the model does
 not explain the sweep within its noise) the fit says so in :attr:`Fit.notes` and widens the intervals by it; below
 it, the noise alone sets them. A sweep that waited a fixed time too short for the fitted model's slowest mode is
@@ -1106,8 +1106,8 @@ STEP_VISIBLE_DATASHEET = ("R", "dead_zone")
 def _step_misfit(rms, fitted, recordings, every, sheet, names):
     """The step fit's notes on its residual against what the noise alone leaves (:data:`STEP_RESIDUAL_BOUND`).
     FitError beyond :data:`MISFIT` times the noise where the data sheet is taken as exact (``sheet`` gives no
-    tolerance of :data:`STEP_VISIBLE_DATASHEET`): then only the data can be at fault. With those tolerances, the data sheet
-    may be (R 5 % off leaves 9 times the noise), and it is said instead."""
+    tolerance of :data:`STEP_VISIBLE_DATASHEET`): then only the data can be at fault. With those tolerances, the
+    data sheet may be (R 5 % off leaves 9 times the noise), and it is said instead."""
     noise = _noise_left(fitted, recordings, every)
     if noise == 0:  # a rig without ripple or quantisation: nothing to weigh the residual against
         return ()
