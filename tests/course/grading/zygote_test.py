@@ -151,6 +151,7 @@ def test_a_stop_cancelled_midway_leaves_no_pipe_to_a_closed_event_loop(tmp_path)
     import gc
 
     sandbox = Sandbox(tmp_path / "s", enabled=False).prepare()
+    gc.collect()  # what earlier tests in this worker left is collected before the hook listens
     said = []
     hook, sys.unraisablehook = sys.unraisablehook, lambda raised: said.append(repr(raised.exc_value))
 
