@@ -267,6 +267,14 @@ class LabParams:
     brush_drop : float
         The voltage motor 1's brushes take, V (>= 0): its current flows only while the voltage beyond the back-emf
         exceeds it, and with that much less (0: none, the current flows both ways freely).
+    cogging_torque : float
+        Amplitude of motor 1's cogging torque on flywheel 1, N m (>= 0, below ``Ms`` so that a rig at rest stays
+        at rest): ``cogging_torque sin(cogging_periods theta1 + phase)``, locked to the angle, felt at
+        standstill too (a stuck flywheel breaks away where its drive and its cogging together exceed ``Ms``). The
+        angle the rig rests at when a measurement begins, and so the phase, is its own for each measurement
+        (seeded). 0: none.
+    cogging_periods : int
+        Periods of the cogging torque per revolution (>= 1): the motor's detents.
 
     Raises
     ------
@@ -294,6 +302,8 @@ class LabParams:
     torque_noise: float = 2e-5
     dead_zone: float = 0.05
     brush_drop: float = 0.0
+    cogging_torque: float = 0.0
+    cogging_periods: int = 12
 
     _RULES = {
         "J1": ("kg m²", False), "J2": ("kg m²", False), "f": ("N m/rad", False), "d": ("N m s/rad", True),
@@ -301,13 +311,18 @@ class LabParams:
         "R": ("Ω", False), "L": ("H", False), "Kt": ("N m/A", False), "Ku": ("V s/rad", False),
         "T1": ("s", False), "Ts": ("s", False), "u_max": ("V", False), "z_max": ("A", False),
         "torque_noise": ("N m", True), "dead_zone": ("V", True), "brush_drop": ("V", True),
+        "cogging_torque": ("N m", True),
     }
 
     def __post_init__(self):
         object.__setattr__(self, "encoder_counts", check_whole("LabParams.encoder_counts", self.encoder_counts, 1))
+        object.__setattr__(self, "cogging_periods", check_whole("LabParams.cogging_periods", self.cogging_periods, 1))
         _validate_fields(self, self._RULES)
         if self.Ms < self.Mc:
             raise ValueError(f"LabParams.Ms (stiction, {self.Ms!r} N m) must be >= LabParams.Mc (Coulomb friction, {self.Mc!r} N m)")
+        if self.cogging_torque and self.cogging_torque >= self.Ms:
+            raise ValueError(f"LabParams.cogging_torque ({self.cogging_torque!r} N m) must be below LabParams.Ms "
+                             f"(stiction, {self.Ms!r} N m): a rig at rest would not stay at rest")
 
     @classmethod
     def from_toml(cls, path):

@@ -270,6 +270,10 @@ _REGIME_OF = {_W1: 0, _W2: 1, _I1: 2}  # the entry of a regime (flywheel 1, flyw
 
 #: Seeds of the virtual rig's ripple: below 2**32 (one word of a random generator's seed).
 RIPPLE_SEEDS = 2**32
+_COGGING_STREAM = 0x636F67  # the third word of the seed of each measurement's resting angle
+#: How far the angles of two passes of the batch engine's fixed point may differ, rad (a count is 3e-3 rad).
+COGGING_TOLERANCE = 1e-10
+_COGGING_PASSES = 8  # passes before a chunk is halved
 
 
 class VirtualLab(Plant):
@@ -281,7 +285,9 @@ class VirtualLab(Plant):
     command within ``dead_zone`` of zero drives nothing, one beyond it that much
     less), the supply limit on ``u`` and the
     load-current limit on ``z`` (inputs beyond them are clipped, as the motor
-    module would, and counted in :attr:`clipped`), torque ripple while flywheel 1 turns (seeded), and the
+    module would, and counted in :attr:`clipped`), torque ripple while flywheel 1 turns (seeded), motor 1's
+    cogging where the constants give it one (a torque locked to flywheel 1's angle, felt at rest too; each
+    measurement rests at an angle of its own, :attr:`cogging_phase`), and the
     measurement chain of the kit: a quantised encoder angle, differenced over
     ``Ts``, then a first-order low-pass with time constant ``T1``.
 
@@ -371,18 +377,26 @@ class VirtualLab(Plant):
             self._regimes[regime] = (ModalRecursion(A, B, self.Ts, integral_rows=rows), free)
         return self._regimes[regime]
 
-    def _torques(self, x, w):
+    def _torques(self, x, w, theta):
         """Torques on each flywheel except its own friction (arrays or scalars), as a stuck flywheel feels them.
 
         Without the ripple: it is the commutator's as it turns (its brushes sliding from segment to segment), so a
         flywheel at rest does not feel it, and it does not shake a stuck flywheel loose before the stiction's torque.
+        With the cogging at flywheel 1's angle ``theta``: it is the magnets', felt at rest too.
         """
         p = self.lab
         i1, w1, w2, phi = x
         spring = p.f * phi + p.d * (w1 - w2)
         t1 = p.Kt * i1 - spring - p.Kv1 * w1
+        if p.cogging_torque:
+            t1 = t1 + self._cogging(theta)
         t2 = spring - p.Kv2 * w2 - p.Kt * w[1]
         return t1, t2
+
+    def _cogging(self, theta):
+        """Motor 1's cogging torque at flywheel 1's angles ``theta`` (since the measurement began), N m."""
+        p = self.lab
+        return p.cogging_torque * np.sin(p.cogging_periods * theta + self.cogging_phase)
 
     @staticmethod
     def _full_state(modes, free, q):
@@ -431,6 +445,10 @@ class VirtualLab(Plant):
         self._ran = False
         # the first measurement's stream is the seed's own, as before measurements were told apart
         self._rng = np.random.default_rng(self.seed if self.measurement == 0 else [self.seed, self.measurement])
+        #: The phase of the cogging torque this measurement began at (the angle the rig happened to rest at), rad:
+        #: drawn from a stream of its own, so that a rig without cogging keeps its recordings.
+        self.cogging_phase = (float(np.random.default_rng([self.seed, self.measurement, _COGGING_STREAM])
+                                    .uniform(0.0, 2 * math.pi)) if self.lab.cogging_torque else 0.0)
         self._state = np.zeros(4)  # physical state at the current sample
         # at rest: both flywheels stuck, and motor 1's current off where the brushes need a voltage to conduct
         self._set_regime((0, 0, 0 if self.lab.brush_drop else 1), self._state)
@@ -477,13 +495,19 @@ class VirtualLab(Plant):
             np.ones(n),
         ])
         theta_inc = np.zeros(n)
+        theta = self._theta  # flywheel 1's angle at the start of sample pos (the cogging's)
+        span = self.CHUNK
         pos = 0
         while pos < n:
-            self._decide(w_all[:, pos])
+            self._decide(w_all[:, pos], theta)
             modes, free = self._regime(self.regime)
-            end = min(n, pos + self.CHUNK)
-            w = w_all[:, pos:end]
-            q, zf = modes.advance(self._zi, w)
+            end = min(n, pos + span)
+            if p.cogging_torque and _W1 in free:
+                w, q, zf, span = self._cogged(modes, free, w_all[:, pos:end].copy(), theta)
+                end = pos + w.shape[1]
+            else:
+                w = w_all[:, pos:end]
+                q, zf = modes.advance(self._zi, w)
             x = self._full_state(modes, free, q)  # after each sample
             # first event: a turning flywheel whose speed reached zero, or a stuck one that breaks away
             event = end - pos  # number of samples accepted
@@ -495,7 +519,7 @@ class VirtualLab(Plant):
             stuck = [k for k, s in enumerate(self.regime[:2]) if s == 0]
             if stuck and end - pos > 1:
                 # the breakaway test of sample pos+k+1 uses its own inputs
-                t = self._torques(x[:, :-1], w_all[:, pos + 1 : end])
+                t = self._torques(x[:, :-1], w_all[:, pos + 1 : end], theta)  # (a stuck flywheel 1: theta holds)
                 for k in stuck:
                     hits = np.flatnonzero(np.abs(t[k]) > p.Ms)
                     if hits.size and hits[0] + 1 < event:
@@ -509,6 +533,8 @@ class VirtualLab(Plant):
             q_start = np.concatenate([self._q[:, None], q[:, : event - 1]], axis=1)
             if _W1 in free:
                 theta_inc[pos : pos + event] = modes.integral(q_start, w[:, :event], free.index(_W1))
+                if p.cogging_torque:  # the same sums, in the same order, as the encoder's (_measure)
+                    theta = float(np.cumsum(np.concatenate([[theta], theta_inc[pos : pos + event]]))[-1])
             self._q = q[:, event - 1]
             state = x[:, event - 1].copy()
             if event == end - pos and crossing is None:
@@ -526,6 +552,33 @@ class VirtualLab(Plant):
             pos += event
         return self._measure(theta_inc)
 
+    def _cogged(self, modes, free, w, theta):
+        """Advance a chunk in which flywheel 1 turns under its cogging torque, held over each sample at the angle
+        the sample begins at: ``(w, q, zf, span)``, the inputs with that torque, the modal states, the filter state,
+        and the length of chunk to try next.
+
+        The angles are a fixed point: the chunk is advanced with the angles of the last pass, until two passes'
+        differ by at most :data:`COGGING_TOLERANCE`. Each sample's angle depends only on the samples before it, so
+        the passes converge; a chunk that has not in a few passes is halved (down to one sample, exact in two).
+        """
+        row = free.index(_W1)
+        ripple = w[2].copy()
+        speed = float(self._state[_W1])
+        while True:
+            count = w.shape[1]
+            starts = theta + speed * self.Ts * np.arange(count)  # the first guess: the speed held
+            for passes in range(1, _COGGING_PASSES + 1):
+                w[2] = ripple[:count] + self._cogging(starts)
+                q, zf = modes.advance(self._zi, w)
+                q_start = np.concatenate([self._q[:, None], q[:, :-1]], axis=1)
+                angles = np.cumsum(np.concatenate([[theta], modes.integral(q_start, w, row)[:-1]]))
+                # (the tolerance, or a few steps of the angles' own rounding, on a rig that has turned far)
+                if np.max(np.abs(angles - starts)) <= max(COGGING_TOLERANCE, 4 * np.spacing(abs(angles[-1]))):
+                    quick = passes <= _COGGING_PASSES // 2
+                    return w, q, zf, (min(self.CHUNK, 2 * count) if quick else count)
+                starts = angles
+            w = w[:, : max(1, count // 2)]
+
     def _crossings(self):
         """(state, sign) of what stops where it reaches zero: a turning flywheel's speed, and motor 1's current
         where the brushes take a drop (without one the current flows both ways, with no event)."""
@@ -533,11 +586,12 @@ class VirtualLab(Plant):
         return [(state, sign) for state, sign in ((_W1, s1), (_W2, s2), (_I1, conducting if self.lab.brush_drop else 0))
                 if sign]
 
-    def _decide(self, w):
-        """Regime for the coming sample: stuck flywheels break away if the torque exceeds Ms; motor 1's current
-        starts to flow once the voltage beyond the back-emf exceeds the brushes' drop."""
+    def _decide(self, w, theta):
+        """Regime for the coming sample: stuck flywheels break away if the torque exceeds Ms (with flywheel 1's
+        cogging at its angle ``theta``); motor 1's current starts to flow once the voltage beyond the back-emf
+        exceeds the brushes' drop."""
         regime = list(self.regime)
-        t = self._torques(self._state, w)
+        t = self._torques(self._state, w, theta)
         changed = False
         for k in (0, 1):
             if regime[k] == 0 and abs(t[k]) > self.lab.Ms:
@@ -735,6 +789,7 @@ class _RigStepper:
         u_max, z_max, torque_noise, Ms, dead, brushes, Ku = p.u_max, p.z_max, p.torque_noise, p.Ms, p.dead_zone, \
             p.brush_drop, p.Ku
         f, d, Kt, Kv1, Kv2 = p.f, p.d, p.Kt, p.Kv1, p.Kv2
+        cogging, periods, phase, sin = p.cogging_torque, p.cogging_periods, rig.cogging_phase, math.sin
         quantum, per_count, alpha = rig._quantum, rig._quantum / rig.Ts, rig._alpha
         gain = 1.0 - alpha
         clipped = rig.clipped
@@ -798,10 +853,13 @@ class _RigStepper:
             uc = u if -u_max <= u <= u_max else (u_max if u > u_max else -u_max)
             zc = z if -z_max <= z <= z_max else (z_max if z > z_max else -z_max)
             ripple = standard * torque_noise
+            cog = cogging * sin(periods * theta + phase) if cogging else 0.0  # at the angle the sample begins at
+            if cogging:
+                ripple = ripple + cog
             if s1 == 0 or s2 == 0:  # a stuck flywheel breaks away if the torque on it exceeds Ms
                 i1, w1, w2, phi = full_state()
                 spring = f * phi + d * (w1 - w2)
-                if (s1 == 0 and abs(Kt * i1 - spring - Kv1 * w1) > Ms) or (
+                if (s1 == 0 and abs(Kt * i1 - spring - Kv1 * w1 + cog) > Ms) or (
                         s2 == 0 and abs(spring - Kv2 * w2 - Kt * zc) > Ms):
                     return batch(u, z, standard)
             # the amplifier's dead zone: the same subtraction as the batch engine's (_amplified)

@@ -16,11 +16,13 @@ RNG = np.random.default_rng(20261213)
 
 #: A rig whose motor-1 brushes take a drop (the shipped rig takes none): the current then stops and starts.
 BRUSHES = replace(LabParams(), brush_drop=0.4)
-PLANT_IDS = ["simulator", "virtual rig", "rig with brush drop"]
+#: A rig whose drive motor cogs (the shipped rig does not): a torque locked to flywheel 1's angle.
+COGGING = replace(LabParams(), cogging_torque=3e-4)
+PLANT_IDS = ["simulator", "virtual rig", "rig with brush drop", "rig with cogging"]
 
 
 def plants():
-    return [LinearPlant(), VirtualLab(seed=3), VirtualLab(BRUSHES, seed=3)]
+    return [LinearPlant(), VirtualLab(seed=3), VirtualLab(BRUSHES, seed=3), VirtualLab(COGGING, seed=3)]
 
 
 def again(plant):
@@ -296,10 +298,11 @@ class _StepOnly:
         return self.plant.metadata()
 
 
-MAKERS = [LinearPlant, VirtualLab, lambda: VirtualLab(BRUSHES)]
+MAKERS = [LinearPlant, VirtualLab, lambda: VirtualLab(BRUSHES), lambda: VirtualLab(COGGING)]
+MAKER_IDS = ["simulator", "rig", "rig with brush drop", "rig with cogging"]
 
 
-@pytest.mark.parametrize("make", MAKERS, ids=["simulator", "rig", "rig with brush drop"])
+@pytest.mark.parametrize("make", MAKERS, ids=MAKER_IDS)
 def test_the_fast_stepper_gives_the_samples_of_step_bit_for_bit(make):
     rng = np.random.default_rng(11)
     n = 12_000
@@ -320,7 +323,7 @@ def test_the_fast_stepper_gives_the_samples_of_step_bit_for_bit(make):
         assert fast.regime == stepped.regime
 
 
-@pytest.mark.parametrize("make", MAKERS, ids=["simulator", "rig", "rig with brush drop"])
+@pytest.mark.parametrize("make", MAKERS, ids=MAKER_IDS)
 def test_the_closed_loop_fast_path_equals_the_generic_one(make):
     from flexlab import closed_loop_disturbance, design_pi, reference_steps, run_closed_loop, transfer_functions
 
@@ -402,3 +405,64 @@ def test_below_the_drop_over_the_back_emf_the_motor_does_not_brake():
     assert np.all(never == 0.0)
     with pytest.raises(ValueError, match="brush_drop"):
         LabParams(brush_drop=-0.1)
+
+
+# ---------------------------------------------------------------- motor 1's cogging
+
+def test_the_cogging_moves_the_breakaway_voltage_with_the_angle_the_rig_rests_at():
+    """At rest the cogging torque at the resting angle adds to the drive's: the shaft breaks away at
+    u_b = dead_zone + (Ms - A sin(phase)) R / Kt, a voltage of its own for each measurement's resting angle."""
+    lab = replace(COGGING, cogging_torque=2e-4, torque_noise=0.0)
+    thresholds = []
+    for measurement in range(6):
+        phase = VirtualLab(lab, measurement=measurement).cogging_phase
+        breakaway = lab.dead_zone + (lab.Ms - lab.cogging_torque * math.sin(phase)) * lab.R / lab.Kt
+        below = VirtualLab(lab, measurement=measurement).simulate(np.full(3000, 0.99 * breakaway), np.zeros(3000))
+        above = VirtualLab(lab, measurement=measurement).simulate(np.full(3000, 1.01 * breakaway), np.zeros(3000))
+        assert np.all(below == 0.0) and np.abs(above).max() > 0.0, measurement
+        thresholds.append(breakaway)
+    # the resting angles differ: the breakaway moves by most of its range 2 A R / Kt (0.041 V)
+    assert max(thresholds) - min(thresholds) > 0.5 * 2 * lab.cogging_torque * lab.R / lab.Kt
+
+
+def test_the_cogging_shows_as_a_line_at_the_detents_frequency_of_the_linear_response():
+    """Turning at a steady low speed w, the cogging is a torque at N w on flywheel 1: the measured speed has a line
+    there of amplitude A |G(jNw)| |H(jNw)|, G the rig's linear response from a torque on flywheel 1 to its speed
+    and H the speed low-pass (a second derivation: the linear dynamics, not the engine)."""
+    lab = replace(COGGING, torque_noise=0.0, encoder_counts=2**24)  # the cogging alone, finely measured
+    y = VirtualLab(lab).simulate(np.full(40000, 1.0), np.zeros(40000))[-8000:]  # once the shaft's ringing has died
+    speed = y.mean()
+    omega = lab.cogging_periods * speed
+    t = np.arange(y.size) * lab.Ts
+    basis = np.column_stack([np.ones_like(t), np.cos(omega * t), np.sin(omega * t)])
+    coefficients = np.linalg.lstsq(basis, y, rcond=None)[0]
+    A, B = VirtualLab(lab).linear_dynamics()
+    torque_to_speed = control.ss(A, B[:, 2:3], np.eye(4)[1:2], 0.0)
+    alpha = math.exp(-lab.Ts / lab.T1)
+    low_pass = abs((1 - alpha) / (1 - alpha * np.exp(-1j * omega * lab.Ts)))
+    expected = lab.cogging_torque * abs(torque_to_speed(1j * omega)) * low_pass
+    assert 5.0 < speed < 30.0 and expected > 5e-4
+    assert math.hypot(*coefficients[1:]) == pytest.approx(expected, rel=0.02)
+    # and without the cogging the same run has no such line
+    plain = VirtualLab(replace(lab, cogging_torque=0.0)).simulate(np.full(40000, 1.0), np.zeros(40000))[-8000:]
+    assert math.hypot(*np.linalg.lstsq(basis, plain, rcond=None)[0][1:]) < 0.02 * expected
+
+
+def test_each_measurement_rests_at_an_angle_of_its_own_and_replays_it():
+    rig = VirtualLab(COGGING, seed=3)
+    first = rig.cogging_phase
+    rig.simulate(np.full(100, 6.0), np.zeros(100))
+    rig.reset()
+    assert rig.measurement == 1 and rig.cogging_phase != first
+    assert rig.cogging_phase == VirtualLab(COGGING, seed=3, measurement=1).cogging_phase
+    assert VirtualLab(COGGING, seed=3).cogging_phase == first and VirtualLab(COGGING, seed=4).cogging_phase != first
+    assert 0.0 <= first < 2 * math.pi and VirtualLab(seed=3).cogging_phase == 0.0  # no cogging: no phase
+
+
+@pytest.mark.parametrize("changes, named", [
+    ({"cogging_torque": -1e-4}, "cogging_torque"), ({"cogging_torque": 1.4e-3}, "cogging_torque"),
+    ({"cogging_periods": 0}, "cogging_periods"), ({"cogging_periods": 1.5}, "cogging_periods"),
+    ({"cogging_periods": True}, "cogging_periods")])
+def test_cogging_constants_out_of_range_are_refused_by_name(changes, named):
+    with pytest.raises((TypeError, ValueError), match=named):
+        replace(LabParams(), **changes)

@@ -138,8 +138,10 @@ def _read_constants(name, data):
     if unknown:
         return None, wrong(f"{name} names {quoted(', '.join(unknown), 80)}: not constants of the rig (the fields "
                            "of LabParams).", "form")
+    whole = {f.name for f in fields(LabParams) if f.type in (int, "int")}  # counts: the encoder's, the detents'
     try:  # what the answer does not name stays where a fit starts: nominal values and guesses
-        values = {k: int(v) if k == "encoder_counts" else float(v) for k, v in data["values"].items()}
+        values = {k: (int(v) if float(v).is_integer() else v) if k in whole else float(v)  # (a fraction: refused)
+                  for k, v in data["values"].items()}
         return replace(starting_point(), **values), values
     except (TypeError, ValueError) as exc:
         return None, wrong(f"{name} is not a valid set of constants ({exc}).", "form")
