@@ -695,13 +695,14 @@ def _check_specification(controller, params, spec):
     pms = margins.phase_margins
     worst = float(pms.min()) if pms.size else math.nan
     ok = bool(pms.size) and all(as_printed(m, "phase margin") >= spec.min_phase_margin for m in pms)
-    listing = ", ".join(f"{printed(m, 'phase margin')}° at {w:.2f} rad/s"
+    listing = ", ".join(f"{printed(m, 'phase margin')}° at {printed(w, 'crossover')} rad/s"
                         for w, m in zip(margins.crossovers, pms)) or "no crossover"
     criteria.append(Criterion(f"phase margin >= {spec.min_phase_margin:g}° at every crossover", ok, worst,
                               spec.min_phase_margin, listing))
     if margins.crossovers.size > 1:
         notes.append(f"the resonance lifts |L| above 0 dB again: {margins.crossovers.size} gain crossovers "
-                     f"({', '.join(f'{w:.2f}' for w in margins.crossovers)} rad/s); the margin is checked at each")
+                     f"({', '.join(printed(w, 'crossover') for w in margins.crossovers)} rad/s); the margin is checked "
+                     "at each")
 
     radius = _closed_loop_radius(params, pi, spec.Ts)
     criteria.append(Criterion("discrete closed loop stable", bool(radius < 1.0), radius, 1.0,

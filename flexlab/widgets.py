@@ -467,12 +467,12 @@ class PITuner(widgets.VBox):
         limit = max(1.3 * self.spec.u_max, min(4 * self.spec.u_max, float(np.abs(raw).max()) * 1.1))
         self._u_axes.set_ylim(*_limits(-limit, limit, 10.0, current=self._u_axes.get_ylim()))
         m = self.margins
-        crossings = ", ".join(f"{w:.2f} rad/s (PM {printed(p, 'phase margin')}°)"
+        crossings = ", ".join(f"{printed(w, 'crossover')} rad/s (PM {printed(p, 'phase margin')}°)"
                               for w, p in zip(m.crossovers, m.phase_margins))
         gm = "∞" if not np.isfinite(m.gain_margin) else f"{20 * np.log10(m.gain_margin):.1f} dB"
         self.readout.value = (f"<b>Kp = {pi.Kp:.3f}, Ki = {pi.Ki:.2f}, J = {params.J * 1e6:.0f}·10⁻⁶ kg m²</b>: "
                               f"gain crossovers {crossings or 'none'}; gain margin {gm}; "
-                              f"antiresonance {w_ar:.2f} rad/s<br>" + self.report._repr_html_())
+                              f"antiresonance {printed(w_ar, 'crossover')} rad/s<br>" + self.report._repr_html_())
         self.image.value = self.live.render()
         return self
 

@@ -161,14 +161,14 @@ def test_tuner_in_jupyterlab(browser, lab):
         readout.wait_for(state="attached", timeout=60_000)
         assert readout.count() == 1
         before = readout.text_content()
-        assert "Kp = 0.256" in before and "PASSED" in before and "3.00 rad/s (PM 60.0°)" in before
+        assert "Kp = 0.256" in before and "PASSED" in before and "3.000 rad/s (PM 60.0°)" in before
         screenshot(page, "tuner-before.png")
         released = move_slider_to_its_maximum(page, "Kp [V s/rad]", "2.000")
         page.locator(".widget-html-content", has_text="Kp = 2.000").wait_for(state="attached", timeout=60_000)
         report_latency("tuner (Kp)", time.monotonic() - released)
         after = readout.text_content()
-        assert "FAILED" in after and "3.00 rad/s (PM 60.0°)" not in after
-        assert "4.74 rad/s" in after  # the first crossover moved up with the gain
+        assert "FAILED" in after and "3.000 rad/s (PM 60.0°)" not in after
+        assert "4.743 rad/s" in after  # the first crossover moved up with the gain
         screenshot(page, "tuner-after.png")
     finally:
         page.close()

@@ -131,7 +131,7 @@ def test_an_aggressive_design_fails_with_its_reasons():
     assert "command within ±18 V before the clamp" in failed
     assert "phase margin >= 45° at every crossover" in failed
     reasons = " ".join(c.reason for c in report.criteria if not c.passed)
-    assert "42.8° at 4.61 rad/s" in reasons and "beyond ±18 V" in reasons
+    assert "42.8° at 4.613 rad/s" in reasons and "beyond ±18 V" in reasons  # each crossover as the report judges it
 
 
 def test_saturation_alone_does_not_pass():

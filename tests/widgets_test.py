@@ -86,7 +86,8 @@ def test_tuner_readout_follows_the_kp_slider():
     assert not tuner.report.passed and "FAILED" in tuner.readout.value
     want = loop_margins(G, PI(1.0, tuner.ki_slider.value))
     np.testing.assert_allclose(tuner.margins.crossovers, want.crossovers)
-    assert f"{want.crossovers[0]:.2f} rad/s (PM {want.phase_margins[0]:.1f}°)" in tuner.readout.value
+    assert f"{want.crossovers[0]:.3f} rad/s (PM {want.phase_margins[0]:.1f}°)" in tuner.readout.value  # as judged
+    assert f"antiresonance {tuner.report.antiresonance:.3f} rad/s" in tuner.readout.value  # and its limit alike
     assert png(tuner) != before
     assert tuner.report.peak_command == pytest.approx(check_design(PI(1.0, tuner.ki_slider.value)).peak_command)
 
