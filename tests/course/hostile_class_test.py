@@ -90,12 +90,20 @@ def hostile(tmp_path_factory):
     started = time.monotonic()
     assert main(["grade", str(stopped), "--out", str(stopped / "out"), "--no-progress", "--timeout", "20"]) == 0
     elapsed = time.monotonic() - started
+    # and, as a baseline under the same load, what grading a notebook of one quick cell alone takes (the sandbox's
+    # and the kernel's start and stop, which a loaded machine stretches to 30 s and more)
+    quick = tmp_path_factory.mktemp("quick")
+    write(quick / "olga" / "03_bode_analysis.ipynb", ["relative_degree_G = 2"], 3)
+    started = time.monotonic()
+    assert main(["grade", str(quick), "--out", str(quick / "out"), "--no-progress", "--timeout", "20"]) == 0
+    baseline = time.monotonic() - started
     alone = tmp_path_factory.mktemp("alone")
     ordinary = tmp_path_factory.mktemp("ordinary-class")
     for student in ("amy", "bea"):
         shutil.copytree(subs / student, ordinary / student)
     assert main(["grade", str(ordinary), "--out", str(alone), "--no-progress", "--timeout", "20"]) == 0
-    return {"subs": subs, "out": out, "alone": alone, "elapsed": elapsed, "stopped": stopped / "out"}
+    return {"subs": subs, "out": out, "alone": alone, "elapsed": elapsed, "baseline": baseline,
+            "stopped": stopped / "out"}
 
 
 def by_student(folder):
@@ -126,8 +134,8 @@ def test_a_kernel_that_stops_itself_ends_within_seconds_of_its_kill(hostile):
     assert olga["status"] == "timeout" and "ignored the interrupt: the kernel was stopped" in olga["reason"]
     assert float(olga["score"]) == 1  # the answer before it counts
     # 20 s per cell: the kill at 25 s, the cell given up a second later (nbclient alone waited another 20 s for a
-    # reply: 45 s and the kernel's start)
-    assert hostile["elapsed"] < 20 + 5 + 17, hostile["elapsed"]
+    # reply: 45 s), beyond what a quick notebook's grading takes in the same run (the kernel's start and stop)
+    assert hostile["elapsed"] - hostile["baseline"] < 20 + 5 + 10, (hostile["elapsed"], hostile["baseline"])
 
 
 def test_a_results_file_nobody_can_parse_is_that_students_note(hostile):

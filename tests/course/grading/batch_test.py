@@ -536,11 +536,15 @@ def test_what_a_killed_grader_leaves_is_removed(tmp_path):
         return mounts, cgroups, list(scratch.glob(mine + "*"))
 
     deadline = time.monotonic() + 90
-    while time.monotonic() < deadline and not list(scratch.glob(mine + "*/000/kernel.json")):
+    # the run's folder is <scratch>/flexlab-grade-PID-*/000/k1: its answers are written once the first cell has run
+    running = []
+    while time.monotonic() < deadline and not running:
         time.sleep(0.2)
-    time.sleep(3)  # the kernel runs its sleep
+        running = list(scratch.glob(mine + "*/000/k*/answers.json"))
+    time.sleep(1)  # the kernel runs its sleep
     mounts, cgroups, folders = left()
     try:
+        assert running, "the kernel never ran its first cell"  # (the grader is killed while its kernel runs)
         assert folders, "the grader made no scratch folder"  # and, as root, a tmpfs and cgroups
     finally:
         grader.send_signal(signal.SIGKILL)

@@ -4,9 +4,9 @@ The grader's own memory stays within the output limit whatever a kernel sends (o
 frames, a flood of widget states), and a notebook's total time is bounded with the answers before it kept.
 """
 
+import re
 import subprocess
 import sys
-import time
 
 import pytest
 
@@ -64,11 +64,14 @@ def test_the_graders_memory_is_bounded_per_message_not_per_frame(tmp_path, name,
 def test_a_notebooks_total_time_is_bounded_and_its_answers_kept(tmp_path):
     sub = write(tmp_path / "s" / "slowpoke" / "03_bode_analysis.ipynb",
                 ["relative_degree_G = 2"] + ["import time\ntime.sleep(2.5)"] * 20, 3)
-    started = time.monotonic()
     [grade] = grade_submissions(collect_submissions([sub]), tmp_path / "out", timeout=6, notebook_timeout=10,
                                 progress=False)
-    assert time.monotonic() - started < 40
     assert grade.status == "timeout" and grade.reason.startswith("the notebook ran longer than 10 s in all")
+    # its 20 sleeps would take 50 s: within 10 s run the first cell and four sleeps at most, fewer on a loaded machine.
+    # (Counted in cells, not timed: the wall clock counts the sandbox's and the kernel's start too, which two busy
+    # cores stretched past 40 s.)
+    stopped = re.search(r"cell \[(\d+)\]", grade.reason)
+    assert stopped and int(stopped.group(1)) <= 6, grade.reason
     assert grade.score == 1
 
 

@@ -185,3 +185,16 @@ def test_a_rounded_fit_is_told_so_and_a_given_constant_is_named(variant7):
     assert brushes.score < 3 and "What mends it most is brush_drop: it is not the rig's" in brushes.message, \
         brushes.message
     assert "significant figures" not in _judged_on(variant, data, fitted).message
+
+
+def test_whole_number_constants_are_read_whole_and_a_fraction_refused_by_name():
+    """An answer's counts (the encoder's, the detents') come in as numbers like the rest: 2000.0 is 2000, and
+    2000.5 is refused with the constant named (it was truncated to 2000 without a word)."""
+    from flexlab.course.verdicts.fits import _read_constants, encode_constants
+
+    lab, values = _read_constants("fitted", encode_constants({"J1": 4.1e-4, "encoder_counts": 2000.0,
+                                                              "cogging_periods": 8}))
+    assert lab.encoder_counts == 2000 and lab.cogging_periods == 8 and isinstance(lab.encoder_counts, int)
+    for name in ("encoder_counts", "cogging_periods"):
+        refused, verdict = _read_constants("fitted", encode_constants({"J1": 4.1e-4, name: 2000.5}))
+        assert refused is None and verdict.criterion == "form" and name in verdict.message, verdict.message
