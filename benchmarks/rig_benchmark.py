@@ -10,6 +10,9 @@ reported beside it. (LSODA with default options is a trap: it steps over the 1 m
 with success=True.) Both sides run the same number of times, interleaved, and their answers are compared in
 the same run (they model friction differently near zero speed, so they agree to about 1 % of the speed).
 
+The same, with motor 1 cogging (a torque locked to flywheel 1's angle): its cost against the rig without, and
+the nlsys with the angle as a state and the torque continuous in it.
+
 Closed loop: the reference and load-step profiles (60 s) with the digital PI on VirtualLab and on
 LinearPlant, through ``run_closed_loop`` (the plants' fast path) and with ``fast=False`` (``step`` and the
 controller's ``step`` once per sample, as a real rig is run); the samples must be equal bit for bit.
@@ -19,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -31,25 +35,29 @@ from flexlab import (LabParams, LinearPlant, VirtualLab, closed_loop_disturbance
                      reference_steps, run_closed_loop, transfer_functions)
 
 
-def python_control_rig(lab):
-    """The rig's continuous dynamics as a python-control nonlinear I/O system (inputs u, z; output y)."""
+def python_control_rig(lab, cogging_phase=0.0):
+    """The rig's continuous dynamics as a python-control nonlinear I/O system (inputs u, z; output y); where the
+    constants give motor 1 a cogging torque, with flywheel 1's angle as a sixth state and the torque continuous
+    in it (the rig holds it over each sample)."""
+    cogs = bool(lab.cogging_torque)
 
     def update(t, x, w, params):
-        i1, w1, w2, phi, ym = x
+        i1, w1, w2, phi, ym = x[:5]
         u, z = w
         spring = lab.f * phi + lab.d * (w1 - w2)
         friction1 = lab.Mc * np.tanh(w1 / 0.01)
         friction2 = lab.Mc * np.tanh(w2 / 0.01)
+        cogging = lab.cogging_torque * np.sin(lab.cogging_periods * x[5] + cogging_phase) if cogs else 0.0
         return [
             (u - lab.R * i1 - lab.Ku * w1) / lab.L,
-            (lab.Kt * i1 - spring - lab.Kv1 * w1 - friction1) / lab.J1,
+            (lab.Kt * i1 - spring - lab.Kv1 * w1 - friction1 + cogging) / lab.J1,
             (spring - lab.Kv2 * w2 - lab.Kt * z - friction2) / lab.J2,
             w1 - w2,
             (w1 - ym) / lab.T1,
-        ]
+        ] + ([w1] if cogs else [])
 
     return control.nlsys(update, lambda t, x, w, params: x[4], inputs=["u", "z"], outputs=["y"],
-                         states=["i1", "w1", "w2", "phi", "w_m1"], name="rig_nlsys")
+                         states=["i1", "w1", "w2", "phi", "w_m1"] + (["theta1"] if cogs else []), name="rig_nlsys")
 
 
 def main(duration=60.0, repeats=3):
@@ -69,7 +77,19 @@ def main(duration=60.0, repeats=3):
         return lambda: np.asarray(control.input_output_response(nlsys, t, [u, z], solve_ivp_kwargs=options)
                                   .outputs).reshape(-1)
 
-    times = _common.interleaved({"flexlab": flexlab_rig, "radau": solver("Radau"), "rk45": solver("RK45")}, repeats)
+    cogging = replace(lab, cogging_torque=3e-4)  # a fifth of the stiction, 12 detents
+    cogging_nlsys = python_control_rig(cogging, VirtualLab(cogging).cogging_phase)
+
+    def cogging_rig():  # made anew: each measurement rests at an angle of its own, python-control's at the first
+        return VirtualLab(cogging).simulate(u, z)
+
+    def cogging_radau():
+        options = {"method": "Radau", "rtol": 1e-6, "atol": 1e-6}
+        return np.asarray(control.input_output_response(cogging_nlsys, t, [u, z], solve_ivp_kwargs=options)
+                          .outputs).reshape(-1)
+
+    times = _common.interleaved({"flexlab": flexlab_rig, "radau": solver("Radau"), "rk45": solver("RK45"),
+                                 "flexlab_cogging": cogging_rig, "radau_cogging": cogging_radau}, repeats)
     y = times["results"]
     speed = float(np.abs(y["radau"]).max())
     flexlab_min, flexlab_median = _common.spread(times["flexlab"])
@@ -84,6 +104,13 @@ def main(duration=60.0, repeats=3):
         # the same physics: the baseline's answer against flexlab's (friction near zero speed differs)
         "difference_to_flexlab": float(np.abs(y["radau"] - y["flexlab"]).max()) / speed,
         "difference_radau_rk45": float(np.abs(y["radau"] - y["rk45"]).max()) / speed,
+        # motor 1's cogging: what it costs the engine (its fixed point over the angles), and the same physics (to the
+        # friction's model, as without: the cogging moves the speed by less than that on these steps)
+        "cogging_seconds": _common.spread(times["flexlab_cogging"]),
+        "cogging_cost": _common.spread(times["flexlab_cogging"])[1] / flexlab_median,
+        "cogging_speedup_over_stiff_solver": (_common.spread(times["radau_cogging"])[1]
+                                              / _common.spread(times["flexlab_cogging"])[1]),
+        "cogging_difference_to_flexlab": float(np.abs(y["radau_cogging"] - y["flexlab_cogging"]).max()) / speed,
     }
 
     # closed loop: a reference profile and a load-step profile, cut or repeated to the duration
@@ -130,6 +157,9 @@ def lines(f):
         f"  faster than Radau {f['speedup_over_stiff_solver']:.0f}x, than RK45 {f['speedup_over_rk45']:.0f}x; "
         f"answers agree to {100 * f['difference_to_flexlab']:.2f} % of the speed (Radau vs RK45: "
         f"{100 * f['difference_radau_rk45']:.3f} %)",
+        f"  with motor 1 cogging (a fifth of the stiction): {ms(f['cogging_seconds'])}, {f['cogging_cost']:.1f}x "
+        f"the time without, {f['cogging_speedup_over_stiff_solver']:.0f}x faster than Radau, agreeing to "
+        f"{100 * f['cogging_difference_to_flexlab']:.2f} % of the speed",
         f"closed loop, {f['closed_loop_seconds']:.0f} s with the digital PI:",
         f"  VirtualLab, fast path / stepped              {ms(rig_times['rig_fast'])} / {ms(rig_times['rig_stepped'])}",
         f"  LinearPlant, fast path / stepped             {ms(sim_times['simulator_fast'])} / "

@@ -36,6 +36,7 @@ def test_rig_benchmark_compares_the_same_physics_and_the_same_samples():
     assert f["rig_seconds"] == 4.0
     assert f["difference_to_flexlab"] < 0.01  # python-control's answer is flexlab's, to the friction model
     assert f["difference_radau_rk45"] < 1e-3  # the stiff and the explicit solver agree with each other
+    assert f["cogging_difference_to_flexlab"] < 0.01 and f["cogging_cost"] > 0  # and with motor 1 cogging
     assert f["closed_loop_samples_differing"] == 0  # the fast path gives the stepped samples
     assert f["open_loop_realtime"] > 0 and f["closed_loop_rig_speedup"] > 0
 
