@@ -497,7 +497,9 @@ CONDITIONS = {
     "friction doubled": ({"Mc": 2 * TRUE.Mc, "Ms": 2 * TRUE.Ms, "Kv1": 2 * TRUE.Kv1, "Kv2": 2 * TRUE.Kv2}, {}),
     "a stiffer shaft": ({"f": 1.6 * TRUE.f}, {}),
 }
-#: Runs per condition; FLEXLAB_FULL_CALIBRATION=1 (the CI's full run) takes every condition at 30.
+#: Seeded runs per condition.
+CALIBRATION_RUNS = 30
+#: The conditions make test calibrates; FLEXLAB_FULL_CALIBRATION=1 (the CI's full run) takes every one.
 FULL_CALIBRATION = bool(__import__("os").environ.get("FLEXLAB_FULL_CALIBRATION"))
 CALIBRATED = list(CONDITIONS) if FULL_CALIBRATION else ["default", "short windows"]
 
@@ -510,7 +512,7 @@ def _calibration(condition, steady_windows):
     settings = dict(settings)
     omegas = settings.pop("omegas", OMEGAS)
     estimates, errors, inside = {}, {}, []
-    for seed in range(30):
+    for seed in range(CALIBRATION_RUNS):
         fit = fit_frequency_response(measure_frequency_response(VirtualLab(rig, seed=500 + seed), omegas,
                                                                 progress=False, steady_windows=steady_windows,
                                                                 **settings))
@@ -553,7 +555,7 @@ def test_with_steady_windows_the_intervals_are_as_wide_as_the_estimates_scatter(
     narrow with six frequencies and short windows (J1, d and the viscous frictions 0.70 to 0.80); each point's
     stated noise is right (over 40 seeds, 0.91 to 1.06 of the scatter of the means)."""
     coverage, ratios = _calibration(condition, steady_windows=4)
-    low, high = exact_ratio_bounds(30, len(ratios))
+    low, high = exact_ratio_bounds(CALIBRATION_RUNS, len(ratios))
     assert 0.88 <= coverage <= 0.99, coverage
     assert all(low <= ratio <= high for ratio in ratios.values()), (ratios, low, high)
 
