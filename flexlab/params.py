@@ -365,7 +365,8 @@ class LabParams:
     def variant(self, seed):
         """Another rig of the kit: each of :data:`VARIED` moved by 0.5 to 1.5 % (:data:`VARIANT_SPREAD`), up or down.
 
-        The same seed gives the same rig. Stiction stays at least the Coulomb friction.
+        The same seed gives the same rig. Stiction stays at least the Coulomb friction, and above the cogging
+        torque.
 
         Parameters
         ----------
@@ -386,7 +387,9 @@ class LabParams:
         least, most = VARIANT_SPREAD
         shares = rng.uniform(least, most, len(VARIED)) * rng.choice([-1.0, 1.0], len(VARIED))
         changed = {name: getattr(self, name) * (1.0 + float(share)) for name, share in zip(VARIED, shares)}
-        changed["Ms"] = max(changed["Ms"], changed["Mc"])
+        # the stiction stays at least the Coulomb friction, and above a cogging torque (the rig rests)
+        changed["Ms"] = max(changed["Ms"], changed["Mc"],
+                            math.nextafter(self.cogging_torque, math.inf) if self.cogging_torque else 0.0)
         return replace(self, **changed)
 
     def nominal(self):

@@ -271,9 +271,7 @@ _REGIME_OF = {_W1: 0, _W2: 1, _I1: 2}  # the entry of a regime (flywheel 1, flyw
 #: Seeds of the virtual rig's ripple: below 2**32 (one word of a random generator's seed).
 RIPPLE_SEEDS = 2**32
 _COGGING_STREAM = 0x636F67  # the third word of the seed of each measurement's resting angle
-#: How far the angles of two passes of the batch engine's fixed point may differ, rad (a count is 3e-3 rad).
-COGGING_TOLERANCE = 1e-10
-_COGGING_PASSES = 8  # passes before a chunk is halved
+_COGGING_PASSES = 8  # passes of the batch engine's fixed point before a chunk is halved
 
 
 class VirtualLab(Plant):
@@ -557,27 +555,26 @@ class VirtualLab(Plant):
         the sample begins at: ``(w, q, zf, span)``, the inputs with that torque, the modal states, the filter state,
         and the length of chunk to try next.
 
-        The angles are a fixed point: the chunk is advanced with the angles of the last pass, until two passes'
-        differ by at most :data:`COGGING_TOLERANCE`. Each sample's angle depends only on the samples before it, so
-        the passes converge; a chunk that has not in a few passes is halved (down to one sample, exact in two).
+        The angles are a fixed point: the chunk is advanced with the angles of the last pass, until a pass gives
+        back the very angles it was advanced with, bit for bit (the samples are then those of stepping). Each
+        sample's angle depends only on the samples before it, so each pass fixes one more at least, and most
+        chunks settle in a few; one that has not in :data:`_COGGING_PASSES` is halved (one sample is exact at once).
         """
         row = free.index(_W1)
         ripple = w[2].copy()
-        speed = float(self._state[_W1])
+        starts = theta + float(self._state[_W1]) * self.Ts * np.arange(w.shape[1])  # the first guess: the speed held
         while True:
             count = w.shape[1]
-            starts = theta + speed * self.Ts * np.arange(count)  # the first guess: the speed held
             for passes in range(1, _COGGING_PASSES + 1):
                 w[2] = ripple[:count] + self._cogging(starts)
                 q, zf = modes.advance(self._zi, w)
                 q_start = np.concatenate([self._q[:, None], q[:, :-1]], axis=1)
                 angles = np.cumsum(np.concatenate([[theta], modes.integral(q_start, w, row)[:-1]]))
-                # (the tolerance, or a few steps of the angles' own rounding, on a rig that has turned far)
-                if np.max(np.abs(angles - starts)) <= max(COGGING_TOLERANCE, 4 * np.spacing(abs(angles[-1]))):
+                if count == 1 or np.array_equal(angles, starts):  # (one sample's angle is its start's, exactly)
                     quick = passes <= _COGGING_PASSES // 2
                     return w, q, zf, (min(self.CHUNK, 2 * count) if quick else count)
                 starts = angles
-            w = w[:, : max(1, count // 2)]
+            w, starts = w[:, : count // 2], starts[: count // 2]  # the last pass's angles: the next first guess
 
     def _crossings(self):
         """(state, sign) of what stops where it reaches zero: a turning flywheel's speed, and motor 1's current
@@ -854,7 +851,7 @@ class _RigStepper:
             zc = z if -z_max <= z <= z_max else (z_max if z > z_max else -z_max)
             ripple = standard * torque_noise
             cog = cogging * sin(periods * theta + phase) if cogging else 0.0  # at the angle the sample begins at
-            if cogging:
+            if cogging and s1:  # (on a stuck flywheel 1 it is in the breakaway's torque alone, as in the engine's)
                 ripple = ripple + cog
             if s1 == 0 or s2 == 0:  # a stuck flywheel breaks away if the torque on it exceeds Ms
                 i1, w1, w2, phi = full_state()

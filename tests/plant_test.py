@@ -53,12 +53,16 @@ def test_stepping_and_batch_give_the_same_samples(plant):
     z = np.repeat(RNG.uniform(-0.4, 0.4, n // 500), 500)
     plant.reset()
     stepped = np.array([plant.step(a, b) for a, b in zip(u, z)])
-    plant = again(plant)
+    stepped_plant, plant = plant, again(plant)
     batch = plant.simulate(u, z)
-    plant = again(plant)
+    batch_plant, plant = plant, again(plant)
     pieces = np.concatenate([plant.simulate(u[k:k + 613], z[k:k + 613]) for k in range(0, n, 613)])
     assert np.array_equal(stepped, batch)
     assert np.array_equal(pieces, batch)
+    if isinstance(plant, VirtualLab):  # and the rig's state, not only what the encoder rounds it to
+        for ran in (batch_plant, plant):
+            assert np.array_equal(ran._state, stepped_plant._state) and np.array_equal(ran._q, stepped_plant._q)
+            assert ran._theta == stepped_plant._theta
 
 
 @pytest.mark.parametrize("plant", plants(), ids=PLANT_IDS)
@@ -457,6 +461,16 @@ def test_each_measurement_rests_at_an_angle_of_its_own_and_replays_it():
     assert rig.cogging_phase == VirtualLab(COGGING, seed=3, measurement=1).cogging_phase
     assert VirtualLab(COGGING, seed=3).cogging_phase == first and VirtualLab(COGGING, seed=4).cogging_phase != first
     assert 0.0 <= first < 2 * math.pi and VirtualLab(seed=3).cogging_phase == 0.0  # no cogging: no phase
+
+
+def test_a_variant_of_a_cogging_rig_still_rests():
+    """A variant moves the stiction by up to 1.5 %: never to or below the cogging torque (the rig would not rest)."""
+    cogging = replace(LabParams(), cogging_torque=0.995 * LabParams().Ms)
+    for seed in range(40):
+        variant = cogging.variant(seed)
+        assert variant.Ms > variant.cogging_torque == cogging.cogging_torque, seed
+    moved = [cogging.variant(seed).Ms / cogging.Ms - 1 for seed in range(40)]
+    assert min(moved) < -0.004 and max(moved) > 0.004  # the stiction still moves where it may
 
 
 @pytest.mark.parametrize("changes, named", [
