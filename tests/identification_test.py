@@ -145,6 +145,22 @@ def test_the_breakaway_is_timed_within_its_resolution_on_every_rig_of_the_kit(se
         assert resolution <= 2 * BREAKAWAY_SAMPLES * sample and 2 * resolution < least, (rig, resolution)
 
 
+def test_on_a_rig_that_cogs_the_ramp_reads_the_stiction_of_its_resting_angle():
+    """What the README says of a rig whose motor cogs (the shipped one does not, and the fits do not model it):
+    the breakaway's torque is the stiction less the cogging at the angle the measurement began at,
+    Ms - A sin(phase), which the ramp reads to about two of its resolutions (its first-motion model leaves out the
+    cogging's change over the first counts; measured: within 2.2 over six resting angles) and up to A away from Ms."""
+    cogging = replace(TRUE, cogging_torque=2e-4)
+    read = []
+    for measurement in range(6):
+        rig = VirtualLab(cogging, seed=5, measurement=measurement)
+        at_rest = cogging.Ms - cogging.cogging_torque * math.sin(rig.cogging_phase)
+        Ms, resolution = stiction_from_ramp(run_open_loop(rig, *breakaway_ramp()), replace(cogging, cogging_torque=0.0))
+        assert abs(Ms - at_rest) <= 3 * resolution, (measurement, Ms, at_rest, resolution)
+        read.append(Ms)
+    assert max(abs(np.array(read) - cogging.Ms)) > 0.5 * cogging.cogging_torque  # not the stiction itself
+
+
 @pytest.mark.parametrize("share, widened", [(1.1, 5), (1.3, 2), (1.0, 5)])
 def test_a_shaft_that_creeps_off_under_the_ripple_widens_the_resolution(share, widened):
     """A stiction barely above the Coulomb friction (Ms = 1.1 Mc: the torque's jump at the breakaway a tenth of
