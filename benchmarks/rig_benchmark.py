@@ -72,9 +72,9 @@ def main(duration=60.0, repeats=3):
         rig.reset()
         return rig.simulate(u, z)
 
-    def solver(method):
+    def solver(method, system=nlsys):
         options = {"method": method, "rtol": 1e-6, "atol": 1e-6}
-        return lambda: np.asarray(control.input_output_response(nlsys, t, [u, z], solve_ivp_kwargs=options)
+        return lambda: np.asarray(control.input_output_response(system, t, [u, z], solve_ivp_kwargs=options)
                                   .outputs).reshape(-1)
 
     cogging = replace(lab, cogging_torque=3e-4)  # a fifth of the stiction, 12 detents
@@ -83,16 +83,13 @@ def main(duration=60.0, repeats=3):
     def cogging_rig():  # made anew: each measurement rests at an angle of its own, python-control's at the first
         return VirtualLab(cogging).simulate(u, z)
 
-    def cogging_radau():
-        options = {"method": "Radau", "rtol": 1e-6, "atol": 1e-6}
-        return np.asarray(control.input_output_response(cogging_nlsys, t, [u, z], solve_ivp_kwargs=options)
-                          .outputs).reshape(-1)
-
     times = _common.interleaved({"flexlab": flexlab_rig, "radau": solver("Radau"), "rk45": solver("RK45"),
-                                 "flexlab_cogging": cogging_rig, "radau_cogging": cogging_radau}, repeats)
+                                 "flexlab_cogging": cogging_rig, "radau_cogging": solver("Radau", cogging_nlsys)},
+                                repeats)
     y = times["results"]
     speed = float(np.abs(y["radau"]).max())
     flexlab_min, flexlab_median = _common.spread(times["flexlab"])
+    cogging_seconds = _common.spread(times["flexlab_cogging"])
     figures = {
         "rig_seconds": u.size * lab.Ts,
         "flexlab_seconds": (flexlab_min, flexlab_median),
@@ -106,10 +103,9 @@ def main(duration=60.0, repeats=3):
         "difference_radau_rk45": float(np.abs(y["radau"] - y["rk45"]).max()) / speed,
         # motor 1's cogging: what it costs the engine (its fixed point over the angles), and the same physics (to the
         # friction's model, as without: the cogging moves the speed by less than that on these steps)
-        "cogging_seconds": _common.spread(times["flexlab_cogging"]),
-        "cogging_cost": _common.spread(times["flexlab_cogging"])[1] / flexlab_median,
-        "cogging_speedup_over_stiff_solver": (_common.spread(times["radau_cogging"])[1]
-                                              / _common.spread(times["flexlab_cogging"])[1]),
+        "cogging_seconds": cogging_seconds,
+        "cogging_cost": cogging_seconds[1] / flexlab_median,
+        "cogging_speedup_over_stiff_solver": _common.spread(times["radau_cogging"])[1] / cogging_seconds[1],
         "cogging_difference_to_flexlab": float(np.abs(y["radau_cogging"] - y["flexlab_cogging"]).max()) / speed,
     }
 
